@@ -1,0 +1,66 @@
+"""Typed configuration of the navigation env (every constant with its unit and SPEC section)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from trl_nav.sim.reward import RewardWeights
+
+#: Bump when dynamics, observations or reward semantics change; stored in every checkpoint.
+ENV_VERSION = "nav-v1"
+
+AGENT_MODELS = ("sfm", "cvm", "replay")
+GOAL_MODES = ("ed", "pd")
+
+
+@dataclass
+class NavEnvConfig:
+    """Configuration of :class:`~trl_nav.envs.nav_env.NavEnv`.
+
+    Attributes mirror SPEC §1 (robot, lidar, episode), §3 (pedestrians) and §7.2 (goals).
+    """
+
+    map: str = "train"  # built-in name or a .yaml / .geojson path
+    unknown_is_free: bool = False  # ROS maps: unknown cells are obstacles by default
+    dt: float = 0.2  # [s] SPEC §1.1
+    max_steps: int = 500  # SPEC §1.7
+    robot_radius: float = 0.3  # [m]
+    agent_radius: float = 0.3  # [m]
+    goal_tolerance: float = 0.3  # [m] SPEC §1.7 / O-1
+    v_min: float = -0.2  # [m/s] SPEC §1.3
+    v_max: float = 1.0  # [m/s]
+    w_max: float = 1.0  # [rad/s]
+    num_beams: int = 64  # SPEC §1.4
+    fov_deg: float = 220.0
+    range_max: float = 5.0  # [m]
+    goal_mode: str = "ed"  # "ed" (Euclidean) or "pd" (RRT path length), SPEC §7.2
+    goal_dist_range: tuple[float, float] = (5.0, 10.0)  # [m]
+    start_clearance: float = 0.5  # [m] start and goal clearance from walls
+    agent_start_clearance: float = 1.0  # [m] start/goal to any pedestrian at t = 0
+    num_agents: int = 0
+    agent_model: str = "sfm"  # "sfm", "cvm" or "replay"
+    max_tracked: int = 10  # K, agents reported under ("agents", ...)
+    agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
+    agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
+    agents_see_robot: bool = False  # SPEC §3.3
+    replay_file: str | None = None  # 4-column text (frame id x y), 2.5 Hz
+    replay_offset: tuple[float, float] = (0.0, 0.0)  # [m] added to the recorded positions
+    replay_fps: float = 2.5  # [Hz]
+    actuator_noise_std: float = 0.0  # [m/s], [rad/s] added before integration, SPEC §1.9
+    goal_noise_std: tuple[float, float] = (0.0, 0.0)  # ([m], [rad]) on the observed goal, SPEC §1.9
+    reward: RewardWeights = field(default_factory=RewardWeights)
+
+    def __post_init__(self) -> None:
+        if self.goal_mode not in GOAL_MODES:
+            raise ValueError(f"goal_mode must be one of {GOAL_MODES}, got {self.goal_mode!r}")
+        if self.agent_model not in AGENT_MODELS:
+            raise ValueError(f"agent_model must be one of {AGENT_MODELS}, got {self.agent_model!r}")
+        if self.num_agents < 0:
+            raise ValueError(f"num_agents must be >= 0, got {self.num_agents}")
+        if self.agent_model == "replay" and self.num_agents and not self.replay_file:
+            raise ValueError("agent_model='replay' needs replay_file (4-column text: frame id x y)")
+        lo, hi = self.goal_dist_range
+        if not 0 < lo <= hi:
+            raise ValueError(f"goal_dist_range must satisfy 0 < low <= high, got {self.goal_dist_range}")
+        if isinstance(self.reward, dict):
+            self.reward = RewardWeights(**self.reward)

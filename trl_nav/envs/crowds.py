@@ -1,0 +1,159 @@
+"""Crowd models driving the moving agents of a :class:`~trl_nav.envs.nav_env.NavEnv`.
+
+Each crowd keeps ``pos``/``vel`` ``(B, P, 2)`` [m, m/s] and ``active`` ``(B, P)`` tensors, is
+reset per row and stepped once per env step with the env's generator. The physics lives in
+:mod:`trl_nav.sim.pedestrians`; this file is the per-row bookkeeping.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
+from trl_nav.sim.replay import ReplayTracks, load_tracks
+from trl_nav.sim.sampling import FreeSpaceSampler
+from trl_nav.sim.world_map import WorldMap
+
+
+class Crowd:
+    """Base crowd: no agents (P = 0) unless a subclass spawns some."""
+
+    def __init__(self, cfg, world: WorldMap, batch: int, device: torch.device) -> None:
+        self.cfg, self.world, self.device = cfg, world, device
+        self.num_agents = p = cfg.num_agents
+        self.pos = torch.zeros(batch, p, 2, device=device)
+        self.vel = torch.zeros(batch, p, 2, device=device)
+        self.active = torch.zeros(batch, p, dtype=torch.bool, device=device)
+        if p:
+            self.spawner = FreeSpaceSampler(world, cfg.agent_radius + 0.1, cfg.agent_radius + 0.05, device)
+
+    def reset(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator) -> None:
+        """Respawn the agents of ``rows`` (1-D index), away from the robot's start and goal."""
+
+    def step(self, robot_pos: torch.Tensor, robot_cmd: torch.Tensor, robot_heading: torch.Tensor,
+             gen: torch.Generator) -> None:
+        """Advance every agent by one env step."""
+
+    def _spawn(self, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator, rounds: int = 8) -> torch.Tensor:
+        """``(n, P, 2)`` spawn points ≥ 1.5 m from the start, ≥ agent_start_clearance from the goal and
+        ≥ 2 radii from each other (bounded rounds of batched rejection; leftovers keep their last draw)."""
+        n, p = start.shape[0], self.num_agents
+        pts, _ = self.spawner.draw((n, p), gen)
+        bad = torch.ones(n, p, dtype=torch.bool, device=self.device)
+        for _ in range(rounds):
+            new, _ = self.spawner.draw((n, p), gen)
+            pts = torch.where(bad[..., None], new, pts)
+            d_s = torch.linalg.vector_norm(pts - start[:, None], dim=-1)
+            d_g = torch.linalg.vector_norm(pts - goal[:, None], dim=-1)
+            dd = torch.cdist(pts, pts) + torch.eye(p, device=self.device) * 1e3
+            # Conflict with a lower-index agent only, so one of each overlapping pair is kept.
+            lower = torch.tril(torch.ones(p, p, dtype=torch.bool, device=self.device), -1)
+            overlap = ((dd < 2 * self.cfg.agent_radius) & lower).any(-1)
+            bad = (d_s < max(1.5, self.cfg.agent_start_clearance)) | (d_g < self.cfg.agent_start_clearance) | overlap
+        return pts
+
+
+class ConstantVelocityCrowd(Crowd):
+    """CVM agents (SPEC §3.4): straight lines at constant speed, avoiding nothing; respawned on leaving the map."""
+
+    def reset(self, rows, start, goal, gen):
+        n, p = rows.numel(), self.num_agents
+        if not p:
+            return
+        self.pos[rows] = self._spawn(start, goal, gen)
+        self.vel[rows] = self._random_vel(n, gen)
+        self.active[rows] = True
+
+    def _random_vel(self, n: int, gen: torch.Generator) -> torch.Tensor:
+        lo, hi = self.cfg.agent_speed_range
+        ang = torch.rand(n, self.num_agents, generator=gen, device=self.device) * 2 * math.pi
+        spd = lo + (hi - lo) * torch.rand(n, self.num_agents, generator=gen, device=self.device)
+        return torch.stack((torch.cos(ang), torch.sin(ang)), -1) * spd[..., None]
+
+    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        if not self.num_agents:
+            return
+        self.pos = self.pos + self.vel * self.cfg.dt
+        xmin, ymin, xmax, ymax = self.world.bounds
+        out = (self.pos[..., 0] < xmin) | (self.pos[..., 0] > xmax) | (self.pos[..., 1] < ymin) | \
+            (self.pos[..., 1] > ymax)
+        # Respawn draws happen every step (fixed shape, no host sync); only leaving agents use them.
+        b = self.pos.shape[0]
+        new_pos, _ = self.spawner.draw((b, self.num_agents), gen)
+        new_vel = self._random_vel(b, gen)
+        self.pos = torch.where(out[..., None], new_pos, self.pos)
+        self.vel = torch.where(out[..., None], new_vel, self.vel)
+
+
+class SocialForceCrowd(Crowd):
+    """Helbing–Molnár pedestrians following geodesic waypoints through the map (SPEC §3.1–3.3)."""
+
+    def __init__(self, cfg, world, batch, device):
+        super().__init__(cfg, world, batch, device)
+        self.params = SocialForceParams(max_speed=cfg.agent_max_speed, radius=cfg.agent_radius)
+        self.v0 = torch.zeros(batch, self.num_agents, device=device)
+        self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
+        if self.num_agents:
+            self.field = WaypointField.for_map(world, cfg.agent_radius, device)
+            self.walls = world.segment_index(1.5).to(device)
+
+    def reset(self, rows, start, goal, gen):
+        n, p = rows.numel(), self.num_agents
+        if not p:
+            return
+        pos = self._spawn(start, goal, gen)
+        self.pos[rows] = pos
+        self.vel[rows] = 0.0
+        lo, hi = self.cfg.agent_speed_range
+        self.v0[rows] = lo + (hi - lo) * torch.rand(n, p, generator=gen, device=self.device)
+        self.target[rows] = self.field.draw_targets(pos, gen)
+        self.active[rows] = True
+
+    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        if not self.num_agents:
+            return
+        robot = None
+        if self.cfg.agents_see_robot:
+            rv = robot_cmd[:, :1] * torch.stack((torch.cos(robot_heading), torch.sin(robot_heading)), -1)
+            robot = (robot_pos, rv)
+        direction, arrived = self.field.direction(self.pos, self.target)
+        # Agents at their target draw a new one (drawn for all rows: fixed shapes, no host sync).
+        self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
+        self.pos, self.vel = social_force_step(self.pos, self.vel, direction, self.v0, self.active,
+                                               self.walls.candidates(self.pos), self.params, self.cfg.dt, robot)
+
+
+class ReplayCrowd(Crowd):
+    """Agents playing recorded trajectories (4-column text: frame, id, x, y [m]); inactive off-track."""
+
+    def __init__(self, cfg, world, batch, device):
+        super().__init__(cfg, world, batch, device)
+        self.tracks: ReplayTracks = load_tracks(cfg.replay_file, cfg.replay_fps, cfg.dt, cfg.replay_offset,
+                                                max_agents=self.num_agents, device=device)
+        self.t = torch.zeros(batch, dtype=torch.long, device=device)
+        self.t0 = torch.zeros(batch, dtype=torch.long, device=device)
+
+    def reset(self, rows, start, goal, gen):
+        # Each episode starts at a random time of the recording.
+        span = max(1, self.tracks.num_steps)
+        self.t0[rows] = torch.randint(0, span, (rows.numel(),), generator=gen, device=self.device)
+        self.t[rows] = 0
+        self._apply()
+
+    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        self.t += 1
+        self._apply()
+
+    def _apply(self) -> None:
+        pos, vel, active = self.tracks.at(self.t0 + self.t)
+        self.pos, self.vel, self.active = pos, vel, active
+
+
+def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:
+    """The crowd for ``cfg.agent_model`` (an empty crowd when ``cfg.num_agents == 0``)."""
+    if cfg.num_agents == 0:
+        return Crowd(cfg, world, batch, device)
+    return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd}[cfg.agent_model](
+        cfg, world, batch, device)

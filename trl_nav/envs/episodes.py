@@ -1,0 +1,89 @@
+"""Run a policy for exactly one episode per env row and collect each row's outcome."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+OUTCOMES = ("success", "collision", "timeout")
+
+
+@dataclass
+class EpisodeResults:
+    """Per-episode outcome of a batch of first episodes.
+
+    Attributes:
+        outcome: ``(B,)`` 0 success, 1 collision, 2 timeout.
+        steps: ``(B,)`` episode length [steps].
+        ret: ``(B,)`` undiscounted return.
+        collision_agent: ``(B,)`` the collision was with an agent (else wall, when outcome == 1).
+        min_agent_dist: ``(B,)`` minimum robot–agent centre distance [m] (inf without agents).
+        path_length: ``(B,)`` distance driven [m].
+    """
+
+    outcome: torch.Tensor
+    steps: torch.Tensor
+    ret: torch.Tensor
+    collision_agent: torch.Tensor
+    min_agent_dist: torch.Tensor
+    path_length: torch.Tensor
+
+    def rates(self) -> dict[str, float]:
+        """SR, CR, TR in percent."""
+        n = max(1, self.outcome.numel())
+        return {k: 100.0 * float((self.outcome == i).sum()) / n for k, i in zip(("SR", "CR", "TR"), range(3))}
+
+
+@torch.no_grad()
+def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_step=None) -> EpisodeResults:
+    """Step ``env`` (B rows) with ``policy`` until every row finished its first episode.
+
+    Args:
+        env: a (transformed) :class:`NavEnv`, already seeded.
+        policy: a TensorDict module writing ``action`` (run in deterministic mode).
+        max_steps: safety bound (default: the env's ``max_steps``).
+        on_step: optional callable ``(tensordict_after_step, finished_mask)`` per step (rendering, logging).
+    """
+    base = env.base_env if hasattr(env, "base_env") else env
+    b = env.batch_size[0]
+    dev = env.device
+    limit = max_steps or base.cfg.max_steps
+    outcome = torch.full((b,), -1, dtype=torch.long, device=dev)
+    steps = torch.zeros(b, dtype=torch.long, device=dev)
+    ret = torch.zeros(b, device=dev)
+    col_agent = torch.zeros(b, dtype=torch.bool, device=dev)
+    min_d = torch.full((b,), float("inf"), device=dev)
+    path = torch.zeros(b, device=dev)
+    td: TensorDictBase = env.reset()
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(limit + 1):
+            live = outcome < 0
+            prev_xy = td["truth", "robot_pose"][:, :2]
+            td = policy(td)
+            td, root = env.step_and_maybe_reset(td)
+            nxt = td["next"]
+            if on_step is not None:
+                on_step(td, ~live)
+            done = nxt["done"].reshape(b)
+            ret += torch.where(live, nxt["reward"].reshape(b), 0.0)
+            steps += live.long()
+            path += torch.where(live, torch.linalg.vector_norm(nxt["truth", "robot_pose"][:, :2] - prev_xy, dim=-1),
+                                0.0)
+            apos = nxt["truth", "agent_pos"]
+            if apos.shape[1]:
+                d = torch.linalg.vector_norm(apos - nxt["truth", "robot_pose"][:, None, :2], dim=-1).amin(-1)
+                min_d = torch.where(live, torch.minimum(min_d, d), min_d)
+            ev = nxt["events"]
+            this = torch.where(ev["success"], 0, torch.where(ev["collision_wall"] | ev["collision_agent"], 1, 2))
+            finish = live & done
+            outcome = torch.where(finish, this, outcome)
+            col_agent = torch.where(finish, ev["collision_agent"], col_agent)
+            if bool((outcome >= 0).all()):
+                break
+            td = root
+    outcome = torch.where(outcome < 0, 2, outcome)
+    return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu())

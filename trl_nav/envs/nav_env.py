@@ -1,0 +1,227 @@
+"""``NavEnv``: the batched point-to-point navigation task of the paper as a TorchRL ``EnvBase``.
+
+The env is a thin shell: it keeps the world state as tensors and calls the kernels of
+:mod:`trl_nav.sim` (kinematics, lidar, collision, reward, sampling) and a crowd model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
+from trl_nav.envs.crowds import make_crowd
+from trl_nav.maps import load_map
+from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
+from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
+from trl_nav.sim.goals import GoalSampler
+from trl_nav.sim.kinematics import step_unicycle
+from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.sim.reward import TERMS, p2p_reward
+
+TRUTH_KEYS = ("robot_pose", "goal_pos", "agent_pos", "agent_vel")
+
+
+class NavEnv(EnvBase):
+    """Batched P2P navigation among pedestrians (SPEC §1, §3, §7).
+
+    Observation keys: ``lidar`` (B, N) [m]; ``goal`` (B, 2) = (distance [m], bearing [rad]) in the
+    robot frame; ``robot_vel`` (B, 2) last executed (v, ω); ``("agents", "rel_pos" | "rel_vel")``
+    (B, K, 2) robot frame and ``("agents", "mask")`` (B, K) for agents inside the lidar's range
+    and field of view; privileged world-frame ``("truth", ...)``; weighted ``("reward_terms", ...)``
+    summing to the reward; ``("events", "success" | "collision_wall" | "collision_agent")``.
+
+    Args:
+        config: a :class:`NavEnvConfig` (defaults: the training map, static, ED goals).
+        batch_size: number of robots B.
+        device: torch device.
+        seed: optional seed (else call :meth:`set_seed`).
+    """
+
+    batch_locked = True
+
+    def __init__(self, config: NavEnvConfig | None = None, batch_size: int = 1,
+                 device: torch.device | str = "cpu", seed: int | None = None) -> None:
+        super().__init__(device=device, batch_size=torch.Size([batch_size]))
+        self.cfg = cfg = config or NavEnvConfig()
+        self.version = ENV_VERSION
+        self.world = load_map(cfg.map, unknown_is_free=cfg.unknown_is_free)
+        self.beam_angles = beam_angles(cfg.num_beams, cfg.fov_deg).to(self.device)
+        step_reach = max(abs(cfg.v_min), cfg.v_max) * cfg.dt
+        self.far_index = self.world.segment_index(cfg.range_max).to(self.device)
+        self.near_index = self.world.segment_index(cfg.robot_radius + step_reach + 0.5).to(self.device)
+        self.goals = GoalSampler(self.world, cfg, self.device)
+        self.crowd = make_crowd(cfg, self.world, batch_size, self.device)
+        b = batch_size
+        self.pose = torch.zeros(b, 3, device=self.device)
+        self.goal_pos = torch.zeros(b, 2, device=self.device)
+        self.vel = torch.zeros(b, 2, device=self.device)
+        self.steps = torch.zeros(b, dtype=torch.long, device=self.device)
+        self.goal_dist = torch.zeros(b, device=self.device)
+        self.rng = torch.Generator(device=self.device)
+        self._make_spec()
+        self.set_seed(0 if seed is None else seed)
+
+    # ----------------------------------------------------------------- specs
+    def _make_spec(self) -> None:
+        cfg, b, dev = self.cfg, self.batch_size, self.device
+        n, k, p = cfg.num_beams, cfg.max_tracked, cfg.num_agents
+        diag = math.hypot(*self.world.size_m)
+        vec = lambda *s: Unbounded(shape=(*b, *s), device=dev)  # noqa: E731
+        self.observation_spec = Composite(
+            lidar=Bounded(0.0, cfg.range_max, shape=(*b, n), device=dev),
+            goal=Bounded(torch.tensor([0.0, -math.pi], device=dev).expand(*b, 2),
+                         torch.tensor([diag * 2, math.pi], device=dev).expand(*b, 2), shape=(*b, 2), device=dev),
+            robot_vel=Bounded(torch.tensor([cfg.v_min, -cfg.w_max], device=dev).expand(*b, 2),
+                              torch.tensor([cfg.v_max, cfg.w_max], device=dev).expand(*b, 2), shape=(*b, 2),
+                              device=dev),
+            agents=Composite(rel_pos=Bounded(-cfg.range_max - cfg.agent_radius, cfg.range_max + cfg.agent_radius,
+                                             shape=(*b, k, 2), device=dev),
+                             rel_vel=vec(k, 2), mask=Binary(n=k, shape=(*b, k), device=dev, dtype=torch.bool),
+                             shape=b, device=dev),
+            truth=Composite(robot_pose=vec(3), goal_pos=vec(2), agent_pos=vec(p, 2), agent_vel=vec(p, 2),
+                            shape=b, device=dev),
+            reward_terms=Composite({t: vec() for t in TERMS}, shape=b, device=dev),
+            events=Composite({e: Binary(shape=(*b,), device=dev, dtype=torch.bool)
+                              for e in ("success", "collision_wall", "collision_agent")}, shape=b, device=dev),
+            shape=b, device=dev,
+        )
+        low = torch.tensor([cfg.v_min, -cfg.w_max], device=dev)
+        high = torch.tensor([cfg.v_max, cfg.w_max], device=dev)
+        self.action_spec = Bounded(low.expand(*b, 2), high.expand(*b, 2), shape=(*b, 2), device=dev)
+        self.reward_spec = Unbounded(shape=(*b, 1), device=dev)
+        flag = lambda: Binary(n=1, shape=(*b, 1), device=dev, dtype=torch.bool)  # noqa: E731
+        self.done_spec = Composite(done=flag(), terminated=flag(), truncated=flag(), shape=b, device=dev)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.rng.manual_seed(int(seed) if seed is not None else 0)
+
+    # ----------------------------------------------------------------- core
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        b = self.batch_size[0]
+        if tensordict is not None and "_reset" in tensordict.keys():
+            rows = tensordict["_reset"].reshape(b).nonzero().squeeze(-1)
+        else:
+            rows = torch.arange(b, device=self.device)
+        if rows.numel():
+            start, goal = self.goals.sample(rows.numel(), self.rng)
+            heading = (torch.rand(rows.numel(), generator=self.rng, device=self.device) * 2 - 1) * math.pi
+            self.pose[rows] = torch.cat((start, heading[:, None]), -1)
+            self.goal_pos[rows] = goal
+            self.vel[rows] = 0.0
+            self.steps[rows] = 0
+            self.crowd.reset(rows, start, goal, self.rng)
+            self.goal_dist[rows] = torch.linalg.vector_norm(goal - start, dim=-1)
+        ranges = self._scan()
+        zeros = torch.zeros(b, device=self.device)
+        false = torch.zeros(b, dtype=torch.bool, device=self.device)
+        return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        cfg = self.cfg
+        action = tensordict["action"].to(self.device)
+        if cfg.actuator_noise_std > 0:
+            action = action + cfg.actuator_noise_std * torch.randn(action.shape, generator=self.rng,
+                                                                   device=self.device)
+        low, high = self.action_spec.space.low, self.action_spec.space.high
+        action = torch.maximum(torch.minimum(action, high), low)  # the actuators saturate
+
+        p0 = self.pose[:, :2]
+        q0 = self.crowd.pos.clone()
+        self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng)
+        new_pose = step_unicycle(self.pose, action, cfg.dt)
+        p1 = new_pose[:, :2]
+
+        walls = self.near_index.candidates(p0)
+        col_wall = swept_wall_distance(p0, p1, walls) < cfg.robot_radius
+        if self.crowd.num_agents:
+            dmin = swept_disc_distance(p0, p1, q0, self.crowd.pos)
+            col_agent = ((dmin < cfg.robot_radius + cfg.agent_radius) & self.crowd.active).any(-1)
+        else:
+            col_agent = torch.zeros_like(col_wall)
+        collided = col_wall | col_agent
+        path = torch.cat((p0, p1), -1)
+        reached = (point_segment_distance(self.goal_pos, path)[0] <= cfg.goal_tolerance) & ~collided
+
+        self.pose = new_pose
+        self.vel = action
+        self.steps += 1
+        prev = self.goal_dist
+        self.goal_dist = torch.linalg.vector_norm(self.goal_pos - p1, dim=-1)
+        ranges = self._scan()
+        terms = p2p_reward(cfg.reward, self.goal_dist, prev, ranges.amin(-1), action[:, 1], collided, reached)
+        terminated = collided | reached
+        truncated = (self.steps >= cfg.max_steps) & ~terminated
+        out = self._observation(ranges, terms, reached, col_wall, col_agent)
+        out.set("reward", torch.stack(list(terms.values()), 0).sum(0)[:, None])
+        out.set("terminated", terminated[:, None])
+        out.set("truncated", truncated[:, None])
+        out.set("done", (terminated | truncated)[:, None])
+        return out
+
+    # ----------------------------------------------------------------- helpers
+    def _scan(self) -> torch.Tensor:
+        """Noise-free lidar at the current poses against walls and active agents."""
+        cfg = self.cfg
+        circles = None
+        if self.crowd.num_agents:
+            r = torch.where(self.crowd.active, cfg.agent_radius, 0.0)
+            circles = torch.cat((self.crowd.pos, r[..., None]), -1)
+        segs = self.far_index.candidates(self.pose[:, :2])
+        return cast_rays(self.pose[:, :2], self.pose[:, 2], self.beam_angles, cfg.range_max, segs, circles)
+
+    def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Up to K active agents inside range and FOV, nearest first, in the robot frame."""
+        cfg, b, k = self.cfg, self.batch_size[0], self.cfg.max_tracked
+        if not self.crowd.num_agents:
+            z = torch.zeros(b, k, 2, device=self.device)
+            return z, z.clone(), torch.zeros(b, k, dtype=torch.bool, device=self.device)
+        phi = self.pose[:, 2]
+        rel = rotate_to_frame(self.crowd.pos - self.pose[:, None, :2], phi[:, None])
+        rvel = rotate_to_frame(self.crowd.vel - self._robot_world_vel()[:, None], phi[:, None])
+        dist = torch.linalg.vector_norm(rel, dim=-1)
+        bearing = torch.atan2(rel[..., 1], rel[..., 0])
+        visible = self.crowd.active & (dist <= cfg.range_max + cfg.agent_radius) & \
+            (bearing.abs() <= math.radians(cfg.fov_deg) / 2)
+        key = torch.where(visible, dist, torch.full_like(dist, float("inf")))
+        kk = min(k, key.shape[1])
+        order = key.topk(kk, dim=-1, largest=False).indices
+        mask = visible.gather(1, order)
+        rel_k = rel.gather(1, order[..., None].expand(-1, -1, 2)) * mask[..., None]
+        vel_k = rvel.gather(1, order[..., None].expand(-1, -1, 2)) * mask[..., None]
+        if kk < k:
+            pad = torch.zeros(b, k - kk, 2, device=self.device)
+            rel_k, vel_k = torch.cat((rel_k, pad), 1), torch.cat((vel_k, pad), 1)
+            mask = torch.cat((mask, torch.zeros(b, k - kk, dtype=torch.bool, device=self.device)), 1)
+        return rel_k, vel_k, mask
+
+    def _robot_world_vel(self) -> torch.Tensor:
+        phi = self.pose[:, 2]
+        return self.vel[:, :1] * torch.stack((torch.cos(phi), torch.sin(phi)), -1)
+
+    def _observation(self, ranges, terms, success, col_wall, col_agent) -> TensorDict:
+        cfg, b = self.cfg, self.batch_size
+        delta = self.goal_pos - self.pose[:, :2]
+        dist = torch.linalg.vector_norm(delta, dim=-1)
+        bearing = wrap_angle(torch.atan2(delta[:, 1], delta[:, 0]) - self.pose[:, 2])
+        if cfg.goal_noise_std[0] > 0 or cfg.goal_noise_std[1] > 0:
+            noise = torch.randn(b[0], 2, generator=self.rng, device=self.device)
+            dist = (dist + cfg.goal_noise_std[0] * noise[:, 0]).clamp_min(0.0)
+            bearing = wrap_angle(bearing + cfg.goal_noise_std[1] * noise[:, 1])
+        rel, rvel, mask = self._tracked()
+        return TensorDict({
+            "lidar": ranges,
+            "goal": torch.stack((dist, bearing), -1),
+            "robot_vel": self.vel.clone(),
+            "agents": TensorDict({"rel_pos": rel, "rel_vel": rvel, "mask": mask}, batch_size=b),
+            "truth": TensorDict({"robot_pose": self.pose.clone(), "goal_pos": self.goal_pos.clone(),
+                                 "agent_pos": self.crowd.pos.clone(), "agent_vel": self.crowd.vel.clone()},
+                                batch_size=b),
+            "reward_terms": TensorDict(dict(terms), batch_size=b),
+            "events": TensorDict({"success": success, "collision_wall": col_wall, "collision_agent": col_agent},
+                                 batch_size=b),
+        }, batch_size=b, device=self.device)

@@ -1,0 +1,73 @@
+"""Observation transforms of the sensor model: lidar noise (SPEC §1.9) and observation history θ_n.
+
+These belong with the env (they define what the policy sees in training and evaluation); the
+paper's inference-time strategies live in :mod:`trl_nav.transforms`.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import CatFrames, Transform
+
+
+class LidarNoise(Transform):
+    """Additive Gaussian lidar noise N(0, σ) per beam, then clipped to ``[0, range_max]`` (SPEC §1.9).
+
+    Draws from the base env's generator when attached to a :class:`NavEnv` (so the env seed fixes
+    the noise), else from its own generator seeded with ``seed``. The noise-free scan stays in
+    the env (r_clear, collisions); with ``keep_clean_key`` it is also kept under that key.
+
+    Args:
+        std_m: σ [m]; 0 disables the noise.
+        range_max: clip bound [m].
+        in_keys: the lidar key(s).
+        keep_clean_key: optional key receiving a copy of the noise-free ranges.
+        seed: seed of the fallback generator.
+    """
+
+    def __init__(self, std_m: float, range_max: float = 5.0, in_keys=("lidar",), keep_clean_key: str | None = None,
+                 seed: int = 0) -> None:
+        if std_m < 0:
+            raise ValueError(f"lidar_noise_std must be >= 0 [m], got {std_m}")
+        in_keys = list(in_keys)
+        super().__init__(in_keys=in_keys, out_keys=list(in_keys))
+        self.register_buffer("std_m", torch.tensor(float(std_m)))
+        self.range_max = float(range_max)
+        self.keep_clean_key = keep_clean_key
+        self._gen = torch.Generator().manual_seed(seed)
+
+    def _generator(self, device: torch.device) -> torch.Generator:
+        parent = self.parent
+        base = getattr(parent, "base_env", None) if parent is not None else None
+        rng = getattr(base, "rng", None)
+        if rng is not None and rng.device == device:
+            return rng
+        if self._gen.device != device:
+            self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
+        return self._gen
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        for key in self.in_keys:
+            clean = td.get(key)
+            if self.keep_clean_key is not None:
+                td.set(self.keep_clean_key, clean.clone())
+            if float(self.std_m) > 0:
+                noise = torch.randn(clean.shape, generator=self._generator(clean.device), device=clean.device)
+                td.set(key, (clean + self.std_m * noise).clamp(0.0, self.range_max))
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec):
+        if self.keep_clean_key is not None:
+            observation_spec[self.keep_clean_key] = observation_spec[self.in_keys[0]].clone()
+        return observation_spec
+
+
+def observation_history(frames: int, keys=("lidar", "goal")) -> CatFrames:
+    """θ_n history over ``keys`` (newest last along the last dim); partial resets refill per row."""
+    if frames < 1:
+        raise ValueError(f"history (θ_n) must be >= 1, got {frames}")
+    return CatFrames(N=frames, dim=-1, in_keys=list(keys), out_keys=list(keys))

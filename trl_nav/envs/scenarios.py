@@ -1,0 +1,74 @@
+"""Named scenarios: presets of the paper's experiment matrix (SPEC §7.4), and :func:`make_env`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torchrl.envs import Compose, TransformedEnv
+
+from trl_nav.envs.config import NavEnvConfig
+from trl_nav.envs.nav_env import NavEnv
+from trl_nav.envs.observation import LidarNoise, observation_history
+from trl_nav.maps import BUILTIN_MAPS
+
+#: Extra (non-NavEnvConfig) options a scenario or override may set.
+WRAPPER_OPTIONS = {"lidar_noise_std": 0.1, "history": 1}
+
+
+def _scenarios() -> dict[str, dict]:
+    s: dict[str, dict] = {}
+    for name in BUILTIN_MAPS:  # every built-in map is a static ED scenario
+        s[name] = {"map": name, "goal_mode": "ed", "num_agents": 0}
+    for b in ("building1", "building2", "building3"):
+        for g in ("ed", "pd"):
+            s[f"{b}_{g}"] = {"map": b, "goal_mode": g, "num_agents": 0}  # Table 1 (E1)
+        for n in (20, 100):
+            s[f"{b}_pd_{n}"] = {"map": b, "goal_mode": "pd", "num_agents": n, "agent_model": "sfm"}  # Table 2 (E2)
+    for n in (35, 50, 70):
+        s[f"empty_ed_{n}"] = {"map": "empty", "goal_mode": "ed", "num_agents": n, "agent_model": "sfm"}  # E3
+    s["empty_cvm_3"] = {"map": "empty", "goal_mode": "ed", "num_agents": 3, "agent_model": "cvm",
+                        "agent_speed_range": (1.0, 6.0), "agent_max_speed": 6.0}  # E5-style crossings
+    return s
+
+
+SCENARIOS = _scenarios()
+CONFIG_FIELDS = tuple(f.name for f in dataclasses.fields(NavEnvConfig))
+
+
+def scenario_config(scenario: str, **overrides) -> tuple[NavEnvConfig, dict]:
+    """Resolve a scenario plus overrides into a :class:`NavEnvConfig` and the wrapper options."""
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; valid scenarios: {', '.join(sorted(SCENARIOS))}")
+    valid = set(CONFIG_FIELDS) | set(WRAPPER_OPTIONS)
+    unknown = sorted(set(overrides) - valid)
+    if unknown:
+        raise ValueError(f"unknown override(s) {', '.join(unknown)}; valid overrides: {', '.join(sorted(valid))}")
+    merged = {**WRAPPER_OPTIONS, **SCENARIOS[scenario], **overrides}
+    wrapper = {k: merged.pop(k) for k in WRAPPER_OPTIONS}
+    return NavEnvConfig(**merged), wrapper
+
+
+def make_env(scenario: str = "train", batch_size: int = 1, seed: int | None = 0,
+             device: torch.device | str = "cpu", **overrides) -> TransformedEnv:
+    """A ready-to-use env: :class:`NavEnv` + lidar noise (σ, default 0.1 m) + θ_n history.
+
+    Args:
+        scenario: a name of :data:`SCENARIOS` (every built-in map name is one).
+        batch_size: number of robots B.
+        seed: env seed.
+        device: torch device.
+        **overrides: any :class:`NavEnvConfig` field (``map``, ``num_agents``, ``agent_model``,
+            ``goal_mode``...) and ``lidar_noise_std`` [m], ``history`` (θ_n).
+
+    Example:
+        >>> env = make_env("empty", batch_size=2, lidar_noise_std=0.0)
+        >>> env.reset()["lidar"].shape
+        torch.Size([2, 64])
+    """
+    cfg, wrapper = scenario_config(scenario, **overrides)
+    base = NavEnv(cfg, batch_size=batch_size, device=device, seed=seed)
+    transforms = [LidarNoise(wrapper["lidar_noise_std"], cfg.range_max)]
+    if wrapper["history"] > 1:
+        transforms.append(observation_history(int(wrapper["history"])))
+    return TransformedEnv(base, Compose(*transforms))

@@ -1,0 +1,1 @@
+"""Pure batched torch kernels of the navigation world (no TorchRL, no I/O)."""

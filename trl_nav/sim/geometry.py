@@ -1,0 +1,64 @@
+"""Small batched 2-D geometry helpers shared by the kernels.
+
+All functions broadcast over leading dimensions; the last dimension holds
+coordinates (``..., 2``) or segments as ``(x1, y1, x2, y2)`` (``..., 4``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+
+def cross2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Z component of the cross product of 2-D vectors ``a`` and ``b``."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def wrap_angle(angle_rad: torch.Tensor) -> torch.Tensor:
+    """Wrap angles to (-pi, pi]."""
+    wrapped = torch.remainder(angle_rad + math.pi, 2 * math.pi) - math.pi
+    return torch.where(wrapped <= -math.pi, wrapped + 2 * math.pi, wrapped)
+
+
+def point_segment_distance(p: torch.Tensor, seg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Distance from points to segments and the closest point on each segment.
+
+    Args:
+        p: points ``(..., 2)`` [m].
+        seg: segments ``(..., 4)`` [m], broadcastable against ``p``.
+
+    Returns:
+        ``(distance (...), closest (..., 2))``.
+    """
+    a = seg[..., 0:2]
+    e = seg[..., 2:4] - a
+    ee = (e * e).sum(-1).clamp_min(1e-12)
+    u = (((p - a) * e).sum(-1) / ee).clamp(0.0, 1.0)
+    closest = a + u.unsqueeze(-1) * e
+    return torch.linalg.vector_norm(p - closest, dim=-1), closest
+
+
+def segment_segment_distance(s1: torch.Tensor, s2: torch.Tensor) -> torch.Tensor:
+    """Minimum distance between two sets of segments (0 where they cross)."""
+    d = torch.minimum(
+        torch.minimum(point_segment_distance(s1[..., 0:2], s2)[0], point_segment_distance(s1[..., 2:4], s2)[0]),
+        torch.minimum(point_segment_distance(s2[..., 0:2], s1)[0], point_segment_distance(s2[..., 2:4], s1)[0]),
+    )
+    p, r = s1[..., 0:2], s1[..., 2:4] - s1[..., 0:2]
+    q, s = s2[..., 0:2], s2[..., 2:4] - s2[..., 0:2]
+    denom = cross2(r, s)
+    qp = q - p
+    safe = torch.where(denom.abs() > 1e-12, denom, torch.ones_like(denom))
+    t = cross2(qp, s) / safe
+    u = cross2(qp, r) / safe
+    crossing = (denom.abs() > 1e-12) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    return torch.where(crossing, torch.zeros_like(d), d)
+
+
+def rotate_to_frame(vec_world: torch.Tensor, heading_rad: torch.Tensor) -> torch.Tensor:
+    """Rotate world-frame vectors ``(..., 2)`` into a frame with the given heading ``(...)``."""
+    c, s = torch.cos(heading_rad), torch.sin(heading_rad)
+    x, y = vec_world[..., 0], vec_world[..., 1]
+    return torch.stack((c * x + s * y, -s * x + c * y), dim=-1)

@@ -1,0 +1,60 @@
+"""Batched 2-D lidar ray casting against wall segments and discs, SPEC §1.4."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from trl_nav.sim.geometry import cross2
+
+
+def beam_angles(num_beams: int = 64, fov_deg: float = 220.0) -> torch.Tensor:
+    """Beam angles relative to the heading [rad], end points included (SPEC §1.4)."""
+    half = math.radians(fov_deg) / 2
+    if num_beams == 1:
+        return torch.zeros(1)
+    return torch.linspace(-half, half, num_beams)
+
+
+def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
+              segments: torch.Tensor, circles: torch.Tensor | None = None) -> torch.Tensor:
+    """Range to the first hit along each beam, or ``range_max``.
+
+    Args:
+        origins: ``(B, 2)`` sensor positions, world frame [m].
+        headings: ``(B,)`` sensor headings [rad].
+        angles: ``(N,)`` beam angles relative to the heading [rad].
+        range_max: maximum range [m].
+        segments: ``(B, K, 4)`` candidate wall segments per row (e.g. from a segment index) [m].
+        circles: optional ``(B, M, 3)`` discs ``(x, y, radius)`` [m]; radius ≤ 0 means absent.
+            A sensor inside a disc reads 0 on every beam.
+
+    Returns:
+        ``(B, N)`` ranges in ``[0, range_max]`` [m].
+    """
+    theta = headings[:, None] + angles[None, :]
+    d = torch.stack((torch.cos(theta), torch.sin(theta)), -1)  # (B, N, 2)
+    a = segments[..., 0:2] - origins[:, None, :]  # (B, K, 2), relative to the sensor
+    e = segments[..., 2:4] - segments[..., 0:2]
+    dd, aa, ee = d[:, :, None, :], a[:, None, :, :], e[:, None, :, :]
+    denom = cross2(dd, ee)  # (B, N, K)
+    ok = denom.abs() > 1e-9
+    inv = 1.0 / torch.where(ok, denom, torch.ones_like(denom))
+    t = cross2(aa, ee) * inv
+    u = cross2(aa, dd) * inv
+    hit = ok & (t >= 0) & (u >= 0) & (u <= 1)
+    best = torch.where(hit, t, torch.full_like(t, range_max)).amin(-1)
+    if circles is not None and circles.shape[1] > 0:
+        oc = circles[..., 0:2] - origins[:, None, :]  # (B, M, 2)
+        r = circles[..., 2]
+        q = (oc * oc).sum(-1) - r * r  # (B, M), < 0 when inside
+        m = (d[:, :, None, :] * oc[:, None, :, :]).sum(-1)  # (B, N, M)
+        h2 = m * m - q[:, None, :]
+        tc = m - torch.sqrt(h2.clamp_min(0.0))
+        present = (r > 0)[:, None, :]
+        inside = present & (q <= 0)[:, None, :]
+        hitc = present & (h2 >= 0) & (tc >= 0)
+        tc = torch.where(inside, torch.zeros_like(tc), torch.where(hitc, tc, torch.full_like(tc, range_max)))
+        best = torch.minimum(best, tc.amin(-1))
+    return best.clamp(0.0, range_max)

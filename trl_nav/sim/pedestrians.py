@@ -1,0 +1,207 @@
+"""Helbing–Molnár social-force pedestrians (SPEC §3.1–3.3) and geodesic waypoint fields.
+
+Pure batched kernels: :func:`social_force_step` advances ``(B, P)`` agents by one step;
+:class:`WaypointField` gives each agent the direction of its shortest path (8-connected grid,
+map inflated by the agent radius) toward one of a fixed set of targets spread over the map.
+[PROP] SPEC §3.3 asks for an A* path per agent; shortest-path trees to G shared targets give the
+same paths for targets drawn from that set and keep the per-step lookup a single gather.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from trl_nav.sim.geometry import point_segment_distance
+from trl_nav.sim.world_map import WorldMap
+
+
+@dataclass(frozen=True)
+class SocialForceParams:
+    """SPEC §3.2 (svenkreiss/socialforce values; HM1995 Δt = 2 s inside the ellipse)."""
+
+    tau: float = 0.5  # [s] relaxation time
+    v0_ped: float = 2.1  # [m²/s²] ped–ped potential strength
+    sigma_ped: float = 0.3  # [m]
+    u0_wall: float = 10.0  # [m²/s²]
+    r_wall: float = 0.2  # [m]
+    fov_deg: float = 200.0  # 2φ
+    out_of_view: float = 0.5  # c
+    ellipse_dt: float = 2.0  # [s]
+    max_speed: float = 1.2  # [m/s]
+    radius: float = 0.3  # [m]
+    max_force: float = 100.0  # [m/s²] numerical guard, far above any physical value
+
+
+def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
+    """Sum over β of w·f_αβ, ``(B, P, 2)``; ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller."""
+    src_pos, src_vel, src_on = pos, vel, active
+    if extra is not None:
+        src_pos = torch.cat((pos, extra[0][:, None]), 1)
+        src_vel = torch.cat((vel, extra[1][:, None]), 1)
+        src_on = torch.cat((active, torch.ones_like(active[:, :1])), 1)
+    r = pos[:, :, None, :] - src_pos[:, None, :, :]  # (B, P, Q, 2) r_αβ
+    speed = torch.linalg.vector_norm(src_vel, dim=-1)  # (B, Q)
+    e_b = src_vel / speed.clamp_min(1e-6)[..., None]
+    s = (speed * p.ellipse_dt)[:, None, :, None]  # (B, 1, Q, 1)
+    r2 = r - s * e_b[:, None]
+    nr = torch.linalg.vector_norm(r, dim=-1).clamp_min(1e-6)
+    nr2 = torch.linalg.vector_norm(r2, dim=-1).clamp_min(1e-6)
+    ssum = nr + nr2
+    b = 0.5 * torch.sqrt((ssum * ssum - s[..., 0] ** 2).clamp_min(1e-8))
+    grad_b = (ssum / (4.0 * b.clamp_min(1e-3)))[..., None] * (r / nr[..., None] + r2 / nr2[..., None])
+    f = (p.v0_ped / p.sigma_ped) * torch.exp(-b / p.sigma_ped)[..., None] * grad_b
+    q = src_pos.shape[1]
+    eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
+    on = src_on[:, None, :] & active[:, :, None] & ~eye
+    f = f * on[..., None]
+    return f
+
+
+def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Tensor, v0: torch.Tensor,
+                      active: torch.Tensor, walls: torch.Tensor, p: SocialForceParams, dt: float,
+                      robot: tuple[torch.Tensor, torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """One explicit step of the social force model.
+
+    Args:
+        pos, vel: ``(B, P, 2)`` world positions [m] and velocities [m/s].
+        direction: ``(B, P, 2)`` unit desired directions e_α.
+        v0: ``(B, P)`` desired speeds [m/s].
+        active: ``(B, P)`` agents that move and interact.
+        walls: ``(B, P, K, 4)`` candidate wall segments near each agent [m].
+        p: parameters.
+        dt: step [s].
+        robot: optional ``(pos (B, 2), vel (B, 2))`` of the robot as one more repeller (``agents_see_robot``).
+
+    Returns:
+        ``(pos, vel)`` after the step; inactive agents are unchanged.
+    """
+    f_des = (v0[..., None] * direction - vel) / p.tau
+    f_pair = _ped_ped_forces(pos, vel, active, p, robot)  # (B, P, Q, 2)
+    # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
+    fn = torch.linalg.vector_norm(f_pair, dim=-1)
+    in_sight = (direction[:, :, None, :] * -f_pair).sum(-1) >= fn * math.cos(math.radians(p.fov_deg) / 2)
+    w = torch.where(in_sight, 1.0, p.out_of_view)
+    f_ped = (w[..., None] * f_pair).sum(2)
+    d, closest = point_segment_distance(pos[:, :, None, :], walls)  # (B, P, K)
+    away = (pos[:, :, None, :] - closest) / d.clamp_min(1e-6)[..., None]
+    f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d / p.r_wall))[..., None] * away
+    force = f_des + f_ped + f_wall.sum(2)
+    fnorm = torch.linalg.vector_norm(force, dim=-1, keepdim=True)
+    force = force * (p.max_force / fnorm.clamp_min(p.max_force))
+    new_vel = vel + dt * force
+    spd = torch.linalg.vector_norm(new_vel, dim=-1, keepdim=True)
+    new_vel = new_vel * (p.max_speed / spd.clamp_min(p.max_speed))
+    new_pos = pos + dt * new_vel
+    # Guard: a step that would put the centre within half a radius of a wall is cancelled.
+    d_new = point_segment_distance(new_pos[:, :, None, :], walls)[0].amin(-1)
+    blocked = d_new < 0.5 * p.radius
+    new_pos = torch.where(blocked[..., None], pos, new_pos)
+    new_vel = torch.where(blocked[..., None], torch.zeros_like(new_vel), new_vel)
+    on = active[..., None]
+    return torch.where(on, new_pos, pos), torch.where(on, new_vel, vel)
+
+
+class WaypointField:
+    """Shortest-path look-ahead waypoints to G targets on a coarse grid of the inflated map.
+
+    Attributes:
+        targets: ``(G, 2)`` target points [m].
+        waypoint: ``(G, C)`` look-ahead cell id per target and grid cell (−1: unreachable).
+    """
+
+    def __init__(self, world: WorldMap, radius_m: float, device, res_m: float = 0.25, num_targets: int = 32,
+                 lookahead_cells: int = 4, arrive_m: float = 0.5, min_target_dist_m: float = 3.0) -> None:
+        self.res = res_m
+        self.origin = world.raster_origin
+        f = max(1, int(round(res_m / world.raster_res_m)))
+        nx, ny = world.free.shape[0] // f, world.free.shape[1] // f
+        self.res = world.raster_res_m * f
+        clear = world.clearance_m[: nx * f, : ny * f].reshape(nx, f, ny, f).min(axis=(1, 3))
+        passable = clear >= radius_m
+        self.shape = (nx, ny)
+        ids = -np.ones((nx, ny), dtype=np.int64)
+        flat = np.flatnonzero(passable.ravel())
+        ids.ravel()[flat] = np.arange(flat.size)
+        rows, cols, wts = [], [], []
+        pid = np.pad(ids, 1, constant_values=-1)
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            a = ids
+            b = pid[1 + di: 1 + di + nx, 1 + dj: 1 + dj + ny]
+            ok = (a >= 0) & (b >= 0)
+            rows.append(a[ok])
+            cols.append(b[ok])
+            wts.append(np.full(int(ok.sum()), math.hypot(di, dj)))
+        n = flat.size
+        graph = csr_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        # Targets: farthest-point sampling over passable cells of the largest component.
+        centres = np.stack([(flat // ny + 0.5) * self.res + self.origin[0], (flat % ny + 0.5) * self.res + self.origin[1]],
+                           -1)
+        rng = np.random.default_rng(0)
+        chosen = [int(rng.integers(n))]
+        dmin = np.linalg.norm(centres - centres[chosen[0]], axis=-1)
+        for _ in range(min(num_targets, n) - 1):
+            nxt = int(np.argmax(dmin))
+            chosen.append(nxt)
+            dmin = np.minimum(dmin, np.linalg.norm(centres - centres[nxt], axis=-1))
+        dist, pred = dijkstra(graph, directed=False, indices=chosen, return_predecessors=True)
+        pred = np.where(pred < 0, np.arange(n)[None, :].repeat(len(chosen), 0), pred)
+        look = pred.copy()
+        for _ in range(lookahead_cells - 1):
+            look = np.take_along_axis(pred, look, axis=1)
+        look = np.where(np.isfinite(dist), look, -1)
+        # Map compact node ids back to grid cells; cells that are not passable get −1.
+        wp = -np.ones((len(chosen), nx * ny), dtype=np.int64)
+        wp[:, flat] = np.where(look >= 0, flat[np.clip(look, 0, None)], -1)
+        self.targets = torch.as_tensor(centres[chosen], dtype=torch.float32, device=device)
+        self.reach_ok = torch.as_tensor(np.isfinite(dist)[:, :], device=device)  # (G, n)
+        self.waypoint = torch.as_tensor(wp, device=device)
+        self._node_of_cell = torch.as_tensor(ids.ravel(), device=device)
+        self.arrive_m = arrive_m
+        self.min_target_dist_m = min_target_dist_m
+        self.device = torch.device(device)
+
+    @classmethod
+    def for_map(cls, world: WorldMap, radius_m: float, device) -> WaypointField:
+        """Cached field of ``world`` for agents of ``radius_m``."""
+        key = ("waypoints", round(radius_m, 4), str(device))
+        if key not in world._cache:
+            world._cache[key] = cls(world, radius_m, device)
+        return world._cache[key]
+
+    def _cell(self, pos: torch.Tensor) -> torch.Tensor:
+        i = ((pos[..., 0] - self.origin[0]) / self.res).floor().long().clamp(0, self.shape[0] - 1)
+        j = ((pos[..., 1] - self.origin[1]) / self.res).floor().long().clamp(0, self.shape[1] - 1)
+        return i * self.shape[1] + j
+
+    def direction(self, pos: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Unit desired direction ``(B, P, 2)`` and ``arrived`` ``(B, P)`` for agents heading to ``target`` ids."""
+        tgt = self.targets[target]
+        wp = self.waypoint[target, self._cell(pos)]
+        ny = self.shape[1]
+        wpc = torch.stack(((wp // ny).float() + 0.5, (wp % ny).float() + 0.5), -1) * self.res + \
+            torch.tensor(self.origin, device=pos.device, dtype=pos.dtype)
+        aim = torch.where((wp >= 0)[..., None], wpc, tgt)
+        to_tgt = tgt - pos
+        dist_t = torch.linalg.vector_norm(to_tgt, dim=-1)
+        aim = torch.where((dist_t < 1.0)[..., None], tgt, aim)
+        delta = aim - pos
+        direction = delta / torch.linalg.vector_norm(delta, dim=-1, keepdim=True).clamp_min(1e-6)
+        return direction, dist_t < self.arrive_m
+
+    def draw_targets(self, pos: torch.Tensor, gen: torch.Generator, tries: int = 8) -> torch.Tensor:
+        """Random target ids ``pos.shape[:-1]``, reachable and ≥ ``min_target_dist_m`` away when possible."""
+        g = self.targets.shape[0]
+        cand = torch.randint(0, g, (*pos.shape[:-1], tries), generator=gen, device=pos.device)
+        d = torch.linalg.vector_norm(self.targets[cand] - pos[..., None, :], dim=-1)
+        node = self._node_of_cell[self._cell(pos)]
+        reach = torch.where(node[..., None] >= 0, self.reach_ok[cand, node.clamp_min(0)[..., None]],
+                            torch.ones_like(d, dtype=torch.bool))
+        ok = (d >= self.min_target_dist_m) & reach
+        first = ok.float().argmax(-1, keepdim=True)
+        return cand.gather(-1, first).squeeze(-1)

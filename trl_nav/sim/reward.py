@@ -1,0 +1,63 @@
+"""AutoRL point-to-point reward (SPEC §1.8), each term reported separately."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+#: Term order of the paper's θ vector.
+TERMS = ("step", "distg", "col", "turn", "clear", "goal")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """θ = (step, distg, col, turn, clear, goal), SPEC §1.8 [SEED §4.5].
+
+    ``distg_mode``: ``absolute`` (faithful: r_distg = −d_goal) or ``delta`` (d_{t−1} − d_t).
+    ``clear_cap_m``: optional cap on r_clear (SPEC §1.8 mitigation variant, off by default).
+    """
+
+    step: float = -0.43
+    distg: float = 0.38
+    col: float = -57.90
+    turn: float = 0.415
+    clear: float = 0.67
+    goal: float = 62.0
+    distg_mode: str = "absolute"
+    clear_cap_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.distg_mode not in ("absolute", "delta"):
+            raise ValueError(f"reward.distg_mode must be 'absolute' or 'delta', got {self.distg_mode!r}")
+
+
+def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: torch.Tensor,
+               clearance_m: torch.Tensor, omega_rad_s: torch.Tensor, collided: torch.Tensor,
+               reached: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Weighted reward terms ``{name: (B,)}``; their sum is the reward.
+
+    Args:
+        w: weights.
+        goal_dist_m: distance to the goal after the step [m].
+        prev_goal_dist_m: distance before the step [m] (``delta`` mode only).
+        clearance_m: r_clear, distance to the closest obstacle (min noise-free lidar range) [m].
+        omega_rad_s: executed angular speed [rad/s].
+        collided, reached: terminal events this step (bool).
+
+    Example:
+        >>> t = p2p_reward(RewardWeights(), torch.tensor([7.0]), torch.tensor([7.0]), torch.tensor([1.0]),
+        ...                torch.tensor([0.0]), torch.tensor([False]), torch.tensor([False]))
+        >>> round(float(sum(t.values())), 4)
+        -2.42
+    """
+    distg = -goal_dist_m if w.distg_mode == "absolute" else prev_goal_dist_m - goal_dist_m
+    clear = clearance_m if w.clear_cap_m is None else clearance_m.clamp(max=w.clear_cap_m)
+    return {
+        "step": torch.full_like(goal_dist_m, w.step),
+        "distg": w.distg * distg,
+        "col": w.col * collided.to(goal_dist_m.dtype),
+        "turn": w.turn * -omega_rad_s.abs(),
+        "clear": w.clear * clear,
+        "goal": w.goal * reached.to(goal_dist_m.dtype),
+    }

@@ -1,0 +1,82 @@
+"""Start, goal and spawn sampling on a :class:`WorldMap` raster, batched and bounded (never hangs)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from trl_nav.sim.world_map import WorldMap
+
+
+class SamplingError(RuntimeError):
+    """The map cannot host the requested start/goal/spawn configuration."""
+
+
+class FreeSpaceSampler:
+    """Uniform samples of free points with a clearance, on one device, with the caller's generator.
+
+    Args:
+        world: the map.
+        clearance_m: minimum distance to any wall of a sampled point [m].
+        component_clearance_m: clearance defining connectivity (robot radius + margin) [m].
+        device: device of the returned tensors.
+    """
+
+    def __init__(self, world: WorldMap, clearance_m: float, component_clearance_m: float,
+                 device: torch.device | str = "cpu") -> None:
+        self.world = world
+        # A point jittered inside its cell may lie half a diagonal closer to a wall than the centre.
+        margin = world.raster_res_m * math.sqrt(2) / 2
+        ok = world.clearance_m >= clearance_m + margin
+        flat = np.flatnonzero(ok.ravel())
+        if flat.size == 0:
+            raise SamplingError(f"map {world.name!r}: no free point with clearance >= {clearance_m} m")
+        labels = world.components(component_clearance_m).ravel()[flat]
+        self.cells = torch.as_tensor(flat, device=device)
+        self.labels = torch.as_tensor(labels.astype(np.int64), device=device)
+        self.clearance_m = clearance_m
+        self.device = torch.device(device)
+
+    def draw(self, shape: tuple[int, ...], gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """``shape`` points ``(*shape, 2)`` [m] and their component labels ``shape``."""
+        k = torch.randint(0, self.cells.numel(), shape, generator=gen, device=self.device)
+        centre = self.world.cell_centres(self.cells[k])
+        jitter = (torch.rand((*shape, 2), generator=gen, device=self.device) - 0.5) * self.world.raster_res_m
+        return centre + jitter, self.labels[k]
+
+
+def sample_start_goal_ed(sampler: FreeSpaceSampler, n: int, gen: torch.Generator, dist_range_m: tuple[float, float],
+                         tries: int = 64, rounds: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
+    """ED episodes: start and goal in the same component, Euclidean distance in ``dist_range_m``.
+
+    Each round draws one start and ``tries`` goal candidates per unresolved row; after ``rounds``
+    rounds the map is declared unable to host the request.
+
+    Returns:
+        ``(start (n, 2), goal (n, 2))`` [m].
+    """
+    dev = sampler.device
+    start = torch.zeros(n, 2, device=dev)
+    goal = torch.zeros(n, 2, device=dev)
+    todo = torch.arange(n, device=dev)
+    lo, hi = dist_range_m
+    for _ in range(rounds):
+        if todo.numel() == 0:
+            return start, goal
+        s, sl = sampler.draw((todo.numel(),), gen)
+        g, gl = sampler.draw((todo.numel(), tries), gen)
+        d = torch.linalg.vector_norm(g - s[:, None], dim=-1)
+        ok = (gl == sl[:, None]) & (d >= lo) & (d <= hi)
+        has = ok.any(-1)
+        first = ok.float().argmax(-1)
+        done = todo[has]
+        start[done] = s[has]
+        goal[done] = g[has, first[has]]
+        todo = todo[~has]
+    if todo.numel():
+        raise SamplingError(f"map {sampler.world.name!r}: could not find start/goal pairs {lo}-{hi} m apart in the "
+                            f"same free component after {rounds} rounds of {tries} tries "
+                            f"(clearance {sampler.clearance_m} m); the map is too small or too fragmented")
+    return start, goal

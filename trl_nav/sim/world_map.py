@@ -1,0 +1,206 @@
+"""The static world: wall segments, a free-space raster and a uniform-grid segment index.
+
+A :class:`WorldMap` is built either from obstacle polygons (the built-in floor plans)
+or from an occupancy grid (ROS map_server maps); both end as the same three things:
+
+* ``segments`` ``(S, 4)`` [m]: every wall edge, used by lidar and collision kernels;
+* a free-space raster with clearance (distance to the nearest wall [m]) and connected
+  components, used to sample starts, goals and pedestrians and to plan pedestrian paths;
+* a :class:`SegmentIndex`: for each cell of a uniform grid, the padded list of segments a
+  query point in that cell can possibly touch within a radius, so that ray casting and
+  collision cost grows with what is near the robot, not with the size of the map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from scipy import ndimage
+
+#: Index of the padding segment (a degenerate segment far outside any map).
+FAR_AWAY_M = 1.0e6
+
+
+@dataclass
+class SegmentIndex:
+    """Uniform grid over the map; ``cells[c]`` lists the segments within ``radius_m`` of cell ``c``.
+
+    Attributes:
+        origin: grid origin ``(x, y)`` [m].
+        cell_m: cell side [m].
+        shape: ``(nx, ny)`` cells.
+        radius_m: query radius the lists guarantee for any point inside the cell [m].
+        segments: ``(S + 1, 4)`` float32, the last row a far-away padding segment.
+        cells: ``(nx * ny, K)`` int64 segment ids (padding id ``S``).
+    """
+
+    origin: tuple[float, float]
+    cell_m: float
+    shape: tuple[int, int]
+    radius_m: float
+    segments: torch.Tensor
+    cells: torch.Tensor
+
+    def to(self, device: torch.device | str) -> SegmentIndex:
+        """Return a copy of the index on ``device``."""
+        return SegmentIndex(self.origin, self.cell_m, self.shape, self.radius_m,
+                            self.segments.to(device), self.cells.to(device))
+
+    def cell_of(self, xy: torch.Tensor) -> torch.Tensor:
+        """Flat cell id of world points ``(..., 2)``; points outside the grid clamp to the border cell."""
+        ix = ((xy[..., 0] - self.origin[0]) / self.cell_m).floor().long().clamp(0, self.shape[0] - 1)
+        iy = ((xy[..., 1] - self.origin[1]) / self.cell_m).floor().long().clamp(0, self.shape[1] - 1)
+        return ix * self.shape[1] + iy
+
+    def candidates(self, xy: torch.Tensor) -> torch.Tensor:
+        """Candidate segments ``(..., K, 4)`` for query points ``(..., 2)``."""
+        return self.segments[self.cells[self.cell_of(xy)]]
+
+
+def _segment_distances_np(points: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """Exact point-to-segment distances ``(P, S)`` in float64."""
+    a = segs[None, :, 0:2]
+    e = segs[None, :, 2:4] - a
+    ee = np.maximum((e * e).sum(-1), 1e-12)
+    u = np.clip(((points[:, None, :] - a) * e).sum(-1) / ee, 0.0, 1.0)
+    closest = a + u[..., None] * e
+    return np.linalg.norm(points[:, None, :] - closest, axis=-1)
+
+
+def build_segment_index(segments: np.ndarray, bounds: tuple[float, float, float, float],
+                        radius_m: float, cell_m: float = 1.0) -> SegmentIndex:
+    """Build a :class:`SegmentIndex` whose lists are complete for any point within ``radius_m``.
+
+    Args:
+        segments: ``(S, 4)`` wall segments [m].
+        bounds: ``(xmin, ymin, xmax, ymax)`` [m] of the region queries come from.
+        radius_m: query radius (e.g. lidar range, or collision reach) [m].
+        cell_m: grid cell side [m].
+    """
+    xmin, ymin, xmax, ymax = bounds
+    nx = max(1, math.ceil((xmax - xmin) / cell_m))
+    ny = max(1, math.ceil((ymax - ymin) / cell_m))
+    cx = xmin + (np.arange(nx) + 0.5) * cell_m
+    cy = ymin + (np.arange(ny) + 0.5) * cell_m
+    centres = np.stack(np.meshgrid(cx, cy, indexing="ij"), -1).reshape(-1, 2)
+    reach = radius_m + cell_m * math.sqrt(2) / 2
+    lists: list[np.ndarray] = []
+    for start in range(0, len(centres), 1024):
+        d = _segment_distances_np(centres[start:start + 1024], segments) if len(segments) else \
+            np.zeros((len(centres[start:start + 1024]), 0))
+        lists.extend(np.nonzero(row <= reach)[0] for row in d)
+    k = max(1, max((len(x) for x in lists), default=1))
+    pad = len(segments)
+    cells = np.full((len(lists), k), pad, dtype=np.int64)
+    for i, ids in enumerate(lists):
+        cells[i, : len(ids)] = ids
+    segs = np.concatenate([segments.reshape(-1, 4), np.full((1, 4), FAR_AWAY_M)], 0)
+    return SegmentIndex((xmin, ymin), cell_m, (nx, ny), radius_m,
+                        torch.as_tensor(segs, dtype=torch.float32), torch.as_tensor(cells))
+
+
+def grid_boundary_segments(blocked: np.ndarray, origin: tuple[float, float], res_m: float) -> np.ndarray:
+    """Wall segments along every edge between a blocked and a free cell, merged into straight runs.
+
+    Args:
+        blocked: ``(nx, ny)`` bool raster, ``blocked[i, j]`` is the cell ``[x0 + i res, x0 + (i+1) res)``
+            by ``[y0 + j res, ...)``; outside the raster counts as blocked.
+        origin: world position of cell ``(0, 0)``'s lower-left corner [m].
+        res_m: cell side [m].
+
+    Returns:
+        ``(S, 4)`` float64 segments [m].
+    """
+    padded = np.pad(blocked, 1, constant_values=True)
+    out: list[np.ndarray] = []
+    # Edges perpendicular to x: between padded[i, j] and padded[i+1, j], at x = x0 + i res.
+    for axis in (0, 1):
+        a = padded[:-1, 1:-1] if axis == 0 else padded[1:-1, :-1]
+        b = padded[1:, 1:-1] if axis == 0 else padded[1:-1, 1:]
+        edge = a != b
+        if axis == 1:
+            edge = edge.T  # now indexed [line (y-edge index), run along x]
+        # Runs of True along the second axis of ``edge``.
+        e = np.pad(edge, ((0, 0), (1, 1)), constant_values=False).astype(np.int8)
+        d = np.diff(e, axis=1)
+        line_s, start = np.nonzero(d == 1)
+        _, stop = np.nonzero(d == -1)
+        fixed = origin[axis] + line_s * res_m
+        lo = origin[1 - axis] + start * res_m
+        hi = origin[1 - axis] + stop * res_m
+        if axis == 0:
+            out.append(np.stack([fixed, lo, fixed, hi], -1))
+        else:
+            out.append(np.stack([lo, fixed, hi, fixed], -1))
+    return np.concatenate(out, 0) if out else np.zeros((0, 4))
+
+
+@dataclass
+class WorldMap:
+    """A static map: segments, free-space raster and cached segment indices.
+
+    Attributes:
+        name: map name or file path.
+        segments: ``(S, 4)`` float64 wall segments [m].
+        bounds: ``(xmin, ymin, xmax, ymax)`` [m].
+        free: ``(nx, ny)`` bool raster of free cells (cell centres not inside an obstacle).
+        raster_origin: lower-left corner of raster cell ``(0, 0)`` [m].
+        raster_res_m: raster cell side [m].
+        description: human-readable provenance.
+    """
+
+    name: str
+    segments: np.ndarray
+    bounds: tuple[float, float, float, float]
+    free: np.ndarray
+    raster_origin: tuple[float, float]
+    raster_res_m: float
+    description: str = ""
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        """Width and height of the map bounds [m]."""
+        return (self.bounds[2] - self.bounds[0], self.bounds[3] - self.bounds[1])
+
+    @property
+    def clearance_m(self) -> np.ndarray:
+        """``(nx, ny)`` distance from each free cell centre to the nearest blocked cell (0 when blocked) [m]."""
+        if "clearance" not in self._cache:
+            padded = np.pad(self.free, 1, constant_values=False)
+            d = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * self.raster_res_m
+            # edt measures centre-to-centre; the wall surface lies half a cell closer.
+            self._cache["clearance"] = np.where(self.free, np.maximum(d - 0.5 * self.raster_res_m, 0.0), 0.0)
+        return self._cache["clearance"]
+
+    def components(self, min_clearance_m: float) -> np.ndarray:
+        """Connected components (8-connected) of the cells with clearance ≥ ``min_clearance_m``; 0 = none."""
+        key = ("components", round(min_clearance_m, 4))
+        if key not in self._cache:
+            labels, _ = ndimage.label(self.clearance_m >= min_clearance_m, structure=np.ones((3, 3)))
+            self._cache[key] = labels
+        return self._cache[key]
+
+    def segment_index(self, radius_m: float, cell_m: float = 1.0) -> SegmentIndex:
+        """Segment index complete within ``radius_m`` (cached per radius and cell size)."""
+        key = ("index", round(radius_m, 4), round(cell_m, 4))
+        if key not in self._cache:
+            self._cache[key] = build_segment_index(self.segments, self.bounds, radius_m, cell_m)
+        return self._cache[key]
+
+    def cell_centres(self, flat_ids: torch.Tensor) -> torch.Tensor:
+        """World coordinates ``(..., 2)`` of raster cell centres from flat ids ``i * ny + j``."""
+        ny = self.free.shape[1]
+        i, j = flat_ids // ny, flat_ids % ny
+        return torch.stack((self.raster_origin[0] + (i.double() + 0.5) * self.raster_res_m,
+                            self.raster_origin[1] + (j.double() + 0.5) * self.raster_res_m), -1).float()
+
+    def world_to_cell(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Raster indices ``(i, j)`` of world points, clamped to the raster."""
+        nx, ny = self.free.shape
+        i = ((xy[..., 0] - self.raster_origin[0]) / self.raster_res_m).floor().long().clamp(0, nx - 1)
+        j = ((xy[..., 1] - self.raster_origin[1]) / self.raster_res_m).floor().long().clamp(0, ny - 1)
+        return i, j
