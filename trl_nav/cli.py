@@ -1,0 +1,181 @@
+"""``trl-nav``: demo, map rendering, training and evaluation from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import yaml
+
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "op_ddpg.pt"
+
+
+def _kv(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"error: override {item!r} must be key=value")
+        k, v = item.split("=", 1)
+        out[k] = yaml.safe_load(v)
+    return out
+
+
+def _tuplify(d: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def cmd_map_show(args) -> None:
+    import torch
+
+    from trl_nav.envs.render import atomic_save, draw_disc, draw_map, map_view
+    from trl_nav.maps import load_map
+    from trl_nav.sim.sampling import FreeSpaceSampler, sample_start_goal_ed
+
+    world = load_map(args.map)
+    view = map_view(world, args.px)
+    img = draw_map(world, view)
+    from PIL import ImageDraw
+
+    draw = ImageDraw.Draw(img)
+    gen = torch.Generator().manual_seed(args.seed)
+    s, g = sample_start_goal_ed(FreeSpaceSampler(world, 0.5, 0.35), args.pairs, gen, (5.0, 10.0))
+    for (sx, sy), (gx, gy) in zip(s.tolist(), g.tolist()):
+        draw.line([view.px(sx, sy), view.px(gx, gy)], fill=(200, 0, 200), width=1)
+        draw_disc(draw, view, sx, sy, 0.3, fill=(30, 80, 200))
+        draw_disc(draw, view, gx, gy, 0.3, outline=(230, 0, 200), width=2)
+    out = Path(args.out or f"outputs/map_{Path(str(args.map)).stem}.png")
+    atomic_save(img, out)
+    print(f"{world.name}: {world.size_m[0]:.1f} x {world.size_m[1]:.1f} m, {len(world.segments)} wall segments, "
+          f"free {100 * world.free.mean():.1f} % -> {out}")
+
+
+def cmd_train(args) -> None:
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.train.ddpg import export_policy, resume_or_start
+    from trl_nav.train.typed_config import load_config
+
+    cfg = load_config(TrainConfig, args.recipe, args.overrides)
+    trainer = resume_or_start(cfg, args.resume)
+    metrics = trainer.train()
+    print(json.dumps({"frames": trainer.frames, "updates": trainer.updates, **metrics}))
+    if args.export:
+        export_policy(trainer.state_dict(), args.export)
+        print(f"policy written to {args.export}")
+
+
+def _load_policy(path):
+    from trl_nav.train.ddpg import load_actor
+
+    actor, cfg, ckpt = load_actor(path)
+    return actor, cfg
+
+
+def cmd_eval(args) -> None:
+    import torch
+
+    from trl_nav.envs.episodes import run_first_episodes
+    from trl_nav.envs.recording import record_episode_gif
+    from trl_nav.envs.scenarios import make_env
+
+    torch.set_num_threads(1)
+    actor, cfg = _load_policy(args.checkpoint)
+    overrides = _tuplify(_kv(args.overrides))
+    overrides.setdefault("history", cfg.env.history)
+    env = make_env(args.scenario, batch_size=args.episodes, seed=args.seed, **overrides)
+    res = run_first_episodes(env, actor)
+    rates = res.rates()
+    print(f"{args.scenario}: SR-CR-TR = {rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f} "
+          f"({args.episodes} episodes, seed {args.seed})")
+    if args.json:
+        from trl_nav.io.results import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps({**rates, "episodes": args.episodes, "scenario": args.scenario,
+                                                 "seed": args.seed, "checkpoint": str(args.checkpoint),
+                                                 "overrides": {k: list(v) if isinstance(v, tuple) else v
+                                                               for k, v in overrides.items()},
+                                                 "outcomes": res.outcome.tolist()}, indent=1))
+    if args.gif:
+        env1 = make_env(args.scenario, batch_size=1, seed=args.seed, **overrides)
+        path, outcome = record_episode_gif(env1, actor, args.gif)
+        print(f"episode GIF ({outcome}) -> {path}")
+
+
+def cmd_demo(args) -> None:
+    import torch
+
+    from trl_nav.envs.episodes import run_first_episodes
+    from trl_nav.envs.recording import GoalSeeker, record_episode_gif
+    from trl_nav.envs.scenarios import make_env
+
+    torch.set_num_threads(1)
+    if DEFAULT_CHECKPOINT.exists():
+        policy, cfg = _load_policy(DEFAULT_CHECKPOINT)
+        history, name = cfg.env.history, f"trained OP-DDPG ({DEFAULT_CHECKPOINT.name})"
+    else:
+        policy, history, name = GoalSeeker(), 1, "scripted goal-seeker (no trained checkpoint found)"
+    env = make_env(args.scenario, batch_size=args.episodes, seed=args.seed, history=history)
+    res = run_first_episodes(env, policy)
+    r = res.rates()
+    print(f"policy: {name}")
+    print(f"scenario {args.scenario}: {args.episodes} episodes, SR-CR-TR = {r['SR']:.0f}-{r['CR']:.0f}-{r['TR']:.0f}")
+    print("outcomes:", " ".join("SCT"[int(o)] for o in res.outcome))
+    path, outcome = record_episode_gif(make_env(args.scenario, batch_size=1, seed=args.seed, history=history),
+                                       policy, args.gif)
+    print(f"episode GIF ({outcome}) -> {path}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="trl-nav", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    d = sub.add_parser("demo", help="short evaluation of the shipped policy + an episode GIF")
+    d.add_argument("--scenario", default="train")
+    d.add_argument("--episodes", type=int, default=20)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--gif", default="outputs/demo.gif")
+    d.set_defaults(func=cmd_demo)
+
+    m = sub.add_parser("map", help="map tools")
+    msub = m.add_subparsers(dest="map_cmd", required=True)
+    ms = msub.add_parser("show", help="render a map (PNG) with sample start/goal pairs")
+    ms.add_argument("map", help="built-in name or a .yaml / .geojson path")
+    ms.add_argument("--out", default=None)
+    ms.add_argument("--pairs", type=int, default=8)
+    ms.add_argument("--seed", type=int, default=0)
+    ms.add_argument("--px", type=int, default=900)
+    ms.set_defaults(func=cmd_map_show)
+
+    t = sub.add_parser("train", help="train OP-DDPG from a recipe")
+    t.add_argument("recipe")
+    t.add_argument("overrides", nargs="*", help="dotted overrides, e.g. reward.col=-80")
+    t.add_argument("--resume", action="store_true", help="continue from <logger.dir>/checkpoint.pt")
+    t.add_argument("--export", default=None, help="also write the small policy checkpoint here")
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser("eval", help="SR-CR-TR of a checkpoint on a scenario")
+    e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
+    e.add_argument("--scenario", required=True)
+    e.add_argument("--episodes", type=int, default=100)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--json", default=None)
+    e.add_argument("--gif", default=None)
+    e.add_argument("overrides", nargs="*", help="env overrides key=value (e.g. lidar_noise_std=0.2)")
+    e.set_defaults(func=cmd_eval)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, RuntimeError, FileNotFoundError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Input/output: results files, export, MCAP."""

@@ -1,0 +1,1 @@
+"""OP-DDPG training with TorchRL (SPEC §2)."""

@@ -1,0 +1,59 @@
+"""Atomic checkpoint writes and validated ``weights_only`` loads."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import torch
+
+from trl_nav.envs.config import ENV_VERSION
+
+FORMAT = "trl_nav.op_ddpg/1"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint is missing, corrupt, or does not match this env/network."""
+
+
+def git_commit() -> str:
+    """Current git commit of the source tree, or ``unknown``."""
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def atomic_torch_save(obj, path: str | Path) -> Path:
+    """``torch.save`` to a temp file in the same folder, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | Path, expect_env_version: str = ENV_VERSION) -> dict:
+    """Load a checkpoint with ``weights_only=True`` and check its format and env version."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"checkpoint not found: {path}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for corrupt files
+        raise CheckpointError(f"{path}: cannot be read as a weights-only checkpoint ({err})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a trl_nav OP-DDPG checkpoint (format {ckpt.get('format') if isinstance(ckpt, dict) else None!r}, expected {FORMAT!r})")
+    if ckpt.get("env_version") != expect_env_version:
+        raise CheckpointError(f"{path}: trained on env version {ckpt.get('env_version')!r}, this trl_nav runs "
+                              f"{expect_env_version!r}; retrain or use a matching trl_nav version")
+    return ckpt

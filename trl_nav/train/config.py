@@ -1,0 +1,114 @@
+"""The DDPG recipe schema (``recipes/train_ddpg.yaml``); defaults follow SPEC §2.2."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from trl_nav.sim.reward import RewardWeights
+
+
+@dataclass
+class EnvSection:
+    """Training env: scenario, batch of robots and the sensor/actuator noise of SPEC §1.9."""
+
+    scenario: str = "train"
+    batch_size: int = 16  # robots stepped together by the collector
+    lidar_noise_std: float = 0.1  # [m]
+    history: int = 1  # θ_n
+    actuator_noise_std: float = 0.1  # [m/s, rad/s]
+    goal_noise_std: tuple[float, float] = (0.1, 0.1)  # ([m], [rad])
+    overrides: dict = field(default_factory=dict)  # any other NavEnvConfig field
+
+
+@dataclass
+class CollectorSection:
+    """Frames: ``total_frames`` env steps, collected ``frames_per_batch`` at a time."""
+
+    total_frames: int = 2_000_000
+    frames_per_batch: int = 1024
+    init_random_frames: int = 10_000  # uniform random actions before learning (SPEC §2.2)
+
+
+@dataclass
+class BufferSection:
+    """Replay buffer (TensorDictReplayBuffer + LazyTensorStorage)."""
+
+    size: int = 1_000_000
+    batch_size: int = 256
+
+
+@dataclass
+class OptimSection:
+    """Adam, TD(0) targets, soft target updates."""
+
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    critic_weight_decay: float = 0.0
+    gamma: float = 0.99
+    tau: float = 0.005
+    updates_per_batch: int = 64  # gradient steps per collected batch
+    max_grad_norm: float = 10.0
+
+
+@dataclass
+class NetworkSection:
+    """Widths of SPEC §2.1."""
+
+    actor_hidden: tuple[int, ...] = (241, 12, 20)
+    critic_obs: int = 84
+    critic_joint: tuple[int, ...] = (607, 242)
+
+
+@dataclass
+class ExplorationSection:
+    """OU (default) or Gaussian noise on the action, annealed by ``eps`` over ``annealing_frames``."""
+
+    kind: str = "ou"
+    sigma: float = 0.2
+    theta: float = 0.15
+    ou_dt: float = 1.0  # one OU step per env step (Lillicrap's discrete process)
+    eps_init: float = 1.0
+    eps_end: float = 0.2
+    annealing_frames: int = 1_500_000
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("ou", "gaussian"):
+            raise ValueError(f"exploration.kind must be 'ou' or 'gaussian', got {self.kind!r}")
+
+
+@dataclass
+class EvalSection:
+    """Periodic deterministic evaluation on held-out episodes (a fixed seed apart from training)."""
+
+    every_frames: int = 100_000
+    episodes: int = 100
+    seed: int = 1_000_003
+    scenario: str | None = None  # default: the training scenario
+
+
+@dataclass
+class LoggerSection:
+    """Where logs and checkpoints go."""
+
+    dir: str = "runs/op_ddpg"
+    tensorboard: bool = True
+    checkpoint_every_frames: int = 50_000
+    log_every_frames: int = 10_240
+
+
+@dataclass
+class TrainConfig:
+    """The whole recipe."""
+
+    env: EnvSection = field(default_factory=EnvSection)
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    collector: CollectorSection = field(default_factory=CollectorSection)
+    buffer: BufferSection = field(default_factory=BufferSection)
+    optim: OptimSection = field(default_factory=OptimSection)
+    network: NetworkSection = field(default_factory=NetworkSection)
+    exploration: ExplorationSection = field(default_factory=ExplorationSection)
+    eval: EvalSection = field(default_factory=EvalSection)
+    logger: LoggerSection = field(default_factory=LoggerSection)
+    seed: int = 0
+    device: str = "cpu"
+    threads: int = 1  # torch threads for this process (1 avoids 10× slow-downs on a shared 2-core box)

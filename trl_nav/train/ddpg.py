@@ -1,0 +1,300 @@
+"""OP-DDPG training loop from TorchRL parts: Collector, replay buffer, DDPGLoss, SoftUpdate (SPEC §2)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers import RandomSampler
+from torchrl.envs import Compose, InitTracker, TransformedEnv
+from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule
+from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
+from tqdm import tqdm
+
+from trl_nav.envs.config import ENV_VERSION
+from trl_nav.envs.episodes import run_first_episodes
+from trl_nav.envs.scenarios import make_env
+from trl_nav.models import make_actor, make_critic
+from trl_nav.train.checkpoint import FORMAT, CheckpointError, atomic_torch_save, git_commit, load_checkpoint
+from trl_nav.train.config import TrainConfig
+from trl_nav.train.typed_config import from_dict, to_dict
+
+log = logging.getLogger(__name__)
+
+#: Keys a transition needs in the replay buffer (the rest of the tensordict stays out).
+BUFFER_KEYS = ("lidar", "goal", "action", ("next", "lidar"), ("next", "goal"), ("next", "reward"),
+               ("next", "done"), ("next", "terminated"), ("next", "truncated"))
+
+
+def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None = None, scenario: str | None = None):
+    """The training (or evaluation) env of a recipe."""
+    e = cfg.env
+    return make_env(scenario or e.scenario, batch_size=batch_size or e.batch_size,
+                    seed=cfg.seed if seed is None else seed, device=cfg.device,
+                    lidar_noise_std=e.lidar_noise_std, history=e.history, actuator_noise_std=e.actuator_noise_std,
+                    goal_noise_std=tuple(e.goal_noise_std), reward=cfg.reward, **e.overrides)
+
+
+def build_models(cfg: TrainConfig, env):
+    """Actor and critic sized from the env (beams, θ_n, action bounds)."""
+    base = env.base_env
+    c = base.cfg
+    kw = dict(num_beams=c.num_beams, history=cfg.env.history, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max),
+              range_max=c.range_max)
+    actor = make_actor(hidden=cfg.network.actor_hidden, **kw).to(cfg.device)
+    critic = make_critic(obs_hidden=cfg.network.critic_obs, joint_hidden=cfg.network.critic_joint, **kw).to(cfg.device)
+    return actor, critic
+
+
+def build_exploration(cfg: TrainConfig, env):
+    """Noise module appended to the actor (OU or Gaussian), annealed per collected frame."""
+    x = cfg.exploration
+    anneal = max(1, x.annealing_frames)
+    if x.kind == "ou":
+        return OrnsteinUhlenbeckProcessModule(spec=env.action_spec_unbatched.clone(), eps_init=x.eps_init,
+                                              eps_end=x.eps_end, annealing_num_steps=anneal, theta=x.theta,
+                                              sigma=x.sigma, dt=x.ou_dt, safe=True)
+    return AdditiveGaussianModule(spec=env.action_spec_unbatched.clone(), sigma_init=x.sigma * x.eps_init,
+                                  sigma_end=x.sigma * x.eps_end, annealing_num_steps=anneal, safe=True)
+
+
+class Trainer:
+    """Everything of one run: env, models, loss, buffer, optimisers, logs, checkpoints.
+
+    Args:
+        cfg: the recipe.
+        run_dir: output folder (``cfg.logger.dir`` by default).
+    """
+
+    def __init__(self, cfg: TrainConfig, run_dir: str | Path | None = None) -> None:
+        self.cfg = cfg
+        torch.set_num_threads(max(1, cfg.threads))
+        torch.manual_seed(cfg.seed)
+        self.run_dir = Path(run_dir or cfg.logger.dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        env = build_env(cfg)
+        self.env = TransformedEnv(env, Compose(InitTracker()))
+        self.nav_env = env.base_env  # the NavEnv under the transforms (owner of the env generator)
+        self.actor, self.critic = build_models(cfg, env)
+        self.noise = build_exploration(cfg, env).to(cfg.device)
+        self.explore = TensorDictSequential(self.actor, self.noise)
+        self.loss = DDPGLoss(self.actor, self.critic, delay_actor=True, delay_value=True, loss_function="l2")
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.optim.gamma)
+        self.target_updater = SoftUpdate(self.loss, tau=cfg.optim.tau)
+        o = cfg.optim
+        self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr)
+        self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
+                                           weight_decay=o.critic_weight_decay)
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer.size, device=cfg.device),
+                                             sampler=RandomSampler(), batch_size=cfg.buffer.batch_size)
+        self.frames = 0
+        self.updates = 0
+        self.history: list[dict] = []
+        self.timing = {"collect": 0.0, "sample": 0.0, "update": 0.0, "eval": 0.0}
+        self.refill_frames = 0  # after a resume: frames to collect before learning continues
+
+    # ---------------------------------------------------------------- state
+    def state_dict(self) -> dict:
+        """Everything needed to continue the run (weights_only-loadable)."""
+        return {
+            "format": FORMAT, "env_version": ENV_VERSION, "git_commit": git_commit(), "config": to_dict(self.cfg),
+            "frames": self.frames, "updates": self.updates, "history": self.history,
+            "actor": self.actor.state_dict(), "loss": self.loss.state_dict(), "noise": self.noise.state_dict(),
+            "opt_actor": self.opt_actor.state_dict(), "opt_critic": self.opt_critic.state_dict(),
+            "rng_torch": torch.get_rng_state(), "rng_env": self.nav_env.rng.get_state(),
+            "metrics": self.history[-1] if self.history else {},
+        }
+
+    def load_state_dict(self, ckpt: dict) -> None:
+        """Restore a :meth:`state_dict` (the replay buffer is refilled, not restored)."""
+        self.loss.load_state_dict(ckpt["loss"])
+        self.actor.load_state_dict(ckpt["actor"])
+        self.noise.load_state_dict(ckpt["noise"])
+        self.opt_actor.load_state_dict(ckpt["opt_actor"])
+        self.opt_critic.load_state_dict(ckpt["opt_critic"])
+        torch.set_rng_state(ckpt["rng_torch"])
+        self.nav_env.rng.set_state(ckpt["rng_env"])
+        self.frames, self.updates, self.history = int(ckpt["frames"]), int(ckpt["updates"]), list(ckpt["history"])
+        self.refill_frames = min(self.cfg.collector.init_random_frames, self.frames)
+
+    def save(self, name: str = "checkpoint.pt") -> Path:
+        """Write the resumable checkpoint atomically."""
+        return atomic_torch_save(self.state_dict(), self.run_dir / name)
+
+    # ---------------------------------------------------------------- steps
+    def update(self, n: int) -> dict:
+        """``n`` gradient steps on critic and actor (each loss only reaches its own network)."""
+        stats = {"loss_actor": 0.0, "loss_value": 0.0}
+        params = list(self.loss.parameters())
+        for _ in range(n):
+            t0 = time.perf_counter()
+            batch = self.buffer.sample()
+            t1 = time.perf_counter()
+            out = self.loss(batch)
+            self.opt_actor.zero_grad(set_to_none=True)
+            self.opt_critic.zero_grad(set_to_none=True)
+            (out["loss_actor"] + out["loss_value"]).backward()
+            torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm)
+            self.opt_critic.step()
+            self.opt_actor.step()
+            self.target_updater.step()
+            self.updates += 1
+            stats["loss_actor"] += float(out["loss_actor"]) / n
+            stats["loss_value"] += float(out["loss_value"]) / n
+            t2 = time.perf_counter()
+            self.timing["sample"] += t1 - t0
+            self.timing["update"] += t2 - t1
+        return stats
+
+    def evaluate(self) -> dict:
+        """SR/CR/TR of the deterministic actor on ``eval.episodes`` held-out episodes."""
+        t0 = time.perf_counter()
+        e = self.cfg.eval
+        env = build_env(self.cfg, batch_size=e.episodes, seed=e.seed, scenario=e.scenario)
+        res = run_first_episodes(env, self.actor)
+        self.timing["eval"] += time.perf_counter() - t0
+        return {**res.rates(), "mean_return": float(res.ret.mean()), "mean_steps": float(res.steps.float().mean())}
+
+    # ---------------------------------------------------------------- loop
+    def train(self) -> dict:
+        """Run until ``collector.total_frames``; resumable from ``checkpoint.pt``."""
+        cfg, c = self.cfg, self.cfg.collector
+        remaining = c.total_frames - self.frames
+        if remaining <= 0:
+            return self.history[-1] if self.history else {}
+        fpb = c.frames_per_batch
+        random_frames = max(0, c.init_random_frames - self.frames)
+        collector = Collector(self.env, self.explore, frames_per_batch=fpb,
+                              total_frames=int(math.ceil(remaining / fpb) * fpb),
+                              init_random_frames=random_frames or None, device=cfg.device)
+        csv_path = self.run_dir / "progress.csv"
+        new_csv = not csv_path.exists()
+        csv_file = open(csv_path, "a", newline="")  # noqa: SIM115 - closed in finally
+        writer = csv.DictWriter(csv_file, fieldnames=["frames", "updates", "fps", "train_success", "train_return",
+                                                      "loss_actor", "loss_value", "eval_SR", "eval_CR", "eval_TR",
+                                                      "eval_return", "wall_s"])
+        if new_csv:
+            writer.writeheader()
+        tb = self._tensorboard()
+        bar = tqdm(total=c.total_frames, initial=self.frames, unit="frame", dynamic_ncols=True, desc="train")
+        t_start, t_last = time.perf_counter(), time.perf_counter()
+        ep_success, ep_count, ep_ret = 0, 0, 0.0
+        next_log = (self.frames // cfg.logger.log_every_frames + 1) * cfg.logger.log_every_frames
+        next_eval = (self.frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
+        next_ckpt = (self.frames // cfg.logger.checkpoint_every_frames + 1) * cfg.logger.checkpoint_every_frames
+        stats = {"loss_actor": float("nan"), "loss_value": float("nan")}
+        try:
+            t_c = time.perf_counter()
+            for batch in collector:
+                self.timing["collect"] += time.perf_counter() - t_c
+                n = batch.numel()
+                self.frames += n
+                self.noise.step(n)
+                done = batch["next", "done"].reshape(-1)
+                ep_count += int(done.sum())
+                ep_success += int(batch["next", "events", "success"].reshape(-1).sum())
+                ep_ret += float(batch["next", "reward"].sum())
+                self.buffer.extend(batch.reshape(-1).select(*BUFFER_KEYS))
+                self.refill_frames = max(0, self.refill_frames - n)
+                if self.frames >= c.init_random_frames and self.refill_frames == 0 and len(self.buffer) >= \
+                        cfg.buffer.batch_size:
+                    stats = self.update(cfg.optim.updates_per_batch)
+                bar.update(n)
+                row = None
+                if self.frames >= next_log:
+                    now = time.perf_counter()
+                    fps = cfg.logger.log_every_frames / max(1e-9, now - t_last)
+                    t_last = now
+                    row = {"frames": self.frames, "updates": self.updates, "fps": round(fps, 1),
+                           "train_success": round(ep_success / max(1, ep_count), 4),
+                           "train_return": round(ep_ret / max(1, ep_count), 3), **{k: round(v, 5) for k, v in stats.items()},
+                           "wall_s": round(now - t_start, 1)}
+                    ep_success, ep_count, ep_ret = 0, 0, 0.0
+                    next_log += cfg.logger.log_every_frames
+                if self.frames >= next_eval:
+                    ev = self.evaluate()
+                    self.history.append({"frames": self.frames, **ev})
+                    row = row or {"frames": self.frames, "updates": self.updates}
+                    row.update({"eval_SR": ev["SR"], "eval_CR": ev["CR"], "eval_TR": ev["TR"],
+                                "eval_return": round(ev["mean_return"], 2)})
+                    next_eval += cfg.eval.every_frames
+                if row is not None:
+                    writer.writerow(row)
+                    csv_file.flush()
+                    if tb is not None:
+                        for k, v in row.items():
+                            if k != "frames":
+                                tb.log_scalar(k, v, step=self.frames)
+                    bar.set_postfix({k: row[k] for k in ("fps", "train_success", "eval_SR") if k in row})
+                if self.frames >= next_ckpt or self.frames >= c.total_frames:
+                    self.save()
+                    next_ckpt += cfg.logger.checkpoint_every_frames
+                if self.frames >= c.total_frames:
+                    break
+                t_c = time.perf_counter()
+        finally:
+            collector.shutdown()
+            bar.close()
+            csv_file.close()
+        self.save()
+        (self.run_dir / "timing.json").write_text(json.dumps(self.timing, indent=1))
+        return self.history[-1] if self.history else {}
+
+    def _tensorboard(self):
+        if not self.cfg.logger.tensorboard:
+            return None
+        try:
+            from torchrl.record.loggers import TensorboardLogger
+
+            return TensorboardLogger(exp_name="tb", log_dir=str(self.run_dir))
+        except (ImportError, ModuleNotFoundError):
+            log.warning("tensorboard is not installed; logging to CSV only")
+            return None
+
+
+def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None = None) -> Trainer:
+    """A trainer, restored from ``run_dir/checkpoint.pt`` when ``resume`` (its recipe must match)."""
+    trainer = Trainer(cfg, run_dir)
+    path = trainer.run_dir / "checkpoint.pt"
+    if resume and path.exists():
+        ckpt = load_checkpoint(path)
+        saved = from_dict(TrainConfig, ckpt["config"])
+        if to_dict(replace(saved, collector=cfg.collector)) != to_dict(replace(cfg, collector=cfg.collector)):
+            raise CheckpointError(f"{path}: the recipe differs from the one the run was started with; "
+                                  "resume with the same recipe (only collector.total_frames may change)")
+        trainer.load_state_dict(ckpt)
+        log.info("resumed %s at %d frames (replay buffer refilled for %d frames)", path, trainer.frames,
+                 trainer.refill_frames)
+    return trainer
+
+
+def export_policy(trainer_ckpt: dict, out: str | Path) -> Path:
+    """Write the small shipped checkpoint: actor weights + config + metrics + provenance."""
+    small = {k: trainer_ckpt[k] for k in ("format", "env_version", "git_commit", "config", "frames", "updates",
+                                          "history", "metrics", "actor")}
+    return atomic_torch_save(small, out)
+
+
+def load_actor(path: str | Path, device: str = "cpu"):
+    """The deterministic actor of a checkpoint (shipped or resumable), validated against this env version."""
+    ckpt = load_checkpoint(path)
+    cfg = from_dict(TrainConfig, ckpt["config"])
+    cfg = replace(cfg, device=device)
+    env = build_env(cfg, batch_size=1)
+    actor, _ = build_models(cfg, env)
+    try:
+        actor.load_state_dict(ckpt["actor"])
+    except RuntimeError as err:
+        raise CheckpointError(f"{path}: actor weights do not match the network of its config ({err})") from None
+    actor.eval()
+    return actor, cfg, ckpt
+
