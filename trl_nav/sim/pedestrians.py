@@ -88,10 +88,14 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     in_sight = (direction[:, :, None, :] * -f_pair).sum(-1) >= fn * math.cos(math.radians(p.fov_deg) / 2)
     w = torch.where(in_sight, 1.0, p.out_of_view)
     f_ped = (w[..., None] * f_pair).sum(2)
+    # Wall repulsion from the closest boundary point only: summing over every nearby segment would
+    # multiply the force by the number of wall edges in reach and stall agents in front of doors.
     d, closest = point_segment_distance(pos[:, :, None, :], walls)  # (B, P, K)
-    away = (pos[:, :, None, :] - closest) / d.clamp_min(1e-6)[..., None]
-    f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d / p.r_wall))[..., None] * away
-    force = f_des + f_ped + f_wall.sum(2)
+    d_min, k = d.min(-1)
+    c = closest.gather(2, k[..., None, None].expand(-1, -1, 1, 2)).squeeze(2)
+    away = (pos - c) / d_min.clamp_min(1e-6)[..., None]
+    f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d_min / p.r_wall))[..., None] * away
+    force = f_des + f_ped + f_wall
     fnorm = torch.linalg.vector_norm(force, dim=-1, keepdim=True)
     force = force * (p.max_force / fnorm.clamp_min(p.max_force))
     new_vel = vel + dt * force

@@ -1,0 +1,95 @@
+"""NavEnv: specs, partial resets, determinism, scenarios, the tunnelling case in the env."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from trl_nav import make_env
+from trl_nav.envs.config import NavEnvConfig
+from trl_nav.envs.nav_env import NavEnv
+
+
+@pytest.mark.parametrize("scenario, kw", [("train", {}), ("empty_ed_35", {"num_agents": 5}),
+                                          ("train", {"history": 3}), ("building2_pd_20", {"num_agents": 4})])
+def test_check_env_specs(scenario, kw):
+    check_env_specs(make_env(scenario, batch_size=3, **kw))
+
+
+def test_bare_env_specs_and_keys():
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=3, agent_model="sfm"), batch_size=2)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["lidar"].shape == (2, 64) and td["goal"].shape == (2, 2)
+    assert td["agents", "rel_pos"].shape == (2, 10, 2) and td["agents", "mask"].dtype == torch.bool
+    assert td["truth", "agent_pos"].shape == (2, 3, 2)
+
+
+def _rollout(seed, steps=60, **kw):
+    env = make_env("empty_ed_35", batch_size=4, seed=seed, num_agents=6, **kw)
+    torch.manual_seed(123)  # the random policy uses the global RNG; the env uses its own
+    return env.rollout(steps, break_when_any_done=False)
+
+
+def test_same_seed_same_rollout_different_seed_differs():
+    a, b, c = _rollout(1), _rollout(1), _rollout(2)
+    for key in ("lidar", "goal", ("truth", "agent_pos"), ("next", "reward")):
+        assert torch.equal(a[key], b[key]), key
+    assert not torch.equal(a["lidar"], c["lidar"])
+
+
+def test_partial_reset_touches_only_masked_rows():
+    env = make_env("train", batch_size=4, seed=0, lidar_noise_std=0.0)
+    td = env.reset()
+    base = env.base_env
+    pose_before = base.pose.clone()
+    goal_before = base.goal_pos.clone()
+    td["_reset"] = torch.tensor([[True], [False], [True], [False]])
+    out = env.reset(td)
+    assert torch.equal(base.pose[[1, 3]], pose_before[[1, 3]])
+    assert not torch.equal(base.pose[[0, 2]], pose_before[[0, 2]])
+    assert not torch.equal(base.goal_pos[0], goal_before[0])
+    assert torch.equal(out["lidar"][[1, 3]], td["lidar"][[1, 3]])
+
+
+def test_history_transform_refills_on_partial_reset():
+    env = make_env("train", batch_size=2, seed=0, history=3, lidar_noise_std=0.0)
+    td = env.reset()
+    assert td["lidar"].shape == (2, 192)
+    # After reset, every frame of the history is the reset observation.
+    assert torch.equal(td["lidar"][:, :64], td["lidar"][:, 128:])
+    td = env.rand_step(td)
+    td = env.step_mdp(td) if hasattr(env, "step_mdp") else td["next"]
+    td["_reset"] = torch.tensor([[True], [False]])
+    out = env.reset(td)
+    assert torch.equal(out["lidar"][0, :64], out["lidar"][0, 128:])
+    assert torch.equal(out["lidar"][1], td["lidar"][1])
+
+
+def test_fast_agent_collides_in_env():
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=1, agent_model="cvm"), batch_size=1, seed=0)
+    env.reset()
+    env.pose[:] = torch.tensor([[10.0, 10.0, 3.14159265]])  # facing -x
+    env.crowd.pos[:] = torch.tensor([[[9.39, 10.0]]])
+    env.crowd.vel[:] = torch.tensor([[[5.1, 0.0]]])  # 1.02 m per step, passes through the robot
+    td = env._step(TensorDict({"action": torch.tensor([[1.0, 0.0]])}, batch_size=[1]))
+    assert bool(td["events", "collision_agent"][0]) and bool(td["terminated"][0, 0])
+
+
+def test_goal_and_collision_terminate_and_reward_sums():
+    env = make_env("train", batch_size=8, seed=0)
+    td = env.rollout(120, break_when_any_done=False)
+    terms = td["next", "reward_terms"]
+    total = sum(terms[k] for k in terms.keys())
+    assert torch.allclose(total[..., None], td["next", "reward"], atol=1e-5)
+    col = td["next", "events", "collision_wall"]
+    assert torch.equal(col & ~td["next", "terminated"][..., 0], torch.zeros_like(col))
+
+
+def test_unknown_scenario_and_override_list_valid_names():
+    with pytest.raises(ValueError, match="valid scenarios:.*building2_pd_20"):
+        make_env("nowhere")
+    with pytest.raises(ValueError, match="valid overrides:.*num_agents"):
+        make_env("train", num_agent=3)
+    with pytest.raises(ValueError, match="agent_model"):
+        make_env("train", agent_model="boids")

@@ -1,0 +1,103 @@
+"""World kernels against exact references."""
+
+import math
+
+import numpy as np
+import shapely
+import torch
+from shapely.geometry import LineString, Point
+
+from trl_nav.maps import load_map
+from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
+from trl_nav.sim.geometry import wrap_angle
+from trl_nav.sim.kinematics import step_unicycle
+from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.sim.sampling import FreeSpaceSampler
+
+
+def _shapely_ranges(origin, heading, angles, range_max, segments, circles):
+    geoms = [LineString([(s[0], s[1]), (s[2], s[3])]) for s in segments]
+    geoms += [Point(c[0], c[1]).buffer(c[2], quad_segs=256).exterior for c in circles if c[2] > 0]
+    scene = shapely.union_all(geoms)
+    out = []
+    for a in angles:
+        end = (origin[0] + range_max * math.cos(heading + a), origin[1] + range_max * math.sin(heading + a))
+        hit = LineString([tuple(origin), end]).intersection(scene)
+        if hit.is_empty:
+            out.append(range_max)
+        else:
+            pts = [g for g in getattr(hit, "geoms", [hit])]
+            out.append(min(Point(origin).distance(p) for p in pts))
+    return np.array(out)
+
+
+def test_lidar_matches_shapely_reference_on_random_states():
+    world = load_map("train")
+    index = world.segment_index(5.0)
+    sampler = FreeSpaceSampler(world, 0.4, 0.35)
+    gen = torch.Generator().manual_seed(3)
+    b = 12
+    pos, _ = sampler.draw((b,), gen)
+    heading = (torch.rand(b, generator=gen) * 2 - 1) * math.pi
+    circles = torch.cat((pos[:, None] + torch.randn(b, 3, 2, generator=gen) * 2.0, torch.full((b, 3, 1), 0.3)), -1)
+    angles = beam_angles(64, 220.0)
+    ranges = cast_rays(pos, heading, angles, 5.0, index.candidates(pos), circles)
+    for i in range(b):
+        inside = (torch.linalg.vector_norm(circles[i, :, :2] - pos[i], dim=-1) < 0.3).any()
+        if inside:
+            continue
+        ref = _shapely_ranges(pos[i].double().numpy(), float(heading[i]), angles.double().numpy(), 5.0,
+                              world.segments, circles[i].double().numpy())
+        # The circle reference is a 1024-gon; its chord error is ~1.5e-6 m at r = 0.3 m.
+        assert np.abs(ranges[i].double().numpy() - ref).max() < 1e-4, i
+
+
+def test_segment_index_is_complete():
+    """The indexed candidates give the same scan as testing every segment of the map."""
+    world = load_map("building2")
+    index = world.segment_index(5.0)
+    sampler = FreeSpaceSampler(world, 0.4, 0.35)
+    gen = torch.Generator().manual_seed(0)
+    pos, _ = sampler.draw((64,), gen)
+    heading = torch.rand(64, generator=gen) * 6.28
+    angles = beam_angles()
+    allseg = torch.as_tensor(world.segments, dtype=torch.float32)[None].expand(64, -1, -1)
+    a = cast_rays(pos, heading, angles, 5.0, index.candidates(pos))
+    b = cast_rays(pos, heading, angles, 5.0, allseg)
+    assert torch.allclose(a, b, atol=1e-5)
+    assert index.cells.shape[1] < len(world.segments) / 5  # the index really prunes
+
+
+def test_beam_layout():
+    a = beam_angles(64, 220.0)
+    assert a.shape == (64,)
+    assert math.isclose(float(a[0]), -math.radians(110), abs_tol=1e-6)
+    assert math.isclose(float(a[-1]), math.radians(110), abs_tol=1e-6)
+
+
+def test_unicycle_midpoint_and_wrap():
+    p = step_unicycle(torch.tensor([0.0, 0.0, math.pi - 0.05]), torch.tensor([1.0, 1.0]), 0.2)
+    assert p[2] < 0  # wrapped past pi
+    straight = step_unicycle(torch.zeros(3), torch.tensor([1.0, 0.0]), 0.2)
+    assert torch.allclose(straight, torch.tensor([0.2, 0.0, 0.0]))
+    turn = step_unicycle(torch.zeros(3), torch.tensor([1.0, 1.0]), 0.2)
+    assert math.isclose(float(turn[1]), 0.2 * math.sin(0.1), rel_tol=1e-6)
+    assert torch.allclose(wrap_angle(torch.tensor([3 * math.pi, -math.pi])), torch.tensor([math.pi, math.pi]))
+
+
+def test_fast_agent_cannot_tunnel_through_robot():
+    """A 5.1 m/s agent (1.02 m per step) meets a robot driving at it at 1 m/s: both end-of-step
+    samples are 0.61 m apart (no overlap), yet the discs pass through each other mid-step."""
+    robot0, robot1 = torch.tensor([[0.0, 0.0]]), torch.tensor([[-0.2, 0.0]])
+    agent0, agent1 = torch.tensor([[[-0.61, 0.0]]]), torch.tensor([[[0.41, 0.0]]])
+    assert float(torch.linalg.vector_norm(agent0[:, 0] - robot0, dim=-1)) >= 0.6
+    assert float(torch.linalg.vector_norm(agent1[:, 0] - robot1, dim=-1)) >= 0.6
+    assert float(swept_disc_distance(robot0, robot1, agent0, agent1)) < 1e-6
+
+
+def test_swept_wall_collision_catches_a_crossing_step():
+    wall = torch.tensor([[[1.0, -1.0, 1.0, 1.0]]])
+    p0, p1 = torch.tensor([[0.5, 0.0]]), torch.tensor([[1.5, 0.0]])
+    assert float(swept_wall_distance(p0, p1, wall)) == 0.0
+    p1 = torch.tensor([[0.6, 0.0]])
+    assert math.isclose(float(swept_wall_distance(p0, p1, wall)), 0.4, rel_tol=1e-6)

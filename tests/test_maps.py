@@ -1,0 +1,101 @@
+"""Map loading: built-in plans, the real ROS maps in ../shared/data/maps and broken files."""
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from trl_nav.maps import BUILTIN_MAPS, MapFormatError, load_map
+
+SIZES = {"train": (24, 20), "building2": (60, 47), "empty": (20, 20)}
+
+
+@pytest.mark.parametrize("name", BUILTIN_MAPS)
+def test_builtin_maps_load_and_are_connected(name):
+    m = load_map(name)
+    if name in SIZES:
+        assert m.size_m == pytest.approx(SIZES[name])
+    assert len(m.segments) >= 4
+    labels = m.components(0.35)
+    sizes = np.bincount(labels.ravel())[1:]
+    # One component holds almost all of the free space a robot can reach.
+    assert sizes.max() >= 0.95 * sizes.sum()
+
+
+@pytest.mark.parametrize("stem", ["tb3_world", "aws_bookstore", "aws_small_house", "nav2_depot"])
+def test_real_ros_maps(shared_data, stem):
+    m = load_map(shared_data / "maps" / f"{stem}.yaml")
+    assert m.free.any() and (~m.free).any()
+    assert m.raster_res_m == pytest.approx(0.05)
+    # Walls are exactly the boundary between free and blocked cells: every segment is axis-aligned.
+    seg = m.segments
+    assert np.all((seg[:, 0] == seg[:, 2]) | (seg[:, 1] == seg[:, 3]))
+    idx = m.segment_index(5.0)
+    assert idx.cells.shape[0] == idx.shape[0] * idx.shape[1]
+
+
+def test_unknown_is_obstacle_by_default(shared_data):
+    strict = load_map(shared_data / "maps" / "tb3_world.yaml")
+    loose = load_map(shared_data / "maps" / "tb3_world.yaml", unknown_is_free=True)
+    assert strict.free.mean() < 0.1 < loose.free.mean()  # 94 % of tb3_world is unknown
+
+
+def _write_map(tmp_path, arr, pil_mode="L", **meta):
+    img = tmp_path / "m.png"
+    Image.fromarray(arr, mode=pil_mode).save(img)
+    doc = {"image": "m.png", "resolution": 0.1, "origin": [0.0, 0.0, 0.0], "negate": 0,
+           "occupied_thresh": 0.65, "free_thresh": 0.196, **meta}
+    y = tmp_path / "m.yaml"
+    y.write_text("\n".join(f"{k}: {json.dumps(v)}" for k, v in doc.items()) + "  # trailing comment\n")
+    return y
+
+
+def test_negate_rgb_and_orientation(tmp_path):
+    arr = np.full((20, 30), 254, np.uint8)
+    arr[:5, :] = 0  # top rows occupied -> high y
+    m = load_map(_write_map(tmp_path, arr))
+    assert m.size_m == pytest.approx((3.0, 2.0))
+    assert not m.free[:, -1].any() and m.free[:, 0].all()
+    rgb = np.stack([arr] * 3, -1)
+    (tmp_path / "rgb").mkdir()
+    m2 = load_map(_write_map(tmp_path / "rgb", rgb, pil_mode="RGB"))
+    assert (m2.free == m.free).all()
+    (tmp_path / "neg").mkdir()
+    m3 = load_map(_write_map(tmp_path / "neg", 255 - arr, negate=1))
+    assert (m3.free == m.free).all()
+
+
+@pytest.mark.parametrize("meta, match", [
+    ({"resolution": -1}, "resolution"),
+    ({"origin": [0, 0]}, "origin"),
+    ({"mode": "fancy"}, "mode"),
+    ({"image": "missing.png"}, "image file not found"),
+    ({"free_thresh": 0.9}, "free_thresh"),
+])
+def test_broken_ros_maps_fail_clearly(tmp_path, meta, match):
+    arr = np.full((10, 10), 254, np.uint8)
+    with pytest.raises(MapFormatError, match=match):
+        load_map(_write_map(tmp_path, arr, **meta))
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(MapFormatError, match="not found"):
+        load_map(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("image: [unclosed\n")
+    with pytest.raises(MapFormatError, match="invalid YAML"):
+        load_map(bad)
+    (tmp_path / "k.yaml").write_text("image: x.png\n")
+    with pytest.raises(MapFormatError, match="missing key"):
+        load_map(tmp_path / "k.yaml")
+    (tmp_path / "x.png").write_bytes(b"not a png")
+    (tmp_path / "c.yaml").write_text("image: x.png\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.raises(MapFormatError, match="cannot read image"):
+        load_map(tmp_path / "c.yaml")
+    gj = tmp_path / "p.geojson"
+    gj.write_text(json.dumps({"type": "FeatureCollection", "bbox": [0, 0, 1]}))
+    with pytest.raises(MapFormatError, match="bbox"):
+        load_map(gj)
+    with pytest.raises(MapFormatError, match="unknown map"):
+        load_map("building9")

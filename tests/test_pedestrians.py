@@ -1,0 +1,135 @@
+"""Crowd models: SFM sanity, numerical robustness, CVM, replay."""
+
+import math
+
+import pytest
+import torch
+
+from trl_nav.envs.config import NavEnvConfig
+from trl_nav.envs.nav_env import NavEnv
+from trl_nav.maps import load_map
+from trl_nav.sim.geometry import point_segment_distance
+from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
+from trl_nav.sim.replay import load_tracks
+
+
+def test_sfm_agents_reach_their_targets_and_keep_off_walls():
+    env = NavEnv(NavEnvConfig(map="train", num_agents=8, agent_model="sfm"), batch_size=4, seed=1)
+    env.reset()
+    crowd = env.crowd
+    start_targets = crowd.target.clone()
+    walls = load_map("train").segment_index(1.5)
+    min_wall = float("inf")
+    for _ in range(300):  # 60 s
+        crowd.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
+        dw = point_segment_distance(crowd.pos[:, :, None, :], walls.candidates(crowd.pos))[0].amin(-1)
+        min_wall = min(min_wall, float(dw.min()))
+    changed = (crowd.target != start_targets).float().mean()
+    assert changed > 0.5  # most agents reached their first target and drew a new one
+    assert min_wall > 0.15  # centres never closer than half a radius to a wall
+    speed = torch.linalg.vector_norm(crowd.vel, dim=-1)
+    assert float(speed.max()) <= 1.2 + 1e-5
+
+
+def test_no_nan_after_a_million_agent_steps_in_a_dense_crowd():
+    # 16 envs x 125 agents x 500 steps = 1e6 agent-steps in the 20x20 m empty map (0.3 agents / m^2).
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=125, agent_model="sfm"), batch_size=16, seed=0)
+    env.reset()
+    c = env.crowd
+    for _ in range(500):
+        c.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
+    assert torch.isfinite(c.pos).all() and torch.isfinite(c.vel).all()
+    x0, y0, x1, y1 = env.world.bounds
+    assert (c.pos[..., 0] > x0).all() and (c.pos[..., 0] < x1).all()
+    assert (c.pos[..., 1] > y0).all() and (c.pos[..., 1] < y1).all()
+
+
+def test_head_on_pair_deflects():
+    p = SocialForceParams()
+    pos = torch.tensor([[[0.0, 0.0], [6.0, 0.05]]])
+    vel = torch.tensor([[[1.0, 0.0], [-1.0, 0.0]]])
+    direction = torch.tensor([[[1.0, 0.0], [-1.0, 0.0]]])
+    walls = torch.full((1, 2, 1, 4), 1e6)
+    active = torch.ones(1, 2, dtype=torch.bool)
+    min_d = float("inf")
+    for _ in range(40):
+        pos, vel = social_force_step(pos, vel, direction, torch.ones(1, 2), active, walls, p, 0.2)
+        min_d = min(min_d, float(torch.linalg.vector_norm(pos[0, 0] - pos[0, 1])))
+    assert min_d > 0.4  # they side-step instead of walking through each other
+
+
+def test_robot_awareness_flag():
+    cfg = dict(map="empty", num_agents=1, agent_model="sfm")
+    outs = []
+    for see in (False, True):
+        env = NavEnv(NavEnvConfig(**cfg, agents_see_robot=see), batch_size=1, seed=0)
+        env.reset()
+        env.pose[:] = torch.tensor([[10.0, 10.0, 0.0]])
+        env.crowd.pos[:] = torch.tensor([[[10.6, 10.0]]])
+        env.crowd.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
+        outs.append(env.crowd.pos.clone())
+    assert not torch.equal(outs[0], outs[1])
+
+
+def test_waypoint_field_leads_around_walls():
+    world = load_map("train")
+    field = WaypointField(world, 0.3, "cpu", num_targets=4)
+    pos = torch.tensor([[[3.0, 3.0]]])
+    target = torch.zeros(1, 1, dtype=torch.long)
+    p = SocialForceParams()
+    vel = torch.zeros(1, 1, 2)
+    walls_idx = world.segment_index(1.5)
+    for _ in range(600):
+        d, arrived = field.direction(pos, target)
+        if bool(arrived.all()):
+            break
+        pos, vel = social_force_step(pos, vel, d, torch.ones(1, 1), torch.ones(1, 1, dtype=torch.bool),
+                                     walls_idx.candidates(pos), p, 0.2)
+    assert bool(arrived.all())
+
+
+def test_cvm_agents_move_straight():
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=2, agent_model="cvm"), batch_size=1, seed=0)
+    env.reset()
+    env.crowd.pos[:] = torch.tensor([[[5.0, 5.0], [8.0, 8.0]]])
+    env.crowd.vel[:] = torch.tensor([[[1.0, 0.0], [0.0, -0.5]]])
+    for _ in range(5):
+        env.crowd.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
+    assert torch.allclose(env.crowd.pos, torch.tensor([[[6.0, 5.0], [8.0, 7.5]]]), atol=1e-5)
+
+
+def _write_tracks(path):
+    rows = ["# frame id x y"]
+    for f in range(0, 50, 10):  # ETH-style frame numbers stepping by 10 at 2.5 Hz
+        rows.append(f"{f} 1 {1.0 + 0.4 * f / 10:.2f} 2.0")
+        if f >= 20:
+            rows.append(f"{f} 7 5.0 {3.0 - 0.2 * (f - 20) / 10:.2f}")
+    path.write_text("\n".join(rows) + "\n")
+
+
+def test_replay_tracks_interpolate_to_dt(tmp_path):
+    p = tmp_path / "tracks.txt"
+    _write_tracks(p)
+    tr = load_tracks(p, fps=2.5, dt=0.2, offset=(10.0, 0.0))
+    assert tr.num_steps == 9  # 1.6 s recording at 0.2 s
+    assert math.isclose(float(tr.pos[1, 0, 0]), 10.0 + 1.0 + 0.2, rel_tol=1e-5)  # 1 m/s, half a sample
+    assert not bool(tr.active[0, 1]) and bool(tr.active[4, 1])
+    assert torch.allclose(tr.vel[2, 0], torch.tensor([1.0, 0.0]), atol=1e-4)
+
+
+def test_replay_crowd_in_env(tmp_path):
+    p = tmp_path / "tracks.txt"
+    _write_tracks(p)
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=2, agent_model="replay", replay_file=str(p),
+                              replay_offset=(5.0, 5.0)), batch_size=2, seed=0)
+    td = env.rollout(12, break_when_any_done=False)
+    assert torch.isfinite(td["truth", "agent_pos"]).all()
+
+
+def test_replay_file_errors(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("0 1 2.0\n")
+    with pytest.raises(ValueError, match="4 columns"):
+        load_tracks(bad, 2.5, 0.2)
+    with pytest.raises(ValueError, match="not found"):
+        load_tracks(tmp_path / "none.txt", 2.5, 0.2)
