@@ -49,6 +49,7 @@ class NavEnvConfig:
     actuator_noise_std: float = 0.0  # [m/s], [rad/s] added before integration, SPEC §1.9
     goal_noise_std: tuple[float, float] = (0.0, 0.0)  # ([m], [rad]) on the observed goal, SPEC §1.9
     reward: RewardWeights = field(default_factory=RewardWeights)
+    compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
 
     def __post_init__(self) -> None:
         if self.goal_mode not in GOAL_MODES:

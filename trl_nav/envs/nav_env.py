@@ -20,7 +20,7 @@ from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
 from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
-from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.sim.lidar import beam_angles, cast_rays, make_ray_caster
 from trl_nav.sim.reward import TERMS, p2p_reward
 
 TRUTH_KEYS = ("robot_pose", "goal_pos", "agent_pos", "agent_vel")
@@ -63,6 +63,8 @@ class NavEnv(EnvBase):
         self.steps = torch.zeros(b, dtype=torch.long, device=self.device)
         self.goal_dist = torch.zeros(b, device=self.device)
         self.rng = torch.Generator(device=self.device)
+        self._cast = make_ray_caster(cfg.compile)
+        self.ranges = torch.full((b, cfg.num_beams), cfg.range_max, device=self.device)  # last noise-free scan
         self._make_spec()
         self.set_seed(0 if seed is None else seed)
 
@@ -116,7 +118,9 @@ class NavEnv(EnvBase):
             self.steps[rows] = 0
             self.crowd.reset(rows, start, goal, self.rng)
             self.goal_dist[rows] = torch.linalg.vector_norm(goal - start, dim=-1)
-        ranges = self._scan()
+            # Only the reset rows need a new scan; the others keep theirs (the output merges per row).
+            self.ranges[rows] = self._scan(rows)
+        ranges = self.ranges
         zeros = torch.zeros(b, device=self.device)
         false = torch.zeros(b, dtype=torch.bool, device=self.device)
         return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false)
@@ -152,7 +156,7 @@ class NavEnv(EnvBase):
         self.steps += 1
         prev = self.goal_dist
         self.goal_dist = torch.linalg.vector_norm(self.goal_pos - p1, dim=-1)
-        ranges = self._scan()
+        self.ranges = ranges = self._scan()
         terms = p2p_reward(cfg.reward, self.goal_dist, prev, ranges.amin(-1), action[:, 1], collided, reached)
         terminated = collided | reached
         truncated = (self.steps >= cfg.max_steps) & ~terminated
@@ -164,15 +168,19 @@ class NavEnv(EnvBase):
         return out
 
     # ----------------------------------------------------------------- helpers
-    def _scan(self) -> torch.Tensor:
-        """Noise-free lidar at the current poses against walls and active agents."""
+    def _scan(self, rows: torch.Tensor | None = None) -> torch.Tensor:
+        """Noise-free lidar at the current poses (of ``rows``, default all) against walls and active agents."""
         cfg = self.cfg
+        pose = self.pose if rows is None else self.pose[rows]
         circles = None
         if self.crowd.num_agents:
-            r = torch.where(self.crowd.active, cfg.agent_radius, 0.0)
-            circles = torch.cat((self.crowd.pos, r[..., None]), -1)
-        segs = self.far_index.candidates(self.pose[:, :2])
-        return cast_rays(self.pose[:, :2], self.pose[:, 2], self.beam_angles, cfg.range_max, segs, circles)
+            pos, active = (self.crowd.pos, self.crowd.active) if rows is None else \
+                (self.crowd.pos[rows], self.crowd.active[rows])
+            r = torch.where(active, cfg.agent_radius, 0.0)
+            circles = torch.cat((pos, r[..., None]), -1)
+        segs = self.far_index.candidates(pose[:, :2])
+        cast = self._cast if rows is None else cast_rays
+        return cast(pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs, circles)
 
     def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Up to K active agents inside range and FOV, nearest first, in the robot frame."""

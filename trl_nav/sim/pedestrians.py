@@ -144,8 +144,8 @@ class WaypointField:
         n = flat.size
         graph = csr_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
         # Targets: farthest-point sampling over passable cells of the largest component.
-        centres = np.stack([(flat // ny + 0.5) * self.res + self.origin[0], (flat % ny + 0.5) * self.res + self.origin[1]],
-                           -1)
+        centres = np.stack([(flat // ny + 0.5) * self.res + self.origin[0],
+                            (flat % ny + 0.5) * self.res + self.origin[1]], -1)
         rng = np.random.default_rng(0)
         chosen = [int(rng.integers(n))]
         dmin = np.linalg.norm(centres - centres[chosen[0]], axis=-1)

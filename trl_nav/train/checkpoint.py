@@ -52,7 +52,8 @@ def load_checkpoint(path: str | Path, expect_env_version: str = ENV_VERSION) -> 
     except Exception as err:  # noqa: BLE001 - torch raises many types for corrupt files
         raise CheckpointError(f"{path}: cannot be read as a weights-only checkpoint ({err})") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise CheckpointError(f"{path}: not a trl_nav OP-DDPG checkpoint (format {ckpt.get('format') if isinstance(ckpt, dict) else None!r}, expected {FORMAT!r})")
+        found = ckpt.get("format") if isinstance(ckpt, dict) else None
+        raise CheckpointError(f"{path}: not a trl_nav OP-DDPG checkpoint (format {found!r}, expected {FORMAT!r})")
     if ckpt.get("env_version") != expect_env_version:
         raise CheckpointError(f"{path}: trained on env version {ckpt.get('env_version')!r}, this trl_nav runs "
                               f"{expect_env_version!r}; retrain or use a matching trl_nav version")

@@ -216,7 +216,8 @@ class Trainer:
                     t_last = now
                     row = {"frames": self.frames, "updates": self.updates, "fps": round(fps, 1),
                            "train_success": round(ep_success / max(1, ep_count), 4),
-                           "train_return": round(ep_ret / max(1, ep_count), 3), **{k: round(v, 5) for k, v in stats.items()},
+                           "train_return": round(ep_ret / max(1, ep_count), 3),
+                           **{k: round(v, 5) for k, v in stats.items()},
                            "wall_s": round(now - t_start, 1)}
                     ep_success, ep_count, ep_ret = 0, 0, 0.0
                     next_log += cfg.logger.log_every_frames

@@ -1,0 +1,28 @@
+# Everything installs itself into a local .venv on first use (torch==2.13.0 first: the CPU build).
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: demo test test-slow lint bench clean
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)  ## short evaluation of the shipped policy, prints SR-CR-TR, writes outputs/demo.gif
+	$(VENV)/bin/trl-nav demo
+
+test: $(STAMP)  ## lint + the default (non-slow) test suite
+	$(VENV)/bin/ruff check trl_nav tests scripts
+	$(PY) -m pytest -q
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+bench: $(STAMP)
+	$(PY) scripts/bench_env.py --threads 1
+
+clean:
+	rm -rf $(VENV) outputs .pytest_cache

@@ -1,0 +1,65 @@
+"""Env throughput: env-steps/s (B × steps/s) of the bare NavEnv with lidar, by batch, map and crowd.
+
+Usage: python scripts/bench_env.py [--quick] [--threads N] [--batches 1 64 1024 4096] [--agents 0 20 100]
+
+Random actions (drawn outside the timed region), auto-reset of finished rows included, as in a
+collector. Prints a markdown table; run it alone on the machine for stable figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import torch
+from tensordict import TensorDict
+
+from trl_nav.envs.config import NavEnvConfig
+from trl_nav.envs.nav_env import NavEnv
+
+
+def bench(map_name: str, batch: int, agents: int, steps: int, device: str) -> tuple[float, float]:
+    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm"), batch_size=batch, device=device,
+                 seed=0)
+    td = env.reset()
+    gen = torch.Generator(device=device).manual_seed(0)
+    low, high = env.action_spec.space.low, env.action_spec.space.high
+    actions = [low + (high - low) * torch.rand(batch, 2, generator=gen, device=device) for _ in range(steps + 3)]
+    for i in range(3):  # warm-up
+        td = env.step_and_maybe_reset(TensorDict({"action": actions[i]}, batch_size=[batch], device=device))[1]
+    t0 = time.perf_counter()
+    for i in range(steps):
+        td.set("action", actions[i + 3])
+        _, td = env.step_and_maybe_reset(td)
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+    dt = time.perf_counter() - t0
+    return batch * steps / dt, 1e3 * dt / steps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024, 4096])
+    ap.add_argument("--maps", nargs="+", default=["train", "building2"])
+    ap.add_argument("--agents", type=int, nargs="+", default=[0, 20, 100])
+    ap.add_argument("--threads", type=int, default=torch.get_num_threads())
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--quick", action="store_true", help="fewer steps per configuration")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
+          f"threads {torch.get_num_threads()}")
+    print("| map | agents | B | env-steps/s | ms / step |")
+    print("|---|---|---|---|---|")
+    for m in args.maps:
+        for a in args.agents:
+            for b in args.batches:
+                work = b * max(1, a) ** 1.3
+                steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
+                sps, ms = bench(m, b, a, steps, args.device)
+                print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
