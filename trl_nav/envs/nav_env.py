@@ -127,7 +127,7 @@ class NavEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.cfg
-        action = tensordict["action"].to(self.device)
+        action = tensordict["action"].detach().to(self.device)
         if cfg.actuator_noise_std > 0:
             action = action + cfg.actuator_noise_std * torch.randn(action.shape, generator=self.rng,
                                                                    device=self.device)

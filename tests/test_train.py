@@ -1,0 +1,167 @@
+"""DDPG training: loss isolation, recipe smoke run, checkpoints, config validation, SIGKILL resume."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from trl_nav.train.checkpoint import CheckpointError, atomic_torch_save, load_checkpoint
+from trl_nav.train.config import TrainConfig
+from trl_nav.train.ddpg import Trainer, export_policy, load_actor
+from trl_nav.train.typed_config import ConfigError, from_dict, load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TINY = {
+    "env": {"scenario": "empty", "batch_size": 4},
+    "collector": {"total_frames": 1024, "frames_per_batch": 256, "init_random_frames": 256},
+    "buffer": {"size": 10000, "batch_size": 32},
+    "optim": {"updates_per_batch": 4},
+    "eval": {"every_frames": 512, "episodes": 4},
+    "logger": {"checkpoint_every_frames": 256, "log_every_frames": 256, "tensorboard": False},
+}
+
+
+def _tiny(tmp_path, **sections) -> TrainConfig:
+    data = {k: dict(v) for k, v in TINY.items()}
+    for k, v in sections.items():
+        data.setdefault(k, {}).update(v)
+    data["logger"]["dir"] = str(tmp_path / "run")
+    return from_dict(TrainConfig, data)
+
+
+def _filled_trainer(tmp_path) -> Trainer:
+    tr = Trainer(_tiny(tmp_path))
+    with torch.no_grad():
+        td = tr.env.rollout(40, tr.explore, break_when_any_done=False)
+    from trl_nav.train.ddpg import BUFFER_KEYS
+
+    tr.buffer.extend(td.reshape(-1).select(*BUFFER_KEYS))
+    return tr
+
+
+def test_actor_and_critic_losses_touch_only_their_own_network(tmp_path):
+    tr = _filled_trainer(tmp_path)
+    batch = tr.buffer.sample()
+    actor_p = list(tr.loss.actor_network_params.values(True, True))
+    critic_p = list(tr.loss.value_network_params.values(True, True))
+    tr.loss(batch.clone())["loss_actor"].backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in actor_p)
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in critic_p)
+    for p in actor_p:
+        p.grad = None
+    tr.loss(batch.clone())["loss_value"].backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in critic_p)
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in actor_p)
+
+
+def test_targets_move_only_on_update(tmp_path):
+    tr = _filled_trainer(tmp_path)
+    targets = [p.detach().clone() for p in tr.loss.target_value_network_params.values(True, True)]
+    targets_a = [p.detach().clone() for p in tr.loss.target_actor_network_params.values(True, True)]
+    out = tr.loss(tr.buffer.sample())
+    (out["loss_actor"] + out["loss_value"]).backward()
+    tr.opt_actor.step()
+    tr.opt_critic.step()
+    now = list(tr.loss.target_value_network_params.values(True, True))
+    assert all(torch.equal(a, b) for a, b in zip(targets, now))
+    tr.target_updater.step()
+    now = list(tr.loss.target_value_network_params.values(True, True))
+    now_a = list(tr.loss.target_actor_network_params.values(True, True))
+    assert not all(torch.equal(a, b) for a, b in zip(targets, now))
+    assert not all(torch.equal(a, b) for a, b in zip(targets_a, now_a))
+
+
+def test_smoke_run_writes_and_reloads_checkpoint(tmp_path):
+    tr = Trainer(_tiny(tmp_path))
+    metrics = tr.train()
+    assert tr.frames == 1024 and tr.updates > 0
+    assert set(metrics) >= {"SR", "CR", "TR"}
+    assert abs(metrics["SR"] + metrics["CR"] + metrics["TR"] - 100) < 1e-6
+    ckpt = load_checkpoint(tr.run_dir / "checkpoint.pt")
+    assert ckpt["frames"] == 1024 and ckpt["config"]["env"]["scenario"] == "empty"
+    assert len(ckpt["git_commit"]) > 0
+    small = export_policy(ckpt, tmp_path / "policy.pt")
+    actor, cfg, _ = load_actor(small)
+    td = tr.env.reset()
+    assert torch.equal(actor(td.clone())["action"], tr.actor(td.clone())["action"])
+    assert (tr.run_dir / "progress.csv").read_text().count("\n") >= 3
+
+
+def test_checkpoint_of_another_env_version_or_shape_fails(tmp_path):
+    tr = Trainer(_tiny(tmp_path))
+    sd = tr.state_dict()
+    sd["env_version"] = "nav-v0"
+    atomic_torch_save(sd, tmp_path / "old.pt")
+    with pytest.raises(CheckpointError, match="env version"):
+        load_checkpoint(tmp_path / "old.pt")
+    sd = tr.state_dict()
+    sd["config"]["network"]["actor_hidden"] = [32, 8, 8]
+    atomic_torch_save(sd, tmp_path / "shape.pt")
+    with pytest.raises(CheckpointError, match="do not match"):
+        load_actor(tmp_path / "shape.pt")
+    (tmp_path / "junk.pt").write_bytes(b"junk")
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_recipe_validation_names_the_key(tmp_path):
+    recipe = ROOT / "recipes" / "train_ddpg.yaml"
+    cfg = load_config(TrainConfig, recipe, ["reward.col=-80", "optim.gamma=0.98"])
+    assert cfg.reward.col == -80.0 and cfg.optim.gamma == 0.98
+    with pytest.raises(ConfigError, match="reward.colision"):
+        load_config(TrainConfig, recipe, ["reward.colision=-80"])
+    with pytest.raises(ConfigError, match="optim.updates_per_batch: expected an integer"):
+        load_config(TrainConfig, recipe, ["optim.updates_per_batch=fast"])
+    with pytest.raises(ConfigError, match="exploration"):
+        load_config(TrainConfig, recipe, ["exploration.kind=boltzmann"])
+
+
+def test_sigkill_resume_continues_to_the_same_total(tmp_path):
+    data = {k: dict(v) for k, v in TINY.items()}
+    data["collector"] = {"total_frames": 4096, "frames_per_batch": 256, "init_random_frames": 256}
+    data["logger"].update({"dir": str(tmp_path / "run"), "checkpoint_every_frames": 512})
+    data["eval"] = {"every_frames": 100000, "episodes": 4}
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(yaml.safe_dump(data))
+    cmd = [sys.executable, "-m", "trl_nav.cli", "train", str(recipe)]
+    env = {**os.environ, "TQDM_DISABLE": "1"}
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt_path = tmp_path / "run" / "checkpoint.pt"
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        if ckpt_path.exists() and load_checkpoint(ckpt_path)["frames"] >= 1024:
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "run finished before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = load_checkpoint(ckpt_path)
+    assert 1024 <= before["frames"] < 4096
+    first = min(before["opt_critic"]["state"])
+    step_before = before["opt_critic"]["state"][first]["step"]
+    eps_before = before["noise"]["eps"]
+    out = subprocess.run([*cmd, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    after = load_checkpoint(ckpt_path)
+    assert after["frames"] == 4096
+    assert after["updates"] > before["updates"]
+    assert after["opt_critic"]["state"][first]["step"] > step_before
+    assert float(after["noise"]["eps"]) < float(eps_before)
+
+
+@pytest.mark.slow
+def test_learns_a_trivial_task(tmp_path):
+    """Goal 2 m away in the empty map, no obstacles nearby: ≥ 90 % success after a short run."""
+    cfg = _tiny(tmp_path, env={"scenario": "empty", "batch_size": 16, "overrides": {"goal_dist_range": [2.0, 2.0]}},
+                collector={"total_frames": 40960, "frames_per_batch": 1024, "init_random_frames": 4096},
+                optim={"updates_per_batch": 128}, buffer={"batch_size": 128},
+                exploration={"annealing_frames": 30000}, eval={"every_frames": 40960, "episodes": 100})
+    metrics = Trainer(cfg).train()
+    assert metrics["SR"] >= 90.0, metrics
