@@ -60,6 +60,10 @@ class LidarNoise(Transform):
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset)
 
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Apply to a standalone TensorDict (outside an env)."""
+        return self._call(tensordict)
+
     def transform_observation_spec(self, observation_spec):
         if self.keep_clean_key is not None:
             observation_spec[self.keep_clean_key] = observation_spec[self.in_keys[0]].clone()

@@ -1,0 +1,61 @@
+"""Training throughput: collector frames/s, updates/s by batch size, and the collect/sample/update split.
+
+Usage: python scripts/bench_train.py [--recipe recipes/train_ddpg.yaml] [--batches 64 256] [--threads 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import torch
+
+from trl_nav.train.config import TrainConfig
+from trl_nav.train.ddpg import BUFFER_KEYS, Trainer
+from trl_nav.train.typed_config import load_config
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--recipe", default="recipes/train_ddpg.yaml")
+    ap.add_argument("--batches", type=int, nargs="+", default=[64, 256])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--frames", type=int, default=4096)
+    ap.add_argument("--updates", type=int, default=100)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}", f"threads={args.threads}",
+                                                     "logger.tensorboard=false"])
+        tr = Trainer(cfg)
+        print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, env batch {cfg.env.batch_size}, "
+              f"scenario {cfg.env.scenario}")
+        from torchrl.collectors import Collector
+
+        col = Collector(tr.env, tr.explore, frames_per_batch=cfg.collector.frames_per_batch,
+                        total_frames=args.frames, device=cfg.device)
+        t0 = time.perf_counter()
+        n = 0
+        for batch in col:
+            n += batch.numel()
+            tr.buffer.extend(batch.reshape(-1).select(*BUFFER_KEYS))
+        t_col = time.perf_counter() - t0
+        col.shutdown()
+        print(f"collector: {n / t_col:,.0f} frames/s ({n} frames)")
+        for b in args.batches:
+            tr.buffer._batch_size = b
+            tr.update(5)
+            tr.timing.update(sample=0.0, update=0.0)
+            t0 = time.perf_counter()
+            tr.update(args.updates)
+            dt = time.perf_counter() - t0
+            s, u = tr.timing["sample"], tr.timing["update"]
+            print(f"batch {b:4d}: {args.updates / dt:7.1f} updates/s, {args.updates * b / dt:,.0f} samples/s "
+                  f"(sample {100 * s / dt:.0f} %, loss+step {100 * u / dt:.0f} %)")
+        fpb, upb = cfg.collector.frames_per_batch, cfg.optim.updates_per_batch
+        print(f"recipe ({fpb} frames then {upb} updates per batch): collect {fpb / (n / t_col):.2f} s + "
+              f"update {upb / (args.updates / dt):.2f} s per batch (last batch size)")
+
+
+if __name__ == "__main__":
+    main()
