@@ -8,6 +8,10 @@ env:
   actuator_noise_std: 0.1    # [m/s, rad/s]
   goal_noise_std: [0.1, 0.1] # [m, rad]
   overrides: {}              # any NavEnvConfig field, e.g. {goal_tolerance: 0.5}
+  curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
+    - [0, 1.5, 3.0]
+    - [150000, 3.0, 6.0]
+    - [300000, 5.0, 10.0]     # the paper's ED range from here on (evaluation always uses it)
 reward:                      # θ of SPEC §1.8 [SEED §4.5]
   step: -0.43
   distg: 0.38
@@ -18,19 +22,19 @@ reward:                      # θ of SPEC §1.8 [SEED §4.5]
   distg_mode: absolute       # absolute (faithful) | delta
   clear_cap_m: null
 collector:
-  total_frames: 2000000      # env steps (SPEC §2.2)
+  total_frames: 1500000      # env steps (SPEC §2.2 has 2e6; 1.5e6 fits this session's budget)
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:
   size: 1000000
-  batch_size: 256
+  batch_size: 64             # Lillicrap's 64: 2x the updates/s of 256 on this CPU (scripts/bench_train.py)
 optim:
   actor_lr: 1.0e-4
   critic_lr: 1.0e-3
   critic_weight_decay: 0.0
   gamma: 0.99
   tau: 0.005
-  updates_per_batch: 128     # 1 gradient step per 8 env steps (keeps 2e6 frames near 1 h on 2 cores)
+  updates_per_batch: 256     # 1 gradient step per 4 env steps
   max_grad_norm: 10.0
 network:
   actor_hidden: [241, 12, 20]

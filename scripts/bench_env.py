@@ -19,9 +19,9 @@ from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
 
 
-def bench(map_name: str, batch: int, agents: int, steps: int, device: str) -> tuple[float, float]:
-    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm"), batch_size=batch, device=device,
-                 seed=0)
+def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False):
+    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile), batch_size=batch,
+                 device=device, seed=0)
     td = env.reset()
     gen = torch.Generator(device=device).manual_seed(0)
     low, high = env.action_spec.space.low, env.action_spec.space.high
@@ -46,19 +46,30 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=torch.get_num_threads())
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--quick", action="store_true", help="fewer steps per configuration")
+    ap.add_argument("--compile", action="store_true", help="also time the torch.compile'd kernels (same run)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}")
-    print("| map | agents | B | env-steps/s | ms / step |")
-    print("|---|---|---|---|---|")
+    if args.compile:
+        print("| map | agents | B | eager env-steps/s | eager ms/step | compiled env-steps/s | compiled ms/step | "
+              "speed-up |")
+        print("|---|---|---|---|---|---|---|---|")
+    else:
+        print("| map | agents | B | env-steps/s | ms / step |")
+        print("|---|---|---|---|---|")
     for m in args.maps:
         for a in args.agents:
             for b in args.batches:
                 work = b * max(1, a) ** 1.3
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
                 sps, ms = bench(m, b, a, steps, args.device)
-                print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
+                if not args.compile:
+                    print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
+                    continue
+                csps, cms = bench(m, b, a, steps, args.device, compile=True)
+                print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
+                      flush=True)
 
 
 if __name__ == "__main__":

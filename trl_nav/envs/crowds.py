@@ -98,6 +98,7 @@ class SocialForceCrowd(Crowd):
         if self.num_agents:
             self.field = WaypointField.for_map(world, cfg.agent_radius, device)
             self.walls = world.segment_index(1.5).to(device)
+        self._sfm = torch.compile(social_force_step, dynamic=False) if cfg.compile else social_force_step
 
     def reset(self, rows, start, goal, gen):
         n, p = rows.numel(), self.num_agents
@@ -121,7 +122,7 @@ class SocialForceCrowd(Crowd):
         direction, arrived = self.field.direction(self.pos, self.target)
         # Agents at their target draw a new one (drawn for all rows: fixed shapes, no host sync).
         self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
-        self.pos, self.vel = social_force_step(self.pos, self.vel, direction, self.v0, self.active,
+        self.pos, self.vel = self._sfm(self.pos, self.vel, direction, self.v0, self.active,
                                                self.walls.candidates(self.pos), self.params, self.cfg.dt, robot)
 
 

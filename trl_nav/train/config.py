@@ -18,6 +18,15 @@ class EnvSection:
     actuator_noise_std: float = 0.1  # [m/s, rad/s]
     goal_noise_std: tuple[float, float] = (0.1, 0.1)  # ([m], [rad])
     overrides: dict = field(default_factory=dict)  # any other NavEnvConfig field
+    # Goal-distance curriculum: [[from_frame, low_m, high_m], ...] applied to the training env only
+    # (evaluation always uses the scenario's own range). Empty = no curriculum.
+    curriculum: list[tuple[int, float, float]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        frames = [c[0] for c in self.curriculum]
+        if frames != sorted(frames) or any(not 0 < c[1] <= c[2] for c in self.curriculum):
+            raise ValueError("env.curriculum must be [[frame, low_m, high_m], ...] with increasing frames and "
+                             f"0 < low <= high, got {self.curriculum}")
 
 
 @dataclass

@@ -130,6 +130,15 @@ class Trainer:
         """Write the resumable checkpoint atomically."""
         return atomic_torch_save(self.state_dict(), self.run_dir / name)
 
+    def apply_curriculum(self) -> None:
+        """Set the training env's goal-distance range for the current frame count."""
+        stage = None
+        for frame, lo, hi in self.cfg.env.curriculum:
+            if self.frames >= frame:
+                stage = (lo, hi)
+        if stage is not None:
+            self.nav_env.goals.dist_range = stage
+
     # ---------------------------------------------------------------- steps
     def update(self, n: int) -> dict:
         """``n`` gradient steps on critic and actor (each loss only reaches its own network)."""
@@ -148,8 +157,8 @@ class Trainer:
             self.opt_actor.step()
             self.target_updater.step()
             self.updates += 1
-            stats["loss_actor"] += float(out["loss_actor"]) / n
-            stats["loss_value"] += float(out["loss_value"]) / n
+            stats["loss_actor"] += float(out["loss_actor"].detach()) / n
+            stats["loss_value"] += float(out["loss_value"].detach()) / n
             t2 = time.perf_counter()
             self.timing["sample"] += t1 - t0
             self.timing["update"] += t2 - t1
@@ -192,6 +201,7 @@ class Trainer:
         next_eval = (self.frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
         next_ckpt = (self.frames // cfg.logger.checkpoint_every_frames + 1) * cfg.logger.checkpoint_every_frames
         stats = {"loss_actor": float("nan"), "loss_value": float("nan")}
+        self.apply_curriculum()
         try:
             t_c = time.perf_counter()
             for batch in collector:
@@ -199,6 +209,7 @@ class Trainer:
                 n = batch.numel()
                 self.frames += n
                 self.noise.step(n)
+                self.apply_curriculum()
                 done = batch["next", "done"].reshape(-1)
                 ep_count += int(done.sum())
                 ep_success += int(batch["next", "events", "success"].reshape(-1).sum())
