@@ -159,7 +159,7 @@ def test_sigkill_resume_continues_to_the_same_total(tmp_path):
 @pytest.mark.slow
 def test_learns_a_trivial_task(tmp_path):
     """Goal 2 m away in the empty map, no obstacles nearby: ≥ 90 % success after a short run."""
-    cfg = _tiny(tmp_path, env={"scenario": "empty", "batch_size": 16, "overrides": {"goal_dist_range": [2.0, 2.0]}},
+    cfg = _tiny(tmp_path, env={"scenario": "empty", "batch_size": 16, "overrides": {"goal_dist_range": [1.9, 2.1]}},
                 collector={"total_frames": 40960, "frames_per_batch": 1024, "init_random_frames": 4096},
                 optim={"updates_per_batch": 128}, buffer={"batch_size": 128},
                 exploration={"annealing_frames": 30000}, eval={"every_frames": 40960, "episodes": 100})

@@ -46,18 +46,32 @@ def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tenso
     hit = ok & (t >= 0) & (u >= 0) & (u <= 1)
     best = torch.where(hit, t, torch.full_like(t, range_max)).amin(-1)
     if circles is not None and circles.shape[1] > 0:
-        oc = circles[..., 0:2] - origins[:, None, :]  # (B, M, 2)
-        r = circles[..., 2]
-        q = (oc * oc).sum(-1) - r * r  # (B, M), < 0 when inside
-        m = (d[:, :, None, :] * oc[:, None, :, :]).sum(-1)  # (B, N, M)
-        h2 = m * m - q[:, None, :]
-        tc = m - torch.sqrt(h2.clamp_min(0.0))
-        present = (r > 0)[:, None, :]
-        inside = present & (q <= 0)[:, None, :]
-        hitc = present & (h2 >= 0) & (tc >= 0)
-        tc = torch.where(inside, torch.zeros_like(tc), torch.where(hitc, tc, torch.full_like(tc, range_max)))
-        best = torch.minimum(best, tc.amin(-1))
+        best = torch.minimum(best, disc_hits(origins, d, range_max, circles).amin(-1))
     return best.clamp(0.0, range_max)
+
+
+def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float, circles: torch.Tensor) -> torch.Tensor:
+    """Per-disc hit distance ``(B, N, M)`` of unit rays ``directions`` ``(B, N, 2)`` from ``origins`` ``(B, 2)``.
+
+    ``circles`` ``(B, M, 3)`` = (x, y, radius), radius ≤ 0 = absent; no hit → ``range_max``; a ray
+    starting inside a disc hits it at 0.
+    """
+    oc = circles[..., 0:2] - origins[:, None, :]  # (B, M, 2)
+    r = circles[..., 2]
+    q = (oc * oc).sum(-1) - r * r  # (B, M), < 0 when inside
+    m = (directions[:, :, None, :] * oc[:, None, :, :]).sum(-1)  # (B, N, M)
+    h2 = m * m - q[:, None, :]
+    tc = m - torch.sqrt(h2.clamp_min(0.0))
+    present = (r > 0)[:, None, :]
+    inside = present & (q <= 0)[:, None, :]
+    hitc = present & (h2 >= 0) & (tc >= 0)
+    return torch.where(inside, torch.zeros_like(tc), torch.where(hitc, tc, torch.full_like(tc, range_max)))
+
+
+def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
+    """Unit beam directions ``(B, N, 2)`` in the world frame."""
+    theta = headings[:, None] + angles[None, :]
+    return torch.stack((torch.cos(theta), torch.sin(theta)), -1)
 
 
 def make_ray_caster(compile: bool = False):

@@ -1,0 +1,120 @@
+"""Paper transforms: SPEC §4.1 magnitudes, APP geometry, and the shared transform contract (STYLE §7)."""
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs.utils import check_env_specs
+
+from trl_nav import make_env
+from trl_nav.sim.lidar import beam_angles
+from trl_nav.transforms import PedestrianPropagation, SocialForceDelta, collision_prediction_force
+from trl_nav.transforms.pedestrian_propagation import app_circles
+
+
+def _head_on(dist):
+    # Robot at 1 m/s (+x), person ahead at 1 m/s toward it: relative velocity -2 m/s.
+    return collision_prediction_force(torch.tensor([[[dist, 0.0]]]), torch.tensor([[[-2.0, 0.0]]]),
+                                      torch.tensor([[True]]), torch.tensor([1.0]))
+
+
+@pytest.mark.parametrize("dist, expected", [(4.0, 0.126), (1.0, 0.505), (0.4, 1.26)])
+def test_cp_force_magnitudes_of_spec_4_1(dist, expected):
+    f = _head_on(dist)
+    assert float(f.norm()) == pytest.approx(expected, rel=3e-3)  # SPEC rounds to 3 digits
+    assert float(f[0, 0]) < 0  # pushes the robot back, away from the person
+
+
+def test_cp_force_properties():
+    # At rest the force vanishes (faithful); the 'relative' variant still reacts.
+    args = (torch.tensor([[[2.0, 0.0]]]), torch.tensor([[[-1.0, 0.0]]]), torch.tensor([[True]]), torch.tensor([0.0]))
+    assert float(collision_prediction_force(*args).norm()) == 0.0
+    assert float(collision_prediction_force(*args, speed_source="relative").norm()) > 0
+    # Receding and behind-the-robot agents produce nothing; masked agents neither.
+    assert float(collision_prediction_force(torch.tensor([[[2.0, 0.0]]]), torch.tensor([[[1.0, 0.0]]]),
+                                            torch.tensor([[True]]), torch.tensor([1.0])).norm()) == 0.0
+    assert float(collision_prediction_force(torch.tensor([[[-2.0, 0.0]]]), torch.tensor([[[3.0, 0.0]]]),
+                                            torch.tensor([[True]]), torch.tensor([1.0])).norm()) == 0.0
+    assert float(collision_prediction_force(torch.tensor([[[2.0, 0.0]]]), torch.tensor([[[-2.0, 0.0]]]),
+                                            torch.tensor([[False]]), torch.tensor([1.0])).norm()) == 0.0
+    # A person crossing from the left pushes the robot to the right (negative lateral force).
+    f = collision_prediction_force(torch.tensor([[[2.0, 1.0]]]), torch.tensor([[[-1.0, -0.5]]]),
+                                   torch.tensor([[True]]), torch.tensor([1.0]))
+    assert float(f[0, 1]) < 0
+
+
+def test_sfm_delta_clips_and_keeps_the_raw_action():
+    t = SocialForceDelta(conversion="no_dt")
+    td = TensorDict({"action": torch.tensor([[0.9, 0.95]]), "robot_vel": torch.tensor([[1.0, 0.0]]),
+                     "agents": TensorDict({"rel_pos": torch.tensor([[[0.7, 0.1]]]),
+                                           "rel_vel": torch.tensor([[[-2.0, 0.0]]]),
+                                           "mask": torch.tensor([[True]])}, batch_size=[1])}, batch_size=[1])
+    out = t(td.clone())
+    assert (out["action"] >= torch.tensor([-0.2, -1.0])).all() and (out["action"] <= 1.0).all()
+    assert float(out["action"][0, 0]) < 0.9
+    env = TransformedEnv(make_env("empty_ed_35", batch_size=2, num_agents=10), SocialForceDelta())
+    td = env.reset()
+    td["action"] = torch.tensor([[0.5, 0.0], [0.5, 0.0]])
+    nxt = env.step(td)
+    assert torch.equal(nxt["action"], torch.tensor([[0.5, 0.0], [0.5, 0.0]]))  # the policy's raw action
+    assert "robot_vel" in nxt["next"].keys()  # the executed command
+
+
+def test_app_circles_geometry_and_removal():
+    angles = beam_angles()
+    lidar = torch.full((1, 64), 5.0)
+    lidar[0, 31:33] = 2.7  # the agent's disc at 3 m straight ahead returns on the central beams
+    rel_pos = torch.tensor([[[3.0, 0.0]]])
+    rel_vel = torch.tensor([[[-1.0, 1.0]]])  # robot at rest: agent moves at (−1, 1) m/s
+    c = app_circles(rel_pos, rel_vel, torch.tensor([[True]]), torch.tensor([0.0]), lidar, angles)
+    assert c.shape == (1, 4, 3)
+    k5 = c[0, 0]
+    assert torch.allclose(k5[:2], torch.tensor([2.0, 1.0])) and float(k5[2]) == pytest.approx(0.35)
+    assert float(c[0, 3, 2]) == pytest.approx(0.5)
+    # Heading straight at the robot: circle k = 15 would touch it, so k = 15 and 20 are removed.
+    c = app_circles(torch.tensor([[[3.0, 0.0]]]), torch.tensor([[[-1.0, 0.0]]]), torch.tensor([[True]]),
+                    torch.tensor([0.0]), lidar, angles)
+    assert c[0, :, 2].tolist() == pytest.approx([0.35, 0.40, 0.0, 0.0])
+    # Not detected (no beam return from the disc) → no circles.
+    c = app_circles(rel_pos, rel_vel, torch.tensor([[True]]), torch.tensor([0.0]), torch.full((1, 64), 5.0),
+                    angles)
+    assert float(c[..., 2].abs().sum()) == 0.0
+
+
+def test_app_inserts_virtual_obstacles_only():
+    t = PedestrianPropagation()
+    lidar = torch.full((1, 64), 5.0)
+    lidar[0, 31:33] = 2.7
+    td = TensorDict({"lidar": lidar.clone(), "robot_vel": torch.zeros(1, 2),
+                     "agents": TensorDict({"rel_pos": torch.tensor([[[3.0, 0.0]]]),
+                                           "rel_vel": torch.tensor([[[-1.0, 1.0]]]),
+                                           "mask": torch.tensor([[True]])}, batch_size=[1])}, batch_size=[1])
+    out = t(td)
+    assert torch.equal(out["lidar_real"], lidar)
+    assert (out["lidar"] <= lidar).all() and (out["lidar"] < lidar).any()
+    bearing = math.atan2(1.0, 2.0)  # circle k = 5 at (2, 1)
+    beam = int(torch.argmin((beam_angles() - bearing).abs()))
+    assert float(out["lidar"][0, beam]) == pytest.approx(math.hypot(2, 1) - 0.35, abs=0.05)
+
+
+TRANSFORMS = {"sfm_delta": lambda: SocialForceDelta(), "app": lambda: PedestrianPropagation()}
+
+
+@pytest.mark.parametrize("name", sorted(TRANSFORMS))
+def test_transform_contract(name):
+    base = make_env("empty_ed_35", batch_size=3, seed=0, num_agents=12)
+    t = TRANSFORMS[name]()
+    env = TransformedEnv(base, Compose(t))  # inside Compose, batched
+    check_env_specs(env)
+    td = env.reset()
+    td = env.rand_step(td)
+    td = td["next"]
+    td["_reset"] = torch.tensor([[True], [False], [False]])
+    out = env.reset(td)  # partial reset (stateless transforms: only the env rows change)
+    assert out.batch_size == torch.Size([3])
+    sd = t.state_dict()
+    t2 = TRANSFORMS[name]()
+    t2.load_state_dict(sd)
+    assert all(torch.equal(sd[k], t2.state_dict()[k]) for k in sd)

@@ -1,0 +1,136 @@
+"""Hybrid model (SPEC §4): Zanlungo collision-prediction force → (Δv_l, Δv_φ) added to the policy action.
+
+Reads (at the time the action is chosen): ``("agents", "rel_pos" | "rel_vel" | "mask")`` (robot frame;
+``rel_vel`` = agent velocity − robot velocity) and ``robot_vel`` (the last executed (v, ω)).
+Writes: the action the env receives (inverse path; the policy's raw ``action`` stays in the outer
+tensordict, and the executed command comes back as ``("next", "robot_vel")``). Stateless.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import Transform
+
+CONVERSIONS = ("iri_projection", "geometric", "no_dt")
+
+
+def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
+                               robot_speed: torch.Tensor, a: float = 0.7, b: float = 10.0 / 17.0,
+                               lam: float = 0.29, t_floor: float = 0.2, d_floor: float = 0.6,
+                               cp_time: str = "common", speed_source: str = "robot") -> torch.Tensor:
+    """Zanlungo (2011) collision-prediction force on the robot, SPEC §4.1, in the robot frame.
+
+    Args:
+        rel_pos: ``(B, K, 2)`` agent positions relative to the robot, robot frame [m].
+        rel_vel: ``(B, K, 2)`` agent velocity minus robot velocity, robot frame [m/s].
+        mask: ``(B, K)`` tracked agents.
+        robot_speed: ``(B,)`` robot linear speed v_i [m/s] (heading = +x).
+        a, b: strength A [m/s²·s/m... as in the paper] and range B [m].
+        lam: anisotropy λ.
+        t_floor: floor of the prediction time [s]; d_floor: floor of the predicted distance [m].
+        cp_time: ``common`` (one t_i = min_j t_ij, Zanlungo) or ``pairwise`` (each pair its own t_ij).
+        speed_source: ``robot`` (‖v_i‖, faithful: zero force at rest) or ``relative`` (‖v_ij‖, Menge).
+
+    Returns:
+        ``(B, 2)`` force [m/s²], robot frame.
+
+    Example:
+        >>> f = collision_prediction_force(torch.tensor([[[4.0, 0.0]]]), torch.tensor([[[-2.0, 0.0]]]),
+        ...                                torch.tensor([[True]]), torch.tensor([1.0]))
+        >>> round(float(f.norm()), 3)
+        0.126
+    """
+    r_ij = -rel_pos  # robot minus agent
+    v_ij = -rel_vel
+    vv = (v_ij * v_ij).sum(-1)
+    t = -(r_ij * v_ij).sum(-1) / vv.clamp_min(1e-12)
+    ahead = rel_pos[..., 0] > 0  # the agent is within ±90° of the robot heading
+    inter = mask & (vv > 1e-12) & (t > 0) & ahead
+    if cp_time == "common":
+        t_i = torch.where(inter, t, torch.full_like(t, float("inf"))).amin(-1, keepdim=True)
+        t_use = t_i.expand_as(t)
+    elif cp_time == "pairwise":
+        t_use = t
+    else:
+        raise ValueError(f"cp_time must be 'common' or 'pairwise', got {cp_time!r}")
+    t_use = torch.where(inter, t_use.clamp_min(t_floor), torch.ones_like(t_use))
+    d_pred = r_ij + v_ij * t_use[..., None]
+    n = torch.linalg.vector_norm(d_pred, dim=-1)
+    n_r = torch.linalg.vector_norm(r_ij, dim=-1)
+    unit = torch.where((n > 1e-6)[..., None], d_pred / n.clamp_min(1e-6)[..., None], r_ij / n_r.clamp_min(1e-6)[..., None])
+    d = n.clamp_min(d_floor)
+    if speed_source == "robot":
+        speed = robot_speed.abs()[:, None].expand_as(t)
+    elif speed_source == "relative":
+        speed = vv.sqrt()
+    else:
+        raise ValueError(f"speed_source must be 'robot' or 'relative', got {speed_source!r}")
+    # ψ: angle between the robot's velocity (+x) and the direction toward the other's predicted position.
+    cos_psi = -unit[..., 0]
+    w = lam + (1 - lam) * (1 + cos_psi) / 2
+    mag = a * speed / t_use * torch.exp(-d / b) * w
+    f = mag[..., None] * unit * inter[..., None]
+    return f.sum(1)
+
+
+def force_to_delta(force: torch.Tensor, action: torch.Tensor, dt: float, conversion: str = "iri_projection",
+                   a_lin_max: float = 2.0, a_ang_max: float = 5.0) -> torch.Tensor:
+    """(Δv_l, Δv_φ) from a robot-frame force, SPEC §4.2 (``iri_projection`` default, ``geometric``, ``no_dt``)."""
+    if conversion not in CONVERSIONS:
+        raise ValueError(f"sfm_conversion must be one of {CONVERSIONS}, got {conversion!r}")
+    a_lin = force[..., 0].clamp(-a_lin_max, a_lin_max)
+    a_ang = force[..., 1].clamp(-a_ang_max, a_ang_max)
+    if conversion == "iri_projection":
+        return torch.stack((a_lin * dt, a_ang * dt), -1)
+    if conversion == "no_dt":
+        return torch.stack((a_lin, a_ang), -1)
+    dv = force * dt  # geometric: Δv in the (robot-aligned) world frame
+    dvl = dv[..., 0]
+    ang = torch.atan2(dv[..., 1], (action[..., 0] + dvl).clamp_min(0.05)) / dt
+    return torch.stack((dvl, ang), -1)
+
+
+class SocialForceDelta(Transform):
+    """Add the SFM collision-prediction velocity change to the action on its way into the env (hybrid model).
+
+    Args:
+        a, b, lam, t_floor, d_floor, cp_time, speed_source: see :func:`collision_prediction_force`.
+        conversion: force → (Δv_l, Δv_φ) mapping, SPEC §4.2.
+        dt: env step [s].
+        low, high: action bounds; the corrected action is clipped to them (SPEC eq. 2 + §4.2).
+        agents_key: where the tracked agents are read.
+    """
+
+    def __init__(self, a: float = 0.7, b: float = 10.0 / 17.0, lam: float = 0.29, t_floor: float = 0.2,
+                 d_floor: float = 0.6, cp_time: str = "common", speed_source: str = "robot",
+                 conversion: str = "iri_projection", dt: float = 0.2, low=(-0.2, -1.0), high=(1.0, 1.0),
+                 agents_key: str = "agents") -> None:
+        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        if conversion not in CONVERSIONS:
+            raise ValueError(f"conversion must be one of {CONVERSIONS}, got {conversion!r}")
+        self.register_buffer("a", torch.tensor(float(a)))
+        self.register_buffer("b", torch.tensor(float(b)))
+        self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.tensor(high, dtype=torch.float32))
+        self.lam, self.t_floor, self.d_floor = float(lam), float(t_floor), float(d_floor)
+        self.cp_time, self.speed_source, self.conversion, self.dt = cp_time, speed_source, conversion, float(dt)
+        self.agents_key = agents_key
+
+    def delta(self, td: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
+        """(Δv_l, Δv_φ) ``(B, 2)`` for the agents in ``td``."""
+        ag = td.get(self.agents_key)
+        force = collision_prediction_force(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"][..., 0],
+                                           float(self.a), float(self.b), self.lam, self.t_floor, self.d_floor,
+                                           self.cp_time, self.speed_source)
+        return force_to_delta(force, action, self.dt, self.conversion)
+
+    def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
+        action = td["action"]
+        new = action + self.delta(td, action)
+        td.set("action", torch.maximum(torch.minimum(new, self.high), self.low))
+        return td
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        """Apply to a standalone TensorDict: corrects ``action`` in place of the env's inverse path."""
+        return self._inv_call(td)
