@@ -25,7 +25,8 @@ def main() -> None:
     args = ap.parse_args()
     run = Path(args.run_dir)
     rows = list(csv.DictReader(open(run / "progress.csv")))
-    tr = [(int(r["frames"]), float(r["train_return"]), float(r["train_success"])) for r in rows if r.get("train_return")]
+    tr = [(int(r["frames"]), float(r["train_return"]), float(r["train_success"])) for r in rows
+          if r.get("train_return")]
     ev = [(int(r["frames"]), float(r["eval_SR"]), float(r["eval_CR"]), float(r["eval_TR"])) for r in rows
           if r.get("eval_SR")]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)

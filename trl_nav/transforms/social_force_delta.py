@@ -58,7 +58,8 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
     d_pred = r_ij + v_ij * t_use[..., None]
     n = torch.linalg.vector_norm(d_pred, dim=-1)
     n_r = torch.linalg.vector_norm(r_ij, dim=-1)
-    unit = torch.where((n > 1e-6)[..., None], d_pred / n.clamp_min(1e-6)[..., None], r_ij / n_r.clamp_min(1e-6)[..., None])
+    unit = torch.where((n > 1e-6)[..., None], d_pred / n.clamp_min(1e-6)[..., None],
+                       r_ij / n_r.clamp_min(1e-6)[..., None])
     d = n.clamp_min(d_floor)
     if speed_source == "robot":
         speed = robot_speed.abs()[:, None].expand_as(t)
