@@ -118,3 +118,57 @@ def test_transform_contract(name):
     t2 = TRANSFORMS[name]()
     t2.load_state_dict(sd)
     assert all(torch.equal(sd[k], t2.state_dict()[k]) for k in sd)
+
+
+def test_anticipative_turn_overrides_a_colliding_command_and_resets_per_row():
+    from trl_nav.transforms import AnticipativeTurn
+
+    at = AnticipativeTurn(seed=0)
+    lidar = torch.full((2, 64), 5.0)
+    lidar[0, 28:36] = 0.45  # a wall 0.45 m ahead of row 0
+    td = TensorDict({"lidar": lidar, "robot_vel": torch.zeros(2, 2), "action": torch.tensor([[0.8, 0.0]] * 2)},
+                    batch_size=[2])
+    out = at(td.clone())
+    assert out["action"][0, 0] == 0.0 and abs(float(out["action"][0, 1])) >= 0.5  # turning in place
+    assert torch.equal(out["action"][1], torch.tensor([0.8, 0.0]))  # free row untouched
+    w = float(out["action"][0, 1])
+    for _ in range(3):
+        out = at(td.clone())
+        assert float(out["action"][0, 1]) == w  # one turn rate for the 4 turn steps
+    assert at.phase.tolist() == [5, 0]
+    # Partial reset of row 0 clears its sequence only.
+    reset_td = TensorDict({"_reset": torch.tensor([[True], [False]])}, batch_size=[2])
+    at._reset(reset_td, TensorDict({}, batch_size=[2]))
+    assert at.phase.tolist() == [0, 0]
+
+
+def test_strategy_builder_validates_order_and_combination():
+    from trl_nav.transforms.strategy import build_strategy, validate_strategy, with_strategy
+
+    assert validate_strategy(["app", "sfm_delta", "at"]) == ["app", "sfm_delta", "at"]
+    with pytest.raises(ValueError, match="AT overrides the hybrid action"):
+        validate_strategy(["at", "sfm_delta"])
+    with pytest.raises(ValueError, match="add sfm_delta"):
+        validate_strategy(["app"])
+    with pytest.raises(ValueError, match="unknown transform"):
+        validate_strategy(["sfm_delta", "teleport"])
+    with pytest.raises(ValueError, match="twice"):
+        validate_strategy(["sfm_delta", "sfm_delta"])
+    c = build_strategy(["app", "sfm_delta", "at"])
+    assert [type(t).__name__ for t in c] == ["PedestrianPropagation", "AnticipativeTurn", "SocialForceDelta"]
+    env = with_strategy(make_env("empty_ed_35", batch_size=2, num_agents=8), "app_at")
+    check_env_specs(env)
+
+
+def test_at_contract_on_env():
+    from trl_nav.transforms import AnticipativeTurn
+
+    t = AnticipativeTurn()
+    env = TransformedEnv(make_env("train", batch_size=3, seed=0), Compose(t))
+    check_env_specs(env)
+    td = env.rollout(20, break_when_any_done=False)
+    assert td.batch_size[0] == 3
+    sd = t.state_dict()
+    t2 = AnticipativeTurn()
+    t2.load_state_dict(sd)
+    assert torch.equal(t2.phase, t.phase)

@@ -1,0 +1,143 @@
+"""AT — Anticipative Turn (SPEC §5.1): replace a command that would hit a static obstacle by a 6-step turn.
+
+Reads (at action time): the real scan (``lidar_real`` if APP runs, else ``lidar``), the tracked
+agents and the hybrid ``action``. Writes: the action the env receives (inverse path). State per row:
+``phase`` (0 = idle, 1–4 turn steps, 5–6 linear steps), ``turn_rate`` [rad/s], ``lin_speed`` [m/s];
+reset on (partial) resets; the random turn rates come from the env's generator.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import Transform
+
+from trl_nav.sim.geometry import point_segment_distance
+from trl_nav.sim.lidar import beam_angles
+
+
+def scan_points(ranges: torch.Tensor, angles: torch.Tensor, range_max: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Robot-frame hit points ``(B, N, 2)`` of a scan and their validity (a return below ``range_max``)."""
+    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
+    return pts, ranges < range_max - 1e-6
+
+
+def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, radius: float) -> torch.Tensor:
+    """Whether a disc moving from the origin to ``end`` ``(B, 2)`` comes within ``radius`` of a valid point."""
+    seg = torch.cat((torch.zeros_like(end), end), -1)[:, None, :].expand(-1, points.shape[1], -1)
+    d = point_segment_distance(points, seg)[0]
+    return ((d < radius) & valid).any(-1)
+
+
+class AnticipativeTurn(Transform):
+    """Anticipative Turn on top of the hybrid action.
+
+    Args:
+        dt: step [s]; robot_radius [m]; agent_radius [m]; range_max [m]; num_beams, fov_deg: lidar layout.
+        turn_range: |ω| of a sequence ~ U(turn_range) [rad/s], one random sign (SPEC O-12).
+        min_linear: floor of the linear speed of the two linear steps [m/s].
+        moving_speed: agents faster than this are moving; their scan points are ignored (SPEC O-13) [m/s].
+        exclude_margin: points within R_p + this of a moving agent are attributed to it [m].
+        margin: extra clearance of the collision test [m].
+        seed: seed of the fallback generator (outside a NavEnv).
+    """
+
+    def __init__(self, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3, range_max: float = 5.0,
+                 num_beams: int = 64, fov_deg: float = 220.0, turn_range=(0.5, 1.0), min_linear: float = 0.1,
+                 moving_speed: float = 0.1, exclude_margin: float = 0.15, margin: float = 0.0, seed: int = 0) -> None:
+        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
+        self.turn_range, self.min_linear, self.moving_speed = tuple(turn_range), min_linear, moving_speed
+        self.exclude_margin, self.margin = exclude_margin, margin
+        self.register_buffer("angles", beam_angles(num_beams, fov_deg))
+        self.register_buffer("phase", torch.zeros(0, dtype=torch.long))
+        self.register_buffer("turn_rate", torch.zeros(0))
+        self.register_buffer("lin_speed", torch.zeros(0))
+        self.register_buffer("restarts", torch.zeros(0, dtype=torch.long))
+        self._gen = torch.Generator().manual_seed(seed)
+
+    def _generator(self, device) -> torch.Generator:
+        base = getattr(self.parent, "base_env", None) if self.parent is not None else None
+        rng = getattr(base, "rng", None)
+        return rng if rng is not None and rng.device == torch.device(device) else self._gen
+
+    def _ensure(self, b: int, device) -> None:
+        if self.phase.shape[0] != b:
+            self.phase = torch.zeros(b, dtype=torch.long, device=device)
+            self.turn_rate = torch.zeros(b, device=device)
+            self.lin_speed = torch.zeros(b, device=device)
+            self.restarts = torch.zeros(b, dtype=torch.long, device=device)
+
+    def _static_points(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        ranges = td.get("lidar_real", None)
+        ranges = td["lidar"] if ranges is None else ranges
+        ranges = ranges[..., -self.angles.shape[0]:]
+        pts, valid = scan_points(ranges, self.angles, self.range_max)
+        if "agents" in td.keys():
+            ag = td["agents"]
+            v_abs = ag["rel_vel"] + torch.stack((td["robot_vel"][..., 0], torch.zeros_like(td["robot_vel"][..., 0])),
+                                                -1)[:, None]
+            moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
+            d = torch.linalg.vector_norm(pts[:, :, None, :] - ag["rel_pos"][:, None, :, :], dim=-1)
+            near_moving = ((d < self.agent_radius + self.exclude_margin) & moving[:, None, :]).any(-1)
+            valid = valid & ~near_moving
+        return pts, valid
+
+    def _new_turn(self, n: int, device) -> torch.Tensor:
+        g = self._generator(device)
+        lo, hi = self.turn_range
+        mag = lo + (hi - lo) * torch.rand(n, generator=g, device=device)
+        sign = torch.where(torch.rand(n, generator=g, device=device) < 0.5, -1.0, 1.0)
+        return mag * sign
+
+    def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
+        action = td["action"]
+        b, dev = action.shape[0], action.device
+        self._ensure(b, dev)
+        pts, valid = self._static_points(td)
+        r = self.robot_radius + self.margin
+        v, w = action[:, 0], action[:, 1]
+        end = torch.stack((v * self.dt * torch.cos(w * self.dt / 2), v * self.dt * torch.sin(w * self.dt / 2)), -1)
+        idle = self.phase == 0
+        start = idle & swept_hits(pts, valid, end, r)
+        fresh = self._new_turn(b, dev)
+        turn_rate = torch.where(start, fresh, self.turn_rate)
+        phase = torch.where(start, torch.ones_like(self.phase), self.phase)
+        # First linear step: check both linear steps before moving; restart the turn if they would collide.
+        first_lin = phase == 5
+        lin_v = torch.where(first_lin, v.clamp_min(self.min_linear), self.lin_speed)
+        blocked = first_lin & swept_hits(pts, valid, torch.stack((2 * self.dt * lin_v, torch.zeros_like(lin_v)), -1), r)
+        restart_rate = self._new_turn(b, dev)
+        turn_rate = torch.where(blocked, restart_rate, turn_rate)
+        phase = torch.where(blocked, torch.ones_like(phase), phase)
+        self.restarts = self.restarts + blocked.long()
+        turning = (phase >= 1) & (phase <= 4)
+        linear = phase >= 5
+        cmd_v = torch.where(turning, 0.0, torch.where(linear, lin_v, v))
+        cmd_w = torch.where(turning, turn_rate, torch.where(linear, 0.0, w))
+        self.turn_rate, self.lin_speed = turn_rate, lin_v
+        self.phase = torch.where(phase >= 6, 0, torch.where(phase >= 1, phase + 1, phase))
+        td.set("action", torch.stack((cmd_v, cmd_w), -1))
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        b = tensordict_reset.batch_size[0]
+        dev = tensordict_reset.device or self.angles.device
+        self._ensure(b, dev)
+        mask = tensordict.get("_reset", None) if tensordict is not None else None
+        rows = torch.ones(b, dtype=torch.bool, device=dev) if mask is None else mask.reshape(b)
+        self.phase = torch.where(rows, 0, self.phase)
+        self.restarts = torch.where(rows, 0, self.restarts)
+        return tensordict_reset
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        # The per-row state is sized by the batch it last saw: take the saved size.
+        for name in ("phase", "turn_rate", "lin_speed", "restarts"):
+            saved = state_dict.get(prefix + name)
+            if saved is not None:
+                setattr(self, name, torch.zeros_like(saved))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        """Apply to a standalone TensorDict (advances the per-row state)."""
+        return self._inv_call(td)

@@ -1,0 +1,78 @@
+"""Build an inference-time strategy (a transform stack) from a list of names, validating order and combination.
+
+Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid action → AT check):
+``app`` (observation) → ``sfm_delta`` (hybrid action) → ``at`` (override). ``[]`` is OP-DDPG,
+``[sfm_delta]`` the hybrid model, ``[sfm_delta, at]`` AT, ``[app, sfm_delta]`` APP,
+``[app, sfm_delta, at]`` APP+AT.
+"""
+
+from __future__ import annotations
+
+from torchrl.envs import Compose, EnvBase, TransformedEnv
+
+from trl_nav.transforms.anticipative_turn import AnticipativeTurn
+from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
+from trl_nav.transforms.social_force_delta import SocialForceDelta
+
+FACTORIES = {"app": PedestrianPropagation, "sfm_delta": SocialForceDelta, "at": AnticipativeTurn}
+PIPELINE_ORDER = ("app", "sfm_delta", "at")
+WHY = {
+    ("sfm_delta", "app"): "APP changes the lidar the policy sees, so it must come before the hybrid action",
+    ("at", "sfm_delta"): "AT overrides the hybrid action, so it must come after sfm_delta",
+    ("at", "app"): "AT checks the action the policy chose from APP's lidar, so APP must come first",
+}
+
+PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "app": ["app", "sfm_delta"],
+           "app_at": ["app", "sfm_delta", "at"]}
+
+
+def validate_strategy(names: list[str]) -> list[str]:
+    """Check a transform list; raise ``ValueError`` saying what is wrong and why."""
+    unknown = [n for n in names if n not in FACTORIES]
+    if unknown:
+        raise ValueError(f"unknown transform(s) {unknown}; valid: {', '.join(PIPELINE_ORDER)}")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"transform(s) {dup} listed twice; each stage runs once per step")
+    if any(n in names for n in ("app", "at")) and "sfm_delta" not in names:
+        raise ValueError("app and at run on top of the hybrid model (SPEC §5: never on OP-DDPG alone); "
+                         "add sfm_delta")
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if PIPELINE_ORDER.index(a) > PIPELINE_ORDER.index(b):
+                raise ValueError(f"invalid order: {a} listed before {b}: {WHY.get((a, b), 'see SPEC §5.4')}")
+    return list(names)
+
+
+def build_strategy(names: list[str], env: EnvBase | None = None, **params) -> Compose:
+    """The transforms of ``names`` as one ``Compose`` in TorchRL order (observations first; actions so
+    that the inverse path runs sfm_delta before at). ``params`` = ``{name: {kwarg: value}}``; the env's
+    geometry (dt, radii, lidar) fills what is not given."""
+    validate_strategy(names)
+    geo = {}
+    if env is not None:
+        base = env.base_env if hasattr(env, "base_env") else env
+        c = base.cfg
+        geo = {"app": dict(dt=c.dt, agent_radius=c.agent_radius, robot_radius=c.robot_radius, range_max=c.range_max,
+                           num_beams=c.num_beams, fov_deg=c.fov_deg),
+               "sfm_delta": dict(dt=c.dt, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max)),
+               "at": dict(dt=c.dt, robot_radius=c.robot_radius, agent_radius=c.agent_radius, range_max=c.range_max,
+                          num_beams=c.num_beams, fov_deg=c.fov_deg)}
+    unknown = sorted(set(params) - set(names))
+    if unknown:
+        raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
+    made = {n: FACTORIES[n](**{**geo.get(n, {}), **params.get(n, {})}) for n in names}
+    obs = [made[n] for n in names if n == "app"]
+    act = [made[n] for n in reversed(names) if n != "app"]  # inverse runs last-to-first
+    return Compose(*obs, *act)
+
+
+def with_strategy(env: EnvBase, names: list[str] | str, **params) -> EnvBase:
+    """``env`` wrapped with a strategy (a preset name or a list of transform names)."""
+    if isinstance(names, str):
+        if names not in PRESETS:
+            raise ValueError(f"unknown strategy {names!r}; presets: {', '.join(PRESETS)}")
+        names = PRESETS[names]
+    if not names:
+        return env
+    return TransformedEnv(env, build_strategy(list(names), env, **params))
