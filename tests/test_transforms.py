@@ -172,3 +172,42 @@ def test_at_contract_on_env():
     t2 = AnticipativeTurn()
     t2.load_state_dict(sd)
     assert torch.equal(t2.phase, t.phase)
+
+
+def test_lidar_tracker_follows_a_walking_person():
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.nav_env import NavEnv
+    from trl_nav.transforms.trackers import LidarTracker
+
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=1, agent_model="cvm"), batch_size=1, seed=0)
+    env.reset()
+    env.pose[:] = torch.tensor([[5.0, 10.0, 0.0]])
+    env.crowd.pos[:] = torch.tensor([[[8.0, 8.0]]])
+    env.crowd.vel[:] = torch.tensor([[[0.0, 1.0]]])  # crossing left at 1 m/s, 3 m ahead
+    tracker = LidarTracker()
+    td = None
+    for _ in range(15):
+        td = env._step(TensorDict({"action": torch.zeros(1, 2)}, batch_size=[1]))
+        gt = td["agents"].clone()
+        td = tracker(td)
+    est = td["agents"]
+    assert bool(est["mask"].any())
+    k = int(est["mask"][0].float().argmax())
+    assert float((est["rel_pos"][0, k] - gt["rel_pos"][0, 0]).norm()) < 0.15
+    assert float((est["rel_vel"][0, k] - gt["rel_vel"][0, 0]).norm()) < 0.25
+
+
+def test_noisy_tracker_and_tracker_contract():
+    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
+
+    env = TransformedEnv(make_env("empty_ed_35", batch_size=2, num_agents=10), NoisyTracker(dropout=1.0))
+    assert not env.reset()["agents", "mask"].any()
+    for t in (NoisyTracker(), LidarTracker()):
+        env = TransformedEnv(make_env("empty_ed_35", batch_size=3, seed=1, num_agents=10), Compose(t))
+        check_env_specs(env)
+        td = env.rollout(10, break_when_any_done=False)
+        assert td["agents", "mask"].shape == (3, 10, 10)
+    sd = t.state_dict()
+    t2 = LidarTracker()
+    t2.load_state_dict(sd)
+    assert torch.equal(t2.x, t.x)
