@@ -211,3 +211,33 @@ def test_noisy_tracker_and_tracker_contract():
     t2 = LidarTracker()
     t2.load_state_dict(sd)
     assert torch.equal(t2.x, t.x)
+
+
+def test_arp_rolls_the_policy_and_executes_the_min_distance_action():
+    from tensordict.nn import TensorDictModule
+
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation, local_map
+    from trl_nav.transforms.strategy import build_strategy
+
+    class Straight(torch.nn.Module):  # drives straight; turns left once something is within 1.5 m ahead
+        def forward(self, lidar, goal):
+            near = lidar[:, 28:36].amin(-1) < 1.5
+            return torch.stack((torch.full_like(near, 0.8, dtype=torch.float32), near.float() * 0.9), -1)
+
+    policy = TensorDictModule(Straight(), in_keys=["lidar", "goal"], out_keys=["action"])
+    arp = RobotPedestrianPropagation(policy, horizon=20)
+    lidar = torch.full((2, 64), 5.0)
+    lidar[0, 20:44] = 3.0  # row 0: a wall-like arc 3 m ahead
+    td = TensorDict({"lidar": lidar, "goal": torch.tensor([[8.0, 0.0], [8.0, 0.0]]),
+                     "robot_vel": torch.tensor([[0.8, 0.0], [0.8, 0.0]]), "action": torch.tensor([[0.8, 0.0]] * 2),
+                     "agents": TensorDict({"rel_pos": torch.zeros(2, 1, 2), "rel_vel": torch.zeros(2, 1, 2),
+                                           "mask": torch.zeros(2, 1, dtype=torch.bool)}, batch_size=[2])},
+                    batch_size=[2])
+    out = arp(td.clone())
+    assert int(arp.last_k[0]) > 0  # the closest approach to the wall happens later in the roll-out
+    assert float(out["action"][0, 1]) == pytest.approx(0.9)  # ... when the policy was already turning
+    assert int(arp.last_k[1]) == 0 and torch.equal(out["action"][1], torch.tensor([0.8, 0.0]))
+    segs, discs = local_map(lidar, beam_angles(), 5.0, torch.zeros(2, 1, 2), torch.zeros(2, 1, dtype=torch.bool))
+    assert (segs[0, :, 0] < 1e5).sum() == 23 and (segs[1, :, 0] < 1e5).sum() == 0
+    with pytest.raises(ValueError, match="pass policy"):
+        build_strategy(["sfm_delta", "arp"])

@@ -12,18 +12,23 @@ from torchrl.envs import Compose, EnvBase, TransformedEnv
 
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
 from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
+from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
-FACTORIES = {"app": PedestrianPropagation, "sfm_delta": SocialForceDelta, "at": AnticipativeTurn}
-PIPELINE_ORDER = ("app", "sfm_delta", "at")
+FACTORIES = {"app": PedestrianPropagation, "sfm_delta": SocialForceDelta, "arp": RobotPedestrianPropagation,
+             "at": AnticipativeTurn}
+PIPELINE_ORDER = ("app", "sfm_delta", "arp", "at")
 WHY = {
     ("sfm_delta", "app"): "APP changes the lidar the policy sees, so it must come before the hybrid action",
     ("at", "sfm_delta"): "AT overrides the hybrid action, so it must come after sfm_delta",
     ("at", "app"): "AT checks the action the policy chose from APP's lidar, so APP must come first",
+    ("arp", "sfm_delta"): "ARP rolls the hybrid policy forward, so sfm_delta must come first",
+    ("at", "arp"): "AT is the last safety check on the action ARP picked",
+    ("arp", "app"): "ARP reads the scan APP leaves under lidar_real, so APP must come first",
 }
 
-PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "app": ["app", "sfm_delta"],
-           "app_at": ["app", "sfm_delta", "at"]}
+PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "arp": ["sfm_delta", "arp"],
+           "app": ["app", "sfm_delta"], "app_at": ["app", "sfm_delta", "at"]}
 
 
 def validate_strategy(names: list[str]) -> list[str]:
@@ -34,8 +39,8 @@ def validate_strategy(names: list[str]) -> list[str]:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValueError(f"transform(s) {dup} listed twice; each stage runs once per step")
-    if any(n in names for n in ("app", "at")) and "sfm_delta" not in names:
-        raise ValueError("app and at run on top of the hybrid model (SPEC §5: never on OP-DDPG alone); "
+    if any(n in names for n in ("app", "arp", "at")) and "sfm_delta" not in names:
+        raise ValueError("app, arp and at run on top of the hybrid model (SPEC §5: never on OP-DDPG alone); "
                          "add sfm_delta")
     for i, a in enumerate(names):
         for b in names[i + 1:]:
@@ -44,7 +49,7 @@ def validate_strategy(names: list[str]) -> list[str]:
     return list(names)
 
 
-def build_strategy(names: list[str], env: EnvBase | None = None, **params) -> Compose:
+def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, **params) -> Compose:
     """The transforms of ``names`` as one ``Compose`` in TorchRL order (observations first; actions so
     that the inverse path runs sfm_delta before at). ``params`` = ``{name: {kwarg: value}}``; the env's
     geometry (dt, radii, lidar) fills what is not given."""
@@ -58,16 +63,24 @@ def build_strategy(names: list[str], env: EnvBase | None = None, **params) -> Co
                "sfm_delta": dict(dt=c.dt, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max)),
                "at": dict(dt=c.dt, robot_radius=c.robot_radius, agent_radius=c.agent_radius, range_max=c.range_max,
                           num_beams=c.num_beams, fov_deg=c.fov_deg)}
+        geo["arp"] = {**geo["at"], "goal_tolerance": c.goal_tolerance}
     unknown = sorted(set(params) - set(names))
     if unknown:
         raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
-    made = {n: FACTORIES[n](**{**geo.get(n, {}), **params.get(n, {})}) for n in names}
+    if "arp" in names and policy is None:
+        raise ValueError("arp rolls the policy forward: pass policy=<actor> to build_strategy / with_strategy")
+    made = {}
+    for n in names:
+        kw = {**geo.get(n, {}), **params.get(n, {})}
+        if n == "arp":
+            kw = {"policy": policy, "sfm": made.get("sfm_delta"), **kw}
+        made[n] = FACTORIES[n](**kw)
     obs = [made[n] for n in names if n == "app"]
     act = [made[n] for n in reversed(names) if n != "app"]  # inverse runs last-to-first
     return Compose(*obs, *act)
 
 
-def with_strategy(env: EnvBase, names: list[str] | str, **params) -> EnvBase:
+def with_strategy(env: EnvBase, names: list[str] | str, policy=None, **params) -> EnvBase:
     """``env`` wrapped with a strategy (a preset name or a list of transform names)."""
     if isinstance(names, str):
         if names not in PRESETS:
@@ -75,4 +88,4 @@ def with_strategy(env: EnvBase, names: list[str] | str, **params) -> EnvBase:
         names = PRESETS[names]
     if not names:
         return env
-    return TransformedEnv(env, build_strategy(list(names), env, **params))
+    return TransformedEnv(env, build_strategy(list(names), env, policy=policy, **params))

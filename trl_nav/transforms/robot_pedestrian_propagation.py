@@ -1,0 +1,142 @@
+"""ARP — Anticipative Robot and Pedestrian's Propagation (SPEC §5.2).
+
+Every step: build a local map from the current scan (static polylines + isolated points) and the
+tracked agents (CVM discs), roll the robot forward ``horizon`` steps with the same hybrid policy
+(actor + SFM delta) batched over envs, and execute now the action the virtual robot took when it
+was closest to an obstacle. Reads the scan (``lidar_real`` when APP runs, else ``lidar``), ``goal``,
+``robot_vel``, ``agents`` and the hybrid ``action``; writes the action the env receives (inverse
+path); the chosen roll-out step of the last call is kept on the transform as ``last_k`` for
+inspection. Stateless across steps.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs import Transform
+
+from trl_nav.sim.collision import point_wall_distance
+from trl_nav.sim.kinematics import step_unicycle
+from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.transforms.social_force_delta import SocialForceDelta
+
+
+def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_pos: torch.Tensor,
+              moving: torch.Tensor, agent_radius: float = 0.3, exclude_margin: float = 0.15, gap_m: float = 0.3,
+              point_radius: float = 0.05) -> tuple[torch.Tensor, torch.Tensor]:
+    """Static geometry of a scan in the robot frame: segments ``(B, N-1, 4)`` between consecutive returns
+    closer than ``gap_m`` and discs ``(B, N, 3)`` for isolated returns (absent entries are far away / r = 0);
+    returns near a moving tracked agent are left out (the agent is a disc of its own)."""
+    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
+    ret = ranges < range_max - 1e-6
+    d = torch.linalg.vector_norm(pts[:, :, None, :] - rel_pos[:, None, :, :], dim=-1)
+    ret = ret & ~((d < agent_radius + exclude_margin) & moving[:, None, :]).any(-1)
+    link = ret[:, 1:] & ret[:, :-1] & (torch.linalg.vector_norm(pts[:, 1:] - pts[:, :-1], dim=-1) < gap_m)
+    far = torch.full_like(pts[:, 1:], 1e6)
+    segs = torch.cat((torch.where(link[..., None], pts[:, :-1], far), torch.where(link[..., None], pts[:, 1:], far)), -1)
+    linked = torch.zeros_like(ret)
+    linked[:, 1:] |= link
+    linked[:, :-1] |= link
+    iso = ret & ~linked
+    discs = torch.cat((pts, torch.where(iso, point_radius, 0.0)[..., None]), -1)
+    return segs, discs
+
+
+class RobotPedestrianPropagation(Transform):
+    """ARP on top of the hybrid action (needs the policy to roll the virtual robot forward).
+
+    Args:
+        policy: the actor (TensorDict module reading ``lidar``, ``goal``; θ_n = 1).
+        sfm: the hybrid correction applied inside the roll-out (default :class:`SocialForceDelta`).
+        horizon: n virtual steps (SPEC: 20).
+        min_over: ``any`` obstacle (default) or ``moving_only`` agents define the minimum distance.
+        gated: only override when the roll-out predicts a collision or a clearance below R_r + 0.3 m.
+        dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
+        moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
+    """
+
+    def __init__(self, policy, sfm: SocialForceDelta | None = None, horizon: int = 20, min_over: str = "any",
+                 gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
+                 range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
+                 moving_speed: float = 0.1) -> None:
+        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        if min_over not in ("any", "moving_only"):
+            raise ValueError(f"min_over must be 'any' or 'moving_only', got {min_over!r}")
+        self.policy = policy
+        self.sfm = sfm or SocialForceDelta(dt=dt)
+        self.horizon, self.min_over, self.gated = int(horizon), min_over, gated
+        self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
+        self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
+        self.register_buffer("angles", beam_angles(num_beams, fov_deg))
+        self.last_k = None
+
+    @torch.no_grad()
+    def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
+        scan = td.get("lidar_real", None)
+        scan = td["lidar"] if scan is None else scan
+        n = self.angles.shape[0]
+        if scan.shape[-1] != n:
+            raise ValueError(f"ARP rolls the policy on single scans: needs θ_n = 1 ({n} beams), got {scan.shape[-1]}")
+        b, dev = scan.shape[0], scan.device
+        ag = td["agents"]
+        v_r = td["robot_vel"]
+        v_abs = ag["rel_vel"] + torch.stack((v_r[:, 0], torch.zeros_like(v_r[:, 0])), -1)[:, None]
+        moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
+        segs, discs = local_map(scan, self.angles, self.range_max, ag["rel_pos"], moving, self.agent_radius)
+        gd, gb = td["goal"][:, -2], td["goal"][:, -1]
+        goal = torch.stack((gd * torch.cos(gb), gd * torch.sin(gb)), -1)
+        pose = torch.zeros(b, 3, device=dev)
+        vel = v_r.clone()
+        live = torch.ones(b, dtype=torch.bool, device=dev)
+        actions, clear = [], []
+        for k in range(self.horizon):
+            apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
+            agent_discs = torch.cat((apos, torch.where(ag["mask"], self.agent_radius, 0.0)[..., None]), -1)
+            circles = torch.cat((agent_discs, discs), 1)
+            lidar = cast_rays(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
+            delta = goal - pose[:, :2]
+            bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
+            bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
+            obs = TensorDict({"lidar": lidar, "goal": torch.stack((delta.norm(dim=-1), bearing), -1)}, batch_size=[b])
+            a = self.policy(obs)["action"]
+            # Hybrid correction from the virtual agents, seen from the virtual robot.
+            c, s = torch.cos(pose[:, 2])[:, None], torch.sin(pose[:, 2])[:, None]
+            rp = apos - pose[:, None, :2]
+            rel = torch.stack((c * rp[..., 0] + s * rp[..., 1], -s * rp[..., 0] + c * rp[..., 1]), -1)
+            va = torch.stack((c * v_abs[..., 0] + s * v_abs[..., 1], -s * v_abs[..., 0] + c * v_abs[..., 1]), -1)
+            hyb = TensorDict({"action": a, "robot_vel": vel,
+                              "agents": TensorDict({"rel_pos": rel,
+                                                    "rel_vel": va - torch.stack((vel[:, 0], torch.zeros_like(vel[:, 0])),
+                                                                                -1)[:, None],
+                                                    "mask": ag["mask"]}, batch_size=[b])}, batch_size=[b])
+            a = self.sfm(hyb)["action"]
+            d_agent = (torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius).masked_fill(~ag["mask"], float("inf"))
+            d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)
+            if self.min_over == "any":
+                d_static = point_wall_distance(pose[:, :2], segs)
+                d_disc = (torch.linalg.vector_norm(discs[..., :2] - pose[:, None, :2], dim=-1) - discs[..., 2])
+                d_disc = d_disc.masked_fill(discs[..., 2] <= 0, float("inf")).amin(-1)
+                d = torch.minimum(d_agent, torch.minimum(d_static, d_disc))
+            else:
+                d = d_agent
+            actions.append(a)
+            clear.append(torch.where(live, d, torch.full_like(d, float("inf"))))
+            pose = step_unicycle(pose, a, self.dt)
+            vel = a
+            reached = torch.linalg.vector_norm(goal - pose[:, :2], dim=-1) <= self.goal_tolerance
+            live = live & (d >= self.robot_radius) & ~reached
+        acts = torch.stack(actions, 1)
+        dk = torch.stack(clear, 1)
+        kstar = dk.argmin(1)  # ties → smallest k
+        kstar = torch.where(torch.isfinite(dk.amin(1)), kstar, 0)  # nothing in sight: act now
+        chosen = acts.gather(1, kstar[:, None, None].expand(-1, 1, 2)).squeeze(1)
+        if self.gated:
+            threat = dk.amin(1) < self.robot_radius + 0.3
+            chosen = torch.where(threat[:, None], chosen, td["action"])
+        self.last_k = kstar
+        td.set("action", chosen)
+        return td
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        """Apply to a standalone TensorDict."""
+        return self._inv_call(td)
