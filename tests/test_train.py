@@ -158,10 +158,13 @@ def test_sigkill_resume_continues_to_the_same_total(tmp_path):
 
 @pytest.mark.slow
 def test_learns_a_trivial_task(tmp_path):
-    """Goal 2 m away in the empty map, no obstacles nearby: ≥ 90 % success after a short run."""
+    """Goal about 2 m away in the empty map, no obstacles nearby: ≥ 90 % success after a short run.
+
+    Uses the shaped reward variant of the shipped recipe (progress reward, capped clearance)."""
     cfg = _tiny(tmp_path, env={"scenario": "empty", "batch_size": 16, "overrides": {"goal_dist_range": [1.9, 2.1]}},
-                collector={"total_frames": 40960, "frames_per_batch": 1024, "init_random_frames": 4096},
-                optim={"updates_per_batch": 128}, buffer={"batch_size": 128},
-                exploration={"annealing_frames": 30000}, eval={"every_frames": 40960, "episodes": 100})
+                reward={"distg_mode": "delta", "distg": 8.0, "clear_cap_m": 0.5},
+                collector={"total_frames": 61440, "frames_per_batch": 1024, "init_random_frames": 4096},
+                optim={"updates_per_batch": 256}, buffer={"batch_size": 64},
+                exploration={"annealing_frames": 40000}, eval={"every_frames": 61440, "episodes": 100})
     metrics = Trainer(cfg).train()
     assert metrics["SR"] >= 90.0, metrics

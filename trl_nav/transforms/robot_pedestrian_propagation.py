@@ -33,7 +33,8 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
     ret = ret & ~((d < agent_radius + exclude_margin) & moving[:, None, :]).any(-1)
     link = ret[:, 1:] & ret[:, :-1] & (torch.linalg.vector_norm(pts[:, 1:] - pts[:, :-1], dim=-1) < gap_m)
     far = torch.full_like(pts[:, 1:], 1e6)
-    segs = torch.cat((torch.where(link[..., None], pts[:, :-1], far), torch.where(link[..., None], pts[:, 1:], far)), -1)
+    segs = torch.cat((torch.where(link[..., None], pts[:, :-1], far),
+                      torch.where(link[..., None], pts[:, 1:], far)), -1)
     linked = torch.zeros_like(ret)
     linked[:, 1:] |= link
     linked[:, :-1] |= link
@@ -110,7 +111,8 @@ class RobotPedestrianPropagation(Transform):
                                                                                 -1)[:, None],
                                                     "mask": ag["mask"]}, batch_size=[b])}, batch_size=[b])
             a = self.sfm(hyb)["action"]
-            d_agent = (torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius).masked_fill(~ag["mask"], float("inf"))
+            d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
+            d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
             d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)
             if self.min_over == "any":
                 d_static = point_wall_distance(pose[:, :2], segs)
@@ -119,6 +121,7 @@ class RobotPedestrianPropagation(Transform):
                 d = torch.minimum(d_agent, torch.minimum(d_static, d_disc))
             else:
                 d = d_agent
+            d = torch.where(d > 1e5, torch.full_like(d, float("inf")), d)  # only the far-away padding
             actions.append(a)
             clear.append(torch.where(live, d, torch.full_like(d, float("inf"))))
             pose = step_unicycle(pose, a, self.dt)
