@@ -105,11 +105,10 @@ class RobotPedestrianPropagation(Transform):
             rp = apos - pose[:, None, :2]
             rel = torch.stack((c * rp[..., 0] + s * rp[..., 1], -s * rp[..., 0] + c * rp[..., 1]), -1)
             va = torch.stack((c * v_abs[..., 0] + s * v_abs[..., 1], -s * v_abs[..., 0] + c * v_abs[..., 1]), -1)
+            own = torch.stack((vel[:, 0], torch.zeros_like(vel[:, 0])), -1)[:, None]
             hyb = TensorDict({"action": a, "robot_vel": vel,
-                              "agents": TensorDict({"rel_pos": rel,
-                                                    "rel_vel": va - torch.stack((vel[:, 0], torch.zeros_like(vel[:, 0])),
-                                                                                -1)[:, None],
-                                                    "mask": ag["mask"]}, batch_size=[b])}, batch_size=[b])
+                              "agents": TensorDict({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
+                                                   batch_size=[b])}, batch_size=[b])
             a = self.sfm(hyb)["action"]
             d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
             d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
