@@ -84,22 +84,28 @@ def cmd_eval(args) -> None:
     actor, cfg = _load_policy(args.checkpoint)
     overrides = _tuplify(_kv(args.overrides))
     overrides.setdefault("history", cfg.env.history)
-    env = make_env(args.scenario, batch_size=args.episodes, seed=args.seed, **overrides)
+    from trl_nav.transforms.strategy import with_strategy
+
+    def build(batch):
+        return with_strategy(make_env(args.scenario, batch_size=batch, seed=args.seed, **overrides), args.strategy,
+                             policy=actor, tracker=args.tracker)
+
+    env = build(args.episodes)
     res = run_first_episodes(env, actor)
     rates = res.rates()
-    print(f"{args.scenario}: SR-CR-TR = {rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f} "
-          f"({args.episodes} episodes, seed {args.seed})")
+    print(f"{args.scenario} [{args.strategy}, tracker {args.tracker}]: SR-CR-TR = "
+          f"{rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f} ({args.episodes} episodes, seed {args.seed})")
     if args.json:
         from trl_nav.io.results import atomic_write_text
 
         atomic_write_text(args.json, json.dumps({**rates, "episodes": args.episodes, "scenario": args.scenario,
+                                                 "strategy": args.strategy, "tracker": args.tracker,
                                                  "seed": args.seed, "checkpoint": str(args.checkpoint),
                                                  "overrides": {k: list(v) if isinstance(v, tuple) else v
                                                                for k, v in overrides.items()},
                                                  "outcomes": res.outcome.tolist()}, indent=1))
     if args.gif:
-        env1 = make_env(args.scenario, batch_size=1, seed=args.seed, **overrides)
-        path, outcome = record_episode_gif(env1, actor, args.gif)
+        path, outcome = record_episode_gif(build(1), actor, args.gif)
         print(f"episode GIF ({outcome}) -> {path}")
 
 
@@ -162,6 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--json", default=None)
     e.add_argument("--gif", default=None)
+    e.add_argument("--strategy", default="op_ddpg",
+                   help="op_ddpg | hybrid | at | arp | app | app_at (transform stacks of SPEC §4-5)")
+    e.add_argument("--tracker", default="gt", help="gt (simulator truth) | noisy | lidar (lidar-only tracker)")
     e.add_argument("overrides", nargs="*", help="env overrides key=value (e.g. lidar_noise_std=0.2)")
     e.set_defaults(func=cmd_eval)
     return p

@@ -11,6 +11,18 @@ from trl_nav.envs.episodes import OUTCOMES, run_first_episodes
 from trl_nav.envs.render import atomic_save, draw_frame, draw_map, map_view
 
 
+def _world_circles(td, row: int):
+    """APP circles of ``row`` (robot frame in the tensordict) in the world frame, present ones only."""
+    if "app_circles" not in td.keys():
+        return None
+    c = td["app_circles"][row]
+    c = c[c[:, 2] > 0]
+    x, y, phi = td["truth", "robot_pose"][row].tolist()
+    cs, sn = np.cos(phi), np.sin(phi)
+    cx, cy = c[:, 0].cpu().numpy(), c[:, 1].cpu().numpy()
+    return np.stack((x + cs * cx - sn * cy, y + sn * cx + cs * cy, c[:, 2].cpu().numpy()), -1)
+
+
 def record_episode_gif(env, policy, path: str | Path, row: int = 0, crop_m: float | None = 14.0,
                        max_px: int = 480, every: int = 1) -> tuple[Path, str]:
     """Run the first episode of every row of ``env`` and write row ``row``'s episode as a GIF.
@@ -39,7 +51,7 @@ def record_episode_gif(env, policy, path: str | Path, row: int = 0, crop_m: floa
                        "goal": n["truth", "goal_pos"][row].cpu().numpy(),
                        "lidar": n["lidar"][row, -base.cfg.num_beams:].cpu().numpy(),
                        "agents": n["truth", "agent_pos"][row].cpu().numpy(),
-                       "circles": n.get("app_circles", None)[row].cpu().numpy() if "app_circles" in n.keys() else None})
+                       "circles": _world_circles(n, row)})
 
     res = run_first_episodes(env, policy, on_step=grab)
     outcome = OUTCOMES[int(res.outcome[row])]

@@ -80,12 +80,35 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, **
     return Compose(*obs, *act)
 
 
-def with_strategy(env: EnvBase, names: list[str] | str, policy=None, **params) -> EnvBase:
-    """``env`` wrapped with a strategy (a preset name or a list of transform names)."""
+TRACKERS = ("gt", "noisy", "lidar")
+
+
+def make_tracker(kind: str, env: EnvBase | None = None):
+    """The tracker transform for ``kind`` (``gt`` = the env's own ground truth: None)."""
+    if kind not in TRACKERS:
+        raise ValueError(f"unknown tracker {kind!r}; valid: {', '.join(TRACKERS)}")
+    if kind == "gt":
+        return None
+    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
+
+    if kind == "noisy":
+        return NoisyTracker()
+    base = env.base_env if hasattr(env, "base_env") else env
+    c = base.cfg
+    return LidarTracker(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams,
+                        fov_deg=c.fov_deg)
+
+
+def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", **params) -> EnvBase:
+    """``env`` wrapped with a tracker and a strategy (a preset name or a list of transform names)."""
     if isinstance(names, str):
         if names not in PRESETS:
             raise ValueError(f"unknown strategy {names!r}; presets: {', '.join(PRESETS)}")
         names = PRESETS[names]
-    if not names:
-        return env
-    return TransformedEnv(env, build_strategy(list(names), env, policy=policy, **params))
+    parts = []
+    t = make_tracker(tracker, env)
+    if t is not None:
+        parts.append(t)
+    if names:
+        parts.extend(list(build_strategy(list(names), env, policy=policy, **params)))
+    return TransformedEnv(env, Compose(*parts)) if parts else env
