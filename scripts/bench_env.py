@@ -50,7 +50,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
-          f"threads {torch.get_num_threads()}")
+          f"threads {torch.get_num_threads()}", flush=True)
     if args.compile:
         print("| map | agents | B | eager env-steps/s | eager ms/step | compiled env-steps/s | compiled ms/step | "
               "speed-up |")

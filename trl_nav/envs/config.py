@@ -49,6 +49,9 @@ class NavEnvConfig:
     actuator_noise_std: float = 0.0  # [m/s], [rad/s] added before integration, SPEC §1.9
     goal_noise_std: tuple[float, float] = (0.0, 0.0)  # ([m], [rad]) on the observed goal, SPEC §1.9
     reward: RewardWeights = field(default_factory=RewardWeights)
+    fixed_start: tuple[float, float, float] | None = None  # (x, y, heading) for scripted encounters
+    fixed_goal: tuple[float, float] | None = None  # (x, y) [m]
+    cvm_agents: tuple[tuple[float, float, float, float], ...] | None = None  # CVM initial (x, y, vx, vy)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
 
     def __post_init__(self) -> None:
@@ -63,5 +66,9 @@ class NavEnvConfig:
         lo, hi = self.goal_dist_range
         if not 0 < lo <= hi:
             raise ValueError(f"goal_dist_range must satisfy 0 < low <= high, got {self.goal_dist_range}")
+        if self.cvm_agents is not None and (self.agent_model != "cvm" or len(self.cvm_agents) != self.num_agents):
+            raise ValueError("cvm_agents needs agent_model='cvm' and one (x, y, vx, vy) per agent (num_agents)")
+        if (self.fixed_start is None) != (self.fixed_goal is None):
+            raise ValueError("fixed_start and fixed_goal go together (a scripted episode needs both)")
         if isinstance(self.reward, dict):
             self.reward = RewardWeights(**self.reward)

@@ -62,8 +62,13 @@ class ConstantVelocityCrowd(Crowd):
         n, p = rows.numel(), self.num_agents
         if not p:
             return
-        self.pos[rows] = self._spawn(start, goal, gen)
-        self.vel[rows] = self._random_vel(n, gen)
+        if self.cfg.cvm_agents is not None:  # scripted crossings
+            init = torch.tensor(self.cfg.cvm_agents, dtype=torch.float32, device=self.device)
+            self.pos[rows] = init[:, :2].expand(n, p, 2)
+            self.vel[rows] = init[:, 2:].expand(n, p, 2)
+        else:
+            self.pos[rows] = self._spawn(start, goal, gen)
+            self.vel[rows] = self._random_vel(n, gen)
         self.active[rows] = True
 
     def _random_vel(self, n: int, gen: torch.Generator) -> torch.Tensor:

@@ -110,8 +110,13 @@ class NavEnv(EnvBase):
         else:
             rows = torch.arange(b, device=self.device)
         if rows.numel():
-            start, goal = self.goals.sample(rows.numel(), self.rng)
-            heading = (torch.rand(rows.numel(), generator=self.rng, device=self.device) * 2 - 1) * math.pi
+            if self.cfg.fixed_start is not None:  # a scripted episode
+                fs = torch.tensor(self.cfg.fixed_start, device=self.device).expand(rows.numel(), 3)
+                start, heading = fs[:, :2], fs[:, 2]
+                goal = torch.tensor(self.cfg.fixed_goal, device=self.device).expand(rows.numel(), 2)
+            else:
+                start, goal = self.goals.sample(rows.numel(), self.rng)
+                heading = (torch.rand(rows.numel(), generator=self.rng, device=self.device) * 2 - 1) * math.pi
             self.pose[rows] = torch.cat((start, heading[:, None]), -1)
             self.goal_pos[rows] = goal
             self.vel[rows] = 0.0
