@@ -64,6 +64,7 @@ class NavEnv(EnvBase):
         self.goal_dist = torch.zeros(b, device=self.device)
         self.rng = torch.Generator(device=self.device)
         self._cast = make_ray_caster(cfg.compile)
+        self._swept = torch.compile(swept_wall_distance, dynamic=False) if cfg.compile else swept_wall_distance
         self.ranges = torch.full((b, cfg.num_beams), cfg.range_max, device=self.device)  # last noise-free scan
         self._make_spec()
         self.set_seed(0 if seed is None else seed)
@@ -146,7 +147,7 @@ class NavEnv(EnvBase):
         p1 = new_pose[:, :2]
 
         walls = self.near_index.candidates(p0)
-        col_wall = swept_wall_distance(p0, p1, walls) < cfg.robot_radius
+        col_wall = self._swept(p0, p1, walls) < cfg.robot_radius
         if self.crowd.num_agents:
             dmin = swept_disc_distance(p0, p1, q0, self.crowd.pos)
             col_agent = ((dmin < cfg.robot_radius + cfg.agent_radius) & self.crowd.active).any(-1)
