@@ -133,6 +133,14 @@ def cmd_demo(args) -> None:
     print(f"episode GIF ({outcome}) -> {path}")
 
 
+def cmd_export(args) -> None:
+    from trl_nav.io.export import SUFFIX, export_actor
+
+    out = args.out or str(Path(args.checkpoint).with_suffix(SUFFIX.get(args.format, "")))
+    path, side = export_actor(args.checkpoint, args.format, out)
+    print(f"{args.format}: {path} (+ {side})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trl-nav", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -173,6 +181,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--tracker", default="gt", help="gt (simulator truth) | noisy | lidar (lidar-only tracker)")
     e.add_argument("overrides", nargs="*", help="env overrides key=value (e.g. lidar_noise_std=0.2)")
     e.set_defaults(func=cmd_eval)
+
+    x = sub.add_parser("export", help="export the deterministic actor (TorchScript / torch.export / ONNX)")
+    x.add_argument("checkpoint")
+    x.add_argument("--format", default="torchscript", help="torchscript | export | onnx")
+    x.add_argument("--out", default=None)
+    x.set_defaults(func=cmd_export)
     return p
 
 

@@ -25,8 +25,9 @@ class ObservationEncoder(nn.Module):
 
     def forward(self, lidar: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         """``(B, θ_n·N)`` [m] and ``(B, θ_n·2)`` → ``(B, θ_n·(N + 2))``."""
-        g = goal.reshape(*goal.shape[:-1], -1, 2) * self.goal_scale
-        return torch.cat((lidar * self.lidar_scale, g.flatten(-2)), -1)
+        frames = goal.shape[-1] // 2
+        g = goal.reshape(list(goal.shape[:-1]) + [frames, 2]) * self.goal_scale
+        return torch.cat((lidar * self.lidar_scale, g.reshape(list(goal.shape[:-1]) + [frames * 2])), -1)
 
 
 def _mlp(sizes: list[int]) -> nn.Sequential:

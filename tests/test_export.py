@@ -1,0 +1,76 @@
+"""Exported actors load in a fresh process with only torch (or onnxruntime) and match the eager actor."""
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+import torch
+
+from trl_nav.io.export import export_actor
+from trl_nav.train.config import TrainConfig
+from trl_nav.train.ddpg import Trainer, export_policy, load_actor
+from trl_nav.train.typed_config import from_dict
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("exp")
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2},
+                                  "logger": {"dir": str(tmp / "run"), "tensorboard": False}})
+    tr = Trainer(cfg)
+    with torch.no_grad():  # perturb the weights so the test does not pass on an all-default net
+        for p in tr.actor.parameters():
+            p.add_(0.05 * torch.randn(p.shape))
+    return export_policy(tr.state_dict(), tmp / "policy.pt"), tmp
+
+
+def _recorded_obs(tmp, actor):
+    from trl_nav import make_env
+
+    env = make_env("train", batch_size=8, seed=3)
+    td = env.rollout(5, actor, break_when_any_done=False)
+    obs = torch.cat((td["lidar"].reshape(-1, 64), td["goal"].reshape(-1, 2)), -1)
+    with torch.no_grad():
+        ref = actor(td.reshape(-1).select("lidar", "goal"))["action"]
+    torch.save({"obs": obs.contiguous(), "ref": ref.contiguous()}, tmp / "obs.pt")
+    return ref
+
+
+@pytest.mark.parametrize("fmt", ["torchscript", "export", "onnx"])
+def test_export_matches_eager_in_a_fresh_process(checkpoint, fmt):
+    if fmt == "onnx":
+        pytest.importorskip("onnxruntime")
+    ckpt, tmp = checkpoint
+    actor, _, _ = load_actor(ckpt)
+    ref = _recorded_obs(tmp, actor)
+    out = tmp / f"actor.{fmt}"
+    path, side = export_actor(ckpt, fmt, out)
+    assert side.exists()
+    loader = {
+        "torchscript": "m = torch.jit.load(sys.argv[1]); act = m(obs)",
+        "export": "m = torch.export.load(sys.argv[1]).module(); act = m(obs)",
+        "onnx": ("import onnxruntime as ort; s = ort.InferenceSession(sys.argv[1]); "
+                 "act = torch.from_numpy(s.run(None, {'obs': obs.numpy()})[0])"),
+    }[fmt]
+    code = textwrap.dedent(f"""
+        import sys, torch
+        d = torch.load(sys.argv[2], weights_only=True)
+        obs = d["obs"]
+        {loader}
+        torch.save(act, sys.argv[3])
+        assert not any(m.startswith("trl_nav") or m.startswith("torchrl") for m in sys.modules), "imported trl_nav"
+    """)
+    res = subprocess.run([sys.executable, "-c", code, str(path), str(tmp / "obs.pt"), str(tmp / f"{fmt}_out.pt")],
+                         capture_output=True, text=True, cwd=tmp, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = torch.load(tmp / f"{fmt}_out.pt", weights_only=True)
+    if fmt == "onnx":
+        assert torch.allclose(got, ref, atol=1e-5)
+    else:
+        assert torch.equal(got, ref)
+
+
+def test_export_rejects_unknown_format(checkpoint, tmp_path):
+    with pytest.raises(ValueError, match="--format must be one of"):
+        export_actor(checkpoint[0], "tflite", tmp_path / "x")
