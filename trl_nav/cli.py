@@ -141,6 +141,32 @@ def cmd_export(args) -> None:
     print(f"{args.format}: {path} (+ {side})")
 
 
+def cmd_replay(args) -> None:
+    import torch
+
+    from trl_nav.robot.replay import replay_bag
+
+    torch.set_num_threads(1)
+    try:
+        gx, gy = (float(v) for v in args.goal.split(","))
+    except ValueError:
+        raise SystemExit(f"error: --goal must be X,Y in metres, got {args.goal!r}") from None
+    if args.model:
+        model = torch.jit.load(args.model)
+        history = json.loads(Path(args.model + ".json").read_text())["input"]["history"] \
+            if Path(args.model + ".json").exists() else 1
+    else:
+        from trl_nav.io.export import DeployableActor
+
+        actor, cfg = _load_policy(args.checkpoint)
+        model, history = DeployableActor(actor.module, 64, cfg.env.history), cfg.env.history
+    rows = replay_bag(args.bag, args.topic, (gx, gy), model, history=history, out_csv=args.out, gif=args.gif,
+                      mount_yaw=args.mount_yaw)
+    v = [r["v_mps"] for r in rows]
+    print(f"{len(rows)} scans from {args.bag}:{args.topic}; mean v {sum(v) / len(v):.2f} m/s; commands -> {args.out}"
+          + (f", GIF -> {args.gif}" if args.gif else ""))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trl-nav", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -187,6 +213,17 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--format", default="torchscript", help="torchscript | export | onnx")
     x.add_argument("--out", default=None)
     x.set_defaults(func=cmd_export)
+
+    r = sub.add_parser("replay", help="run the exported actor over a recorded LaserScan stream (MCAP)")
+    r.add_argument("bag")
+    r.add_argument("--topic", default="/scan")
+    r.add_argument("--goal", required=True, help="X,Y in the sensor frame [m]")
+    r.add_argument("--model", default=None, help="exported TorchScript actor (.ts); default: --checkpoint")
+    r.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
+    r.add_argument("--mount-yaw", type=float, default=0.0, help="sensor yaw in the robot frame [rad]")
+    r.add_argument("--out", default="outputs/replay_commands.csv")
+    r.add_argument("--gif", default=None)
+    r.set_defaults(func=cmd_replay)
     return p
 
 

@@ -1,0 +1,88 @@
+"""Robot runtime: LaserScan conversion, MCAP reading errors, replay over the real recording."""
+
+import math
+
+import pytest
+import torch
+
+from trl_nav.io.mcap import BagError, iter_messages
+from trl_nav.robot.scan import ScanLayout, goal_polar, laserscan_to_policy
+
+BAG = "scans/leg_tracker_positive_1/positive_1.mcap"
+
+
+def test_laserscan_resampling_invalid_returns_and_mount_yaw():
+    n = 720
+    inc = 2 * math.pi / n
+    ranges = [8.0] * n
+    for i in range(n):
+        a = -math.pi + i * inc
+        if abs(a) < 0.05:
+            ranges[i] = 2.0  # an object straight ahead
+    ranges[10] = float("inf")
+    ranges[11] = float("nan")
+    ranges[12] = 0.0
+    scan, covered = laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0)
+    assert scan.shape == (64,) and covered.all()
+    assert float(scan[31]) == pytest.approx(2.0) and float(scan[32]) == pytest.approx(2.0)
+    assert float(scan.max()) == 5.0 and float(scan.min()) == pytest.approx(2.0)
+    # Mounted 90° to the left: the object ahead of the sensor is at +90° for the robot (beam ~ 58).
+    scan, _ = laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0, mount_yaw=math.pi / 2)
+    assert float(scan[31]) == 5.0 and float(scan.min()) == pytest.approx(2.0)
+    assert int(scan.argmin()) == 57  # round((90 + 110) / (220 / 63))
+    # A reversed scan (negative increment) gives the same result as the forward one.
+    fwd, _ = laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0)
+    rev, _ = laserscan_to_policy(ranges[::-1], -math.pi + (n - 1) * inc, -inc, 0.05, 10.0)
+    assert torch.equal(fwd, rev)
+
+
+def test_narrow_sensor_reports_uncovered_beams():
+    scan, covered = laserscan_to_policy([3.0] * 91, -math.pi / 4, math.pi / 180, 0.1, 10.0)
+    assert 0 < int(covered.sum()) < 64 and float(scan[~covered].min()) == 5.0
+    with pytest.raises(ValueError, match="angle_increment"):
+        laserscan_to_policy([1.0], 0.0, 0.0, 0.1, 10.0)
+
+
+def test_goal_polar():
+    d, b = goal_polar((1.0, 1.0), (0.0, 0.0, math.pi / 2))
+    assert d == pytest.approx(math.sqrt(2)) and b == pytest.approx(-math.pi / 4)
+
+
+def test_real_recording_reads_and_converts(shared_data):
+    msgs = list(iter_messages(shared_data / BAG, "/right_scan"))
+    assert len(msgs) == 400
+    _, m = msgs[0]
+    assert len(m.ranges) == 768
+    scan, covered = laserscan_to_policy(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max,
+                                        ScanLayout())
+    assert covered.all() and (scan > 0).all() and (scan <= 5.0).all()
+
+
+def test_broken_bags_fail_clearly(shared_data, tmp_path):
+    data = (shared_data / BAG).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 3])
+    with pytest.raises(BagError, match="truncated or corrupt"):
+        list(iter_messages(cut, "right_scan"))
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
+    with pytest.raises(BagError):
+        list(iter_messages(junk, "right_scan"))
+    with pytest.raises(BagError, match="no topic '/scan'; topics: right_scan"):
+        list(iter_messages(shared_data / BAG, "/scan"))
+    with pytest.raises(BagError, match="not found"):
+        list(iter_messages(tmp_path / "none.mcap", "/scan"))
+
+
+def test_replay_over_the_real_recording(shared_data, tmp_path):
+    from trl_nav.io.export import DeployableActor
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.robot.replay import replay_bag
+
+    torch.manual_seed(0)
+    model = DeployableActor(ActorNet(), 64, 1)
+    rows = replay_bag(shared_data / BAG, "right_scan", (4.0, 0.0), model, out_csv=tmp_path / "c.csv",
+                      gif=tmp_path / "r.gif", max_frames=10)
+    assert len(rows) == 400
+    assert all(-0.2 <= r["v_mps"] <= 1.0 and -1.0 <= r["omega_radps"] <= 1.0 for r in rows)
+    assert (tmp_path / "c.csv").read_text().count("\n") == 401 and (tmp_path / "r.gif").exists()

@@ -1,0 +1,71 @@
+"""A real ``sensor_msgs/LaserScan`` → the policy's 64-beam, 220°, 5 m scan (SPEC §1.4).
+
+Any beam count, FOV and range; ``inf``, ``NaN``, ``0.0`` and values outside
+``[range_min, range_max]`` are "no return". Each policy beam takes the minimum valid return
+within half a beam spacing of its angle (robot frame: sensor angle + mounting yaw); a policy beam
+with no return reads the policy's ``range_max``. Beams the sensor does not cover at all are
+reported in ``covered`` so the caller can refuse or warn (they read ``range_max``, i.e. free).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from trl_nav.sim.geometry import wrap_angle
+from trl_nav.sim.lidar import beam_angles
+
+
+@dataclass(frozen=True)
+class ScanLayout:
+    """The policy's lidar layout."""
+
+    num_beams: int = 64
+    fov_deg: float = 220.0
+    range_max: float = 5.0
+
+
+def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
+                        layout: ScanLayout = ScanLayout(), mount_yaw: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """Resample one scan.
+
+    Args:
+        ranges: the message's ranges (sequence or tensor) [m].
+        angle_min, angle_increment: as in the message [rad] (the increment may be negative).
+        range_min, range_max: the sensor's valid interval [m].
+        layout: the policy's beams.
+        mount_yaw: sensor yaw in the robot frame [rad] (CCW positive).
+
+    Returns:
+        ``(scan (num_beams,) [m] in [0, layout.range_max], covered (num_beams,) bool)``.
+    """
+    r = torch.as_tensor(ranges, dtype=torch.float64).reshape(-1)
+    if r.numel() == 0:
+        raise ValueError("LaserScan has no ranges")
+    if not math.isfinite(angle_increment) or angle_increment == 0.0:
+        raise ValueError(f"LaserScan angle_increment must be finite and non-zero, got {angle_increment}")
+    ang = wrap_angle(angle_min + angle_increment * torch.arange(r.numel(), dtype=torch.float64) + mount_yaw)
+    valid = torch.isfinite(r) & (r > 0.0) & (r >= range_min) & (r <= range_max)
+    policy = beam_angles(layout.num_beams, layout.fov_deg).double()
+    step = (policy[1] - policy[0]) if layout.num_beams > 1 else torch.tensor(math.radians(layout.fov_deg))
+    # Nearest policy beam of every sensor beam, kept when within half a spacing of it.
+    idx = torch.round((ang - policy[0]) / step).long()
+    inside = (idx >= 0) & (idx < layout.num_beams)
+    idx_c = idx.clamp(0, layout.num_beams - 1)
+    near = inside & ((ang - policy[idx_c]).abs() <= step / 2 + 1e-9)
+    out = torch.full((layout.num_beams,), float(layout.range_max), dtype=torch.float64)
+    use = near & valid
+    out = out.scatter_reduce(0, idx_c[use], r[use].clamp(max=layout.range_max), "amin", include_self=True)
+    covered = torch.zeros(layout.num_beams, dtype=torch.bool).scatter(0, idx_c[near], True)
+    return out.float().clamp(0.0, layout.range_max), covered
+
+
+def goal_polar(goal_xy, pose_xyyaw) -> tuple[float, float]:
+    """Goal (distance [m], bearing [rad]) in the robot frame from a goal and a pose in the odometry frame."""
+    gx, gy = float(goal_xy[0]), float(goal_xy[1])
+    x, y, yaw = (float(v) for v in pose_xyyaw)
+    d = math.hypot(gx - x, gy - y)
+    b = math.atan2(gy - y, gx - x) - yaw
+    return d, math.atan2(math.sin(b), math.cos(b))
