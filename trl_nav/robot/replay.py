@@ -13,12 +13,12 @@ from PIL import Image, ImageDraw
 from trl_nav.envs.render import atomic_save
 from trl_nav.io.mcap import iter_messages
 from trl_nav.io.results import atomic_write_text
-from trl_nav.robot.scan import ScanLayout, goal_polar, laserscan_to_policy
+from trl_nav.robot.scan import DEFAULT_LAYOUT, ScanLayout, goal_polar, laserscan_to_policy
 from trl_nav.sim.lidar import beam_angles
 
 
 def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model, history: int = 1,
-               layout: ScanLayout = ScanLayout(), mount_yaw: float = 0.0, out_csv: str | Path | None = None,
+               layout: ScanLayout = DEFAULT_LAYOUT, mount_yaw: float = 0.0, out_csv: str | Path | None = None,
                gif: str | Path | None = None, max_frames: int = 200) -> list[dict]:
     """Commands ``[{t, v, w, min_range}]`` of ``model`` (flat obs → (v, ω)) on every scan of ``topic``.
 
