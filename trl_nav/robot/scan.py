@@ -31,7 +31,8 @@ DEFAULT_LAYOUT = ScanLayout()
 
 
 def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
-                        layout: ScanLayout = DEFAULT_LAYOUT, mount_yaw: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
+                        layout: ScanLayout = DEFAULT_LAYOUT,
+                        mount_yaw: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
     """Resample one scan.
 
     Args:
