@@ -167,6 +167,21 @@ def cmd_replay(args) -> None:
           + (f", GIF -> {args.gif}" if args.gif else ""))
 
 
+def cmd_record(args) -> None:
+    import torch
+
+    from trl_nav.envs.scenarios import make_env
+    from trl_nav.io.recorder import record_episodes
+    from trl_nav.transforms.strategy import with_strategy
+
+    torch.set_num_threads(1)
+    actor, cfg = _load_policy(args.checkpoint)
+    env = with_strategy(make_env(args.scenario, batch_size=1, seed=args.seed, history=cfg.env.history,
+                                 **_tuplify(_kv(args.overrides))), args.strategy, policy=actor, tracker=args.tracker)
+    path = record_episodes(env, actor, args.out, args.scenario, args.seed)
+    print(f"episode of {args.scenario} [{args.strategy}] -> {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trl-nav", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -213,6 +228,16 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--format", default="torchscript", help="torchscript | export | onnx")
     x.add_argument("--out", default=None)
     x.set_defaults(func=cmd_export)
+
+    rc = sub.add_parser("record", help="record an episode as a ROS 2 bag (MCAP) for Foxglove / ROS 2 tools")
+    rc.add_argument("scenario")
+    rc.add_argument("--out", default="outputs/episode.mcap")
+    rc.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
+    rc.add_argument("--strategy", default="app")
+    rc.add_argument("--tracker", default="gt")
+    rc.add_argument("--seed", type=int, default=0)
+    rc.add_argument("overrides", nargs="*")
+    rc.set_defaults(func=cmd_record)
 
     r = sub.add_parser("replay", help="run the exported actor over a recorded LaserScan stream (MCAP)")
     r.add_argument("bag")
