@@ -74,3 +74,34 @@ def test_export_matches_eager_in_a_fresh_process(checkpoint, fmt):
 def test_export_rejects_unknown_format(checkpoint, tmp_path):
     with pytest.raises(ValueError, match="--format must be one of"):
         export_actor(checkpoint[0], "tflite", tmp_path / "x")
+
+
+def test_pipeline_export_equals_the_eager_transform_stack(checkpoint):
+    from trl_nav import make_env
+    from trl_nav.io.export import export_pipeline
+    from trl_nav.transforms import PedestrianPropagation, SocialForceDelta
+
+    ckpt, tmp = checkpoint
+    actor, _, _ = load_actor(ckpt)
+    path, side = export_pipeline(ckpt, tmp / "pipe.ts")
+    env = make_env("empty_ed_35", batch_size=16, seed=2, num_agents=20)
+    td = env.rollout(6, actor, break_when_any_done=False)[:, -1]  # recorded observations with people around
+    assert td["agents", "mask"].any()
+    with torch.no_grad():
+        eager = PedestrianPropagation()(td.clone())
+        eager = actor(eager)
+        eager = SocialForceDelta()(eager)["action"]
+    inputs = [td["lidar"], td["goal"], td["agents", "rel_pos"], td["agents", "rel_vel"], td["agents", "mask"],
+              td["robot_vel"]]
+    torch.save(dict(zip(("scan", "goal", "rel_pos", "rel_vel", "mask", "robot_vel"), inputs)), tmp / "pin.pt")
+    code = textwrap.dedent("""
+        import sys, torch
+        d = torch.load(sys.argv[2], weights_only=True)
+        m = torch.jit.load(sys.argv[1])
+        out = m(d["scan"], d["goal"], d["rel_pos"], d["rel_vel"], d["mask"], d["robot_vel"])
+        torch.save(out, sys.argv[3])
+    """)
+    res = subprocess.run([sys.executable, "-c", code, str(path), str(tmp / "pin.pt"), str(tmp / "pout.pt")],
+                         capture_output=True, text=True, cwd=tmp, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert torch.equal(torch.load(tmp / "pout.pt", weights_only=True), eager)

@@ -136,6 +136,13 @@ def cmd_demo(args) -> None:
 def cmd_export(args) -> None:
     from trl_nav.io.export import SUFFIX, export_actor
 
+    if args.pipeline:
+        from trl_nav.io.export import export_pipeline
+
+        out = args.out or str(Path(args.checkpoint).with_suffix(".pipeline.ts"))
+        path, side = export_pipeline(args.checkpoint, out)
+        print(f"pipeline (APP + actor + SFM delta, TorchScript): {path} (+ {side})")
+        return
     out = args.out or str(Path(args.checkpoint).with_suffix(SUFFIX.get(args.format, "")))
     path, side = export_actor(args.checkpoint, args.format, out)
     print(f"{args.format}: {path} (+ {side})")
@@ -227,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("checkpoint")
     x.add_argument("--format", default="torchscript", help="torchscript | export | onnx")
     x.add_argument("--out", default=None)
+    x.add_argument("--pipeline", action="store_true", help="export APP + actor + SFM delta as one TorchScript module")
     x.set_defaults(func=cmd_export)
 
     rc = sub.add_parser("record", help="record an episode as a ROS 2 bag (MCAP) for Foxglove / ROS 2 tools")

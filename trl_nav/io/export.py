@@ -17,6 +17,9 @@ from torch import nn
 from trl_nav.envs.config import ENV_VERSION
 from trl_nav.io.results import atomic_write_text
 from trl_nav.models.networks import ActorNet
+from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.transforms.pedestrian_propagation import app_circles
+from trl_nav.transforms.social_force_delta import collision_prediction_force, force_to_delta
 
 FORMATS = ("torchscript", "export", "onnx")
 SUFFIX = {"torchscript": ".ts", "export": ".pt2", "onnx": ".onnx"}
@@ -82,4 +85,71 @@ def export_actor(checkpoint: str | Path, fmt: str, out: str | Path) -> tuple[Pat
     tmp.replace(out)
     side = atomic_write_text(str(out) + ".json", json.dumps({**sidecar(cfg, env_cfg), "format": fmt,
                                                              "checkpoint": str(checkpoint)}, indent=1))
+    return out, side
+
+
+class PlannerPipeline(nn.Module):
+    """The evaluated inference pipeline as one plain-tensor module: APP circles → actor → SFM delta → clip.
+
+    ``forward(scan, goal, rel_pos, rel_vel, mask, robot_vel) -> (B, 2)``: ``scan`` (B, N) [m] (already
+    resampled to the policy layout, θ_n = 1), ``goal`` (B, 2) = (distance [m], bearing [rad]),
+    tracked agents in the robot frame (``rel_vel`` = agent velocity − robot velocity), ``robot_vel``
+    (B, 2) the last executed (v, ω). Scriptable; AT and ARP are not included (AT keeps per-robot
+    sequence state and ARP rolls the policy forward: run them from ``trl_nav.transforms``).
+    """
+
+    def __init__(self, actor: ActorNet, app: bool = True, sfm: bool = True, range_max: float = 5.0,
+                 num_beams: int = 64, fov_deg: float = 220.0, dt: float = 0.2, low=(-0.2, -1.0),
+                 high=(1.0, 1.0)) -> None:
+        super().__init__()
+        self.actor = actor.eval()
+        self.use_app, self.use_sfm = app, sfm
+        self.range_max, self.dt = float(range_max), float(dt)
+        self.register_buffer("angles", beam_angles(num_beams, fov_deg))
+        self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.tensor(high, dtype=torch.float32))
+        for p in self.parameters():
+            p.requires_grad_(False)
+
+    def forward(self, scan: torch.Tensor, goal: torch.Tensor, rel_pos: torch.Tensor, rel_vel: torch.Tensor,
+                mask: torch.Tensor, robot_vel: torch.Tensor) -> torch.Tensor:
+        """(v, ω) ``(B, 2)`` for one control step."""
+        lidar = scan
+        if self.use_app:
+            circles = app_circles(rel_pos, rel_vel, mask, robot_vel[:, 0], scan, self.angles)
+            b = scan.shape[0]
+            zeros = torch.zeros(b, 2, dtype=scan.dtype, device=scan.device)
+            far = torch.full((b, 1, 4), 1e6, dtype=scan.dtype, device=scan.device)
+            lidar = torch.minimum(scan, cast_rays(zeros, zeros[:, 0], self.angles, self.range_max, far, circles))
+        action = self.actor(lidar, goal)
+        if self.use_sfm:
+            force = collision_prediction_force(rel_pos, rel_vel, mask, robot_vel[:, 0])
+            action = action + force_to_delta(force, action, self.dt)
+            action = torch.maximum(torch.minimum(action, self.high), self.low)
+        return action
+
+
+def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, sfm: bool = True) -> tuple[Path, Path]:
+    """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar."""
+    from trl_nav.envs.scenarios import scenario_config
+    from trl_nav.train.ddpg import load_actor
+
+    actor_mod, cfg, _ = load_actor(checkpoint)
+    if cfg.env.history != 1:
+        raise ValueError(f"the pipeline export takes single scans (θ_n = 1); the checkpoint has θ_n = {cfg.env.history}")
+    env_cfg, _ = scenario_config(cfg.env.scenario, **cfg.env.overrides)
+    model = PlannerPipeline(actor_mod.module, app=app, sfm=sfm, range_max=env_cfg.range_max,
+                            num_beams=env_cfg.num_beams, fov_deg=env_cfg.fov_deg, dt=env_cfg.dt,
+                            low=(env_cfg.v_min, -env_cfg.w_max), high=(env_cfg.v_max, env_cfg.w_max))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    torch.jit.save(torch.jit.script(model), str(tmp))
+    tmp.replace(out)
+    meta = {**sidecar(cfg, env_cfg), "format": "torchscript-pipeline", "stages": (["app"] if app else []) +
+            ["actor"] + (["sfm_delta"] if sfm else []),
+            "inputs": ["scan (B, beams) [m]", "goal (B, 2) [m, rad]", "rel_pos (B, K, 2) [m] robot frame",
+                       "rel_vel (B, K, 2) [m/s] agent minus robot velocity", "mask (B, K) bool",
+                       "robot_vel (B, 2) last executed (v, omega)"], "checkpoint": str(checkpoint)}
+    side = atomic_write_text(str(out) + ".json", json.dumps(meta, indent=1))
     return out, side

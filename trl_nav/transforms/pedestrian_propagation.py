@@ -17,7 +17,7 @@ from trl_nav.sim.lidar import beam_angles, beam_directions, cast_rays, disc_hits
 
 
 def app_circles(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor, robot_v: torch.Tensor,
-                lidar: torch.Tensor, angles: torch.Tensor, steps=(5, 10, 15, 20), dt: float = 0.2,
+                lidar: torch.Tensor, angles: torch.Tensor, steps: list[int] | None = None, dt: float = 0.2,
                 sigma: float = 0.01, agent_radius: float = 0.3, robot_radius: float = 0.3,
                 min_speed: float = 0.1, range_max: float = 5.0, detect_tol: float = 0.3) -> torch.Tensor:
     """Anticipative circles ``(B, K·C, 3)`` in the robot frame (radius 0 where dropped).
@@ -27,7 +27,9 @@ def app_circles(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor
     prediction ``p + k dt v`` with radius ``k σ + R_p``; the first circle touching the robot and all
     later ones of that agent are dropped.
     """
-    b, k = mask.shape
+    if steps is None:
+        steps = [5, 10, 15, 20]
+    b, k = mask.shape[0], mask.shape[1]
     v_abs = rel_vel + torch.stack((robot_v, torch.zeros_like(robot_v)), -1)[:, None]  # agent velocity, robot frame
     moving = mask & (torch.linalg.vector_norm(v_abs, dim=-1) > min_speed)
     # Detection: some beam hits the agent's disc where the scan has its return.
@@ -71,7 +73,7 @@ class PedestrianPropagation(Transform):
         lidar = td["lidar"]
         ag = td["agents"]
         circles = app_circles(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"][..., 0], lidar,
-                              self.angles, self.steps, self.dt, self.sigma, self.agent_radius, self.robot_radius,
+                              self.angles, list(self.steps), self.dt, self.sigma, self.agent_radius, self.robot_radius,
                               self.min_speed, self.range_max)
         b = lidar.shape[0]
         zeros = torch.zeros(b, 2, device=lidar.device)

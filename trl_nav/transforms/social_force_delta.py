@@ -53,7 +53,7 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
     elif cp_time == "pairwise":
         t_use = t
     else:
-        raise ValueError(f"cp_time must be 'common' or 'pairwise', got {cp_time!r}")
+        raise ValueError("cp_time must be 'common' or 'pairwise', got " + cp_time)
     t_use = torch.where(inter, t_use.clamp_min(t_floor), torch.ones_like(t_use))
     d_pred = r_ij + v_ij * t_use[..., None]
     n = torch.linalg.vector_norm(d_pred, dim=-1)
@@ -66,7 +66,7 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
     elif speed_source == "relative":
         speed = vv.sqrt()
     else:
-        raise ValueError(f"speed_source must be 'robot' or 'relative', got {speed_source!r}")
+        raise ValueError("speed_source must be 'robot' or 'relative', got " + speed_source)
     # ψ: angle between the robot's velocity (+x) and the direction toward the other's predicted position.
     cos_psi = -unit[..., 0]
     w = lam + (1 - lam) * (1 + cos_psi) / 2
@@ -78,8 +78,8 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
 def force_to_delta(force: torch.Tensor, action: torch.Tensor, dt: float, conversion: str = "iri_projection",
                    a_lin_max: float = 2.0, a_ang_max: float = 5.0) -> torch.Tensor:
     """(Δv_l, Δv_φ) from a robot-frame force, SPEC §4.2 (``iri_projection`` default, ``geometric``, ``no_dt``)."""
-    if conversion not in CONVERSIONS:
-        raise ValueError(f"sfm_conversion must be one of {CONVERSIONS}, got {conversion!r}")
+    if conversion not in ["iri_projection", "geometric", "no_dt"]:
+        raise ValueError("sfm_conversion must be iri_projection, geometric or no_dt, got " + conversion)
     a_lin = force[..., 0].clamp(-a_lin_max, a_lin_max)
     a_ang = force[..., 1].clamp(-a_ang_max, a_ang_max)
     if conversion == "iri_projection":
