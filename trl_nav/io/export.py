@@ -136,7 +136,8 @@ def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, s
 
     actor_mod, cfg, _ = load_actor(checkpoint)
     if cfg.env.history != 1:
-        raise ValueError(f"the pipeline export takes single scans (θ_n = 1); the checkpoint has θ_n = {cfg.env.history}")
+        raise ValueError("the pipeline export takes single scans (θ_n = 1); the checkpoint has "
+                         f"θ_n = {cfg.env.history}")
     env_cfg, _ = scenario_config(cfg.env.scenario, **cfg.env.overrides)
     model = PlannerPipeline(actor_mod.module, app=app, sfm=sfm, range_max=env_cfg.range_max,
                             num_beams=env_cfg.num_beams, fov_deg=env_cfg.fov_deg, dt=env_cfg.dt,
