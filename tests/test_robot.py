@@ -86,3 +86,24 @@ def test_replay_over_the_real_recording(shared_data, tmp_path):
     assert len(rows) == 400
     assert all(-0.2 <= r["v_mps"] <= 1.0 and -1.0 <= r["omega_radps"] <= 1.0 for r in rows)
     assert (tmp_path / "c.csv").read_text().count("\n") == 401 and (tmp_path / "r.gif").exists()
+
+
+def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_path):
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.robot.controller import NavController
+
+    torch.manual_seed(0)
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    ctrl = NavController(tmp_path / "p.ts")
+    assert ctrl.step() == (0.0, 0.0)  # nothing received yet
+    ctrl.on_goal(3.0, 1.0)
+    cmds = []
+    for i, (_, m) in enumerate(iter_messages(shared_data / BAG, "right_scan")):
+        ctrl.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max)
+        cmds.append(ctrl.step())
+        if i == 60:
+            break
+    assert all(-0.2 <= v <= 1.0 and -1.0 <= w <= 1.0 for v, w in cmds)
+    ctrl.on_odom(3.0, 1.0, 0.0)
+    assert ctrl.step() == (0.0, 0.0)  # at the goal
