@@ -73,8 +73,35 @@ def _load_policy(path):
     return actor, cfg
 
 
+def cmd_eval_recipe(args) -> None:
+    from trl_nav.eval.harness import Harness, load_recipe
+
+    recipe = load_recipe(args.recipe)
+    out = args.out or f"outputs/eval/{recipe.name}"
+    h = Harness(recipe, out)
+    if args.episode:
+        try:
+            cell, model, index = args.episode.rsplit(":", 2)
+            index = int(index)
+        except ValueError:
+            raise SystemExit(f"error: --episode must be CELL:MODEL:INDEX, got {args.episode!r}") from None
+        path, outcome = h.replay(cell, model, index, args.gif or f"{out}/{cell}_{model}_{index}.gif")
+        print(f"{cell} / {model} / episode {index}: {outcome} -> {path}")
+        return
+    h.run()
+    print((Path(out) / "table.md").read_text())
+
+
 def cmd_eval(args) -> None:
     import torch
+
+    if args.recipe and "=" in args.recipe:  # a key=value override, not a recipe
+        args.overrides.insert(0, args.recipe)
+        args.recipe = None
+    if args.recipe:
+        return cmd_eval_recipe(args)
+    if not args.scenario:
+        raise SystemExit("error: give an eval RECIPE, or --scenario NAME with --checkpoint")
 
     from trl_nav.envs.episodes import run_first_episodes
     from trl_nav.envs.recording import record_episode_gif
@@ -217,9 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--export", default=None, help="also write the small policy checkpoint here")
     t.set_defaults(func=cmd_train)
 
-    e = sub.add_parser("eval", help="SR-CR-TR of a checkpoint on a scenario")
+    e = sub.add_parser("eval", help="an eval recipe (tables), or SR-CR-TR of a checkpoint on one scenario")
+    e.add_argument("recipe", nargs="?", default=None, help="eval recipe YAML (recipes/eval_*.yaml)")
+    e.add_argument("--out", default=None, help="recipe mode: output folder (default outputs/eval/<name>)")
+    e.add_argument("--episode", default=None, help="recipe mode: CELL:MODEL:INDEX to re-play one episode (--gif)")
     e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
-    e.add_argument("--scenario", required=True)
+    e.add_argument("--scenario", default=None)
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--json", default=None)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 OUTCOMES = ("success", "collision", "timeout")
 
@@ -23,6 +23,7 @@ class EpisodeResults:
         collision_agent: ``(B,)`` the collision was with an agent (else wall, when outcome == 1).
         min_agent_dist: ``(B,)`` minimum robot–agent centre distance [m] (inf without agents).
         path_length: ``(B,)`` distance driven [m].
+        intrusions: ``{"0.45": (B,), "1.2": (B,)}`` steps with an agent closer than that (centre to centre) [m].
     """
 
     outcome: torch.Tensor
@@ -31,6 +32,7 @@ class EpisodeResults:
     collision_agent: torch.Tensor
     min_agent_dist: torch.Tensor
     path_length: torch.Tensor
+    intrusions: dict
 
     def rates(self) -> dict[str, float]:
         """SR, CR, TR in percent."""
@@ -58,13 +60,16 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     col_agent = torch.zeros(b, dtype=torch.bool, device=dev)
     min_d = torch.full((b,), float("inf"), device=dev)
     path = torch.zeros(b, device=dev)
+    intr = {"0.45": torch.zeros(b, dtype=torch.long, device=dev), "1.2": torch.zeros(b, dtype=torch.long, device=dev)}
     td: TensorDictBase = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit + 1):
             live = outcome < 0
             prev_xy = td["truth", "robot_pose"][:, :2]
             td = policy(td)
-            td, root = env.step_and_maybe_reset(td)
+            # No resets: finished rows keep stepping with frozen outcomes, so every model consumes the
+            # env's generator identically (paired evaluation: same noise draws for the same episode).
+            td = env.step(td)
             nxt = td["next"]
             if on_step is not None:
                 on_step(td, ~live)
@@ -77,6 +82,8 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
             if apos.shape[1]:
                 d = torch.linalg.vector_norm(apos - nxt["truth", "robot_pose"][:, None, :2], dim=-1).amin(-1)
                 min_d = torch.where(live, torch.minimum(min_d, d), min_d)
+                for k, v in intr.items():
+                    v += (live & (d < float(k))).long()
             ev = nxt["events"]
             this = torch.where(ev["success"], 0, torch.where(ev["collision_wall"] | ev["collision_agent"], 1, 2))
             finish = live & done
@@ -84,6 +91,7 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
             col_agent = torch.where(finish, ev["collision_agent"], col_agent)
             if bool((outcome >= 0).all()):
                 break
-            td = root
+            td = step_mdp(td)
     outcome = torch.where(outcome < 0, 2, outcome)
-    return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu())
+    return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu(),
+                          {k: v.cpu() for k, v in intr.items()})

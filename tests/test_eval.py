@@ -1,0 +1,101 @@
+"""Evaluation harness: statistics, determinism, resume, validation before running, replay."""
+
+import json
+
+import pytest
+import torch
+import yaml
+
+from trl_nav.eval.harness import Harness, load_recipe
+from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
+from trl_nav.train.config import TrainConfig
+from trl_nav.train.ddpg import Trainer, export_policy
+from trl_nav.train.typed_config import ConfigError, from_dict
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson_interval(90, 100)
+    assert (round(lo, 1), round(hi, 1)) == (82.6, 94.5)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(0, 10)[1] == pytest.approx(27.75, abs=0.01)
+    assert wilson_interval(10, 10)[1] == pytest.approx(100.0)
+
+
+def test_mcnemar_exact_on_hand_built_pairs():
+    a = [False] * 10 + [True] * 5
+    b = [True] * 10 + [True] * 5
+    r = mcnemar_exact(a, b)
+    assert r["b_only"] == 10 and r["a_only"] == 0 and r["p_value"] == pytest.approx(2 / 1024)
+    assert mcnemar_exact(a, a)["p_value"] == 1.0
+    # 6 vs 4 discordant pairs: no evidence.
+    r = mcnemar_exact([True] * 4 + [False] * 6, [False] * 4 + [True] * 6)
+    assert r["p_value"] == pytest.approx(0.7539, abs=1e-4)
+    with pytest.raises(ValueError, match="same episodes"):
+        mcnemar_exact([True], [True, False])
+
+
+def test_summarize_sums_to_100_and_splits_collisions():
+    s = summarize([0, 1, 1, 2], [False, True, False, False], [10, 5, 6, 500], [3.0, 1.0, 1.0, 9.0],
+                  [1.0, 0.2, float("inf"), 2.0], {"0.45": [0, 2, 0, 0]}, 0.2)
+    assert s["SR"] + s["CR"] + s["TR"] == 100
+    assert s["collisions_agent"] == 1 and s["collisions_wall"] == 1
+    assert s["time_to_goal_s"] == pytest.approx(2.0) and s["intrusion_steps_0.45"] == 0.5
+
+
+@pytest.fixture(scope="module")
+def tiny_recipe(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("eval")
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2},
+                                  "logger": {"dir": str(tmp / "run"), "tensorboard": False}})
+    torch.manual_seed(0)
+    ckpt = export_policy(Trainer(cfg).state_dict(), tmp / "policy.pt")
+    recipe = {"name": "tiny", "episodes": 4, "seed": 5, "trackers": ["gt"],
+              "scenarios": {"empty-6": {"scenario": "empty_ed_35", "overrides": {"num_agents": 6}},
+                            "train": {"scenario": "train"}},
+              "models": {"op": {"strategy": "op_ddpg", "checkpoint": str(ckpt)},
+                         "hyb": {"strategy": ["sfm_delta"], "checkpoint": str(ckpt)}}}
+    path = tmp / "tiny.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    return path, tmp, recipe
+
+
+def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
+    path, tmp, _ = tiny_recipe
+    h1 = Harness(load_recipe(path), tmp / "out1")
+    res = h1.run()
+    assert len(res["cells"]) == 4
+    for c in res["cells"].values():
+        assert c["SR"] + c["CR"] + c["TR"] == pytest.approx(100)
+    table1 = (tmp / "out1" / "table.md").read_text()
+    assert "| empty-6 |" in table1 and "McNemar" in table1
+    Harness(load_recipe(path), tmp / "out2").run()
+    assert (tmp / "out2" / "table.md").read_text().split("wall s |")[0] == table1.split("wall s |")[0]
+    r1 = json.loads((tmp / "out1" / "results.json").read_text())
+    r2 = json.loads((tmp / "out2" / "results.json").read_text())
+    assert all(r1["cells"][k]["outcomes"] == r2["cells"][k]["outcomes"] for k in r1["cells"])
+    # Interrupted run: drop a cell; the next run computes only that one and keeps the others.
+    del r1["cells"]["train/hyb/gt"]
+    (tmp / "out1" / "results.json").write_text(json.dumps(r1))
+    h3 = Harness(load_recipe(path), tmp / "out1")
+    assert len(h3.results["cells"]) == 3
+    h3.run()
+    assert json.loads((tmp / "out1" / "results.json").read_text())["cells"]["train/hyb/gt"]["outcomes"] == \
+        r2["cells"]["train/hyb/gt"]["outcomes"]
+    gif, outcome = h3.replay("empty-6", "op", 2, tmp / "ep.gif")
+    assert gif.exists() and outcome in ("success", "collision", "timeout")
+    assert outcome == ("success", "collision", "timeout")[r2["cells"]["empty-6/op/gt"]["outcomes"][2]]
+
+
+@pytest.mark.parametrize("patch, match", [
+    ({"scenarios": {"x": {"scenario": "building9"}}}, "scenarios.x: unknown scenario"),
+    ({"models": {"m": {"strategy": "teleport"}}}, "models.m: unknown strategy"),
+    ({"models": {"m": {"strategy": ["at", "sfm_delta"]}}}, "models.m: invalid order"),
+    ({"trackers": ["radar"]}, "unknown tracker"),
+    ({"scenarios": {"x": {"scenario": "train", "overrides": {"num_agent": 3}}}}, "unknown override"),
+])
+def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):
+    _, _, base = tiny_recipe
+    recipe = {**base, **patch}
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(recipe))
+    with pytest.raises(ConfigError, match=match):
+        load_recipe(p)

@@ -1,0 +1,224 @@
+"""``trl-nav eval RECIPE``: scenarios × models → tables, with the same episodes for every model.
+
+A recipe (YAML)::
+
+    name: table2
+    episodes: 100
+    seed: 2024
+    trackers: [gt, lidar]            # column sets; each model runs once per tracker
+    scenarios:                       # key -> a scenario name (+ overrides)
+      B2-20: {scenario: building2_pd_20}
+    models:                          # key -> checkpoint + strategy (preset or transform list)
+      OP-DDPG: {strategy: op_ddpg}
+      APP+AT: {strategy: [app, sfm_delta, at]}
+
+Every cell of a scenario uses the same env seed and batch, so starts, goals, crowds and noise draws
+are the same for every model (finished rows are not reset, see ``run_first_episodes``). Results are
+written after every cell (atomic JSON); an interrupted run continues with the cells it lacks.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from trl_nav.envs.episodes import run_first_episodes
+from trl_nav.envs.scenarios import make_env, scenario_config
+from trl_nav.eval.metrics import mcnemar_exact, summarize
+from trl_nav.io.results import atomic_write_text
+from trl_nav.train.typed_config import ConfigError, load_config
+from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
+
+DEFAULT_CHECKPOINT = str(Path(__file__).resolve().parents[2] / "checkpoints" / "op_ddpg.pt")
+
+
+@dataclass
+class ScenarioSpec:
+    """One row of a table: a named scenario plus env overrides."""
+
+    scenario: str
+    overrides: dict = field(default_factory=dict)
+
+
+@dataclass
+class ModelSpec:
+    """One column: a checkpoint and the strategy wrapped around it."""
+
+    strategy: str | list[str] = "op_ddpg"
+    checkpoint: str | None = None
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class EvalRecipe:
+    """The whole evaluation."""
+
+    name: str = "eval"
+    episodes: int = 100
+    seed: int = 2024
+    trackers: list[str] = field(default_factory=lambda: ["gt"])
+    scenarios: dict[str, ScenarioSpec] = field(default_factory=dict)
+    models: dict[str, ModelSpec] = field(default_factory=dict)
+    baseline: str | None = None  # model the paired tests compare against (default: the first)
+
+
+def _strategy_names(spec: ModelSpec) -> list[str]:
+    if isinstance(spec.strategy, str):
+        if spec.strategy not in PRESETS:
+            raise ConfigError(f"unknown strategy {spec.strategy!r}; presets: {', '.join(PRESETS)}")
+        return PRESETS[spec.strategy]
+    return list(spec.strategy)
+
+
+def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
+    """Fail before any episode runs: unknown scenario, override, model strategy, tracker or checkpoint."""
+    if not recipe.scenarios or not recipe.models:
+        raise ConfigError(f"{path}: needs at least one scenario and one model")
+    for key, s in recipe.scenarios.items():
+        try:
+            scenario_config(s.scenario, **{k: tuple(v) if isinstance(v, list) else v for k, v in s.overrides.items()})
+        except ValueError as err:
+            raise ConfigError(f"{path}: scenarios.{key}: {err}") from None
+    for key, m in recipe.models.items():
+        try:
+            validate_strategy(_strategy_names(m))
+        except ValueError as err:
+            raise ConfigError(f"{path}: models.{key}: {err}") from None
+        ckpt = Path(m.checkpoint or DEFAULT_CHECKPOINT)
+        if not ckpt.exists():
+            raise ConfigError(f"{path}: models.{key}: checkpoint not found: {ckpt}")
+    bad = [t for t in recipe.trackers if t not in TRACKERS]
+    if bad:
+        raise ConfigError(f"{path}: unknown tracker(s) {bad}; valid: {', '.join(TRACKERS)}")
+    if recipe.baseline is not None and recipe.baseline not in recipe.models:
+        raise ConfigError(f"{path}: baseline {recipe.baseline!r} is not one of the models {list(recipe.models)}")
+
+
+def load_recipe(path: str | Path) -> EvalRecipe:
+    """Read and validate an eval recipe."""
+    recipe = load_config(EvalRecipe, path)
+    validate(recipe, str(path))
+    return recipe
+
+
+class Harness:
+    """Runs a recipe into ``out_dir`` (``results.json``, ``table.md``, ``cells.csv``)."""
+
+    def __init__(self, recipe: EvalRecipe, out_dir: str | Path, threads: int = 1) -> None:
+        self.recipe, self.out = recipe, Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        torch.set_num_threads(threads)
+        self._actors: dict[str, tuple] = {}
+        self.results = self._load_existing()
+
+    def _load_existing(self) -> dict:
+        path = self.out / "results.json"
+        if path.exists():
+            data = json.loads(path.read_text())
+            if data.get("recipe") == _recipe_dict(self.recipe):
+                return data
+        return {"recipe": _recipe_dict(self.recipe), "cells": {}}
+
+    def _actor(self, ckpt: str | None):
+        from trl_nav.train.ddpg import load_actor
+
+        key = ckpt or DEFAULT_CHECKPOINT
+        if key not in self._actors:
+            self._actors[key] = load_actor(key)
+        return self._actors[key]
+
+    def env_for(self, scen: ScenarioSpec, model: ModelSpec, tracker: str, batch: int | None = None):
+        """The env of one cell (same seed and batch for every model of the scenario)."""
+        actor, cfg, _ = self._actor(model.checkpoint)
+        ov = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
+        env = make_env(scen.scenario, batch_size=batch or self.recipe.episodes, seed=self.recipe.seed,
+                       history=cfg.env.history, **ov)
+        return with_strategy(env, _strategy_names(model), policy=actor, tracker=tracker, **model.params), actor
+
+    def run(self) -> dict:
+        """Run every missing cell, then write the tables."""
+        r = self.recipe
+        cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
+        todo = [c for c in cells if "/".join(c) not in self.results["cells"]]
+        for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
+            t0 = time.perf_counter()
+            env, actor = self.env_for(r.scenarios[s], r.models[m], t)
+            res = run_first_episodes(env, actor)
+            dt = env.base_env.cfg.dt
+            self.results["cells"]["/".join((s, m, t))] = {
+                "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
+                "seed": r.seed, "batch": r.episodes,
+                **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
+                            res.path_length.tolist(), res.min_agent_dist.tolist(),
+                            {k: v.tolist() for k, v in res.intrusions.items()}, dt),
+                "outcomes": res.outcome.tolist(), "collision_agent": res.collision_agent.tolist(),
+            }
+            atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
+        self.write_tables()
+        return self.results
+
+    def write_tables(self) -> None:
+        """``table.md`` (paper layout + statistics) and ``cells.csv``."""
+        r, cells = self.recipe, self.results["cells"]
+        base = r.baseline or next(iter(r.models))
+        lines = [f"# {r.name}", "", f"{r.episodes} episodes per cell, seed {r.seed}; SR-CR-TR in %.", ""]
+        for t in r.trackers:
+            lines += [f"## tracker: {t}", "", "| scenario | " + " | ".join(r.models) + " |",
+                      "|---|" + "---|" * len(r.models)]
+            for s in r.scenarios:
+                row = []
+                for m in r.models:
+                    c = cells.get(f"{s}/{m}/{t}")
+                    row.append(f"{c['SR']:.0f}-{c['CR']:.0f}-{c['TR']:.0f}" if c else "—")
+                lines.append(f"| {s} | " + " | ".join(row) + " |")
+            lines += ["", f"SR with Wilson 95 % interval; McNemar exact p against **{base}** on the same episodes:",
+                      "", "| scenario | model | SR [95 % CI] | p vs " + base + " | wall / agent collisions | wall s |",
+                      "|---|---|---|---|---|---|"]
+            for s in r.scenarios:
+                ref = cells.get(f"{s}/{base}/{t}")
+                for m in r.models:
+                    c = cells.get(f"{s}/{m}/{t}")
+                    if not c:
+                        continue
+                    p = "—"
+                    if ref and m != base:
+                        test = mcnemar_exact([o == 0 for o in ref["outcomes"]], [o == 0 for o in c["outcomes"]])
+                        p = f"{test['p_value']:.3g}"
+                    lo, hi = c["SR_ci95"]
+                    lines.append(f"| {s} | {m} | {c['SR']:.0f} [{lo:.0f}, {hi:.0f}] | {p} | "
+                                 f"{c['collisions_wall']} / {c['collisions_agent']} | {c['wall_s']} |")
+            lines.append("")
+        atomic_write_text(self.out / "table.md", "\n".join(lines) + "\n")
+        buf = io.StringIO()
+        keys = ["scenario", "model", "tracker", "episodes", "SR", "CR", "TR", "collisions_wall", "collisions_agent",
+                "time_to_goal_s", "path_length_m", "min_agent_dist_m", "intrusion_steps_0.45", "intrusion_steps_1.2",
+                "wall_s"]
+        w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for c in cells.values():
+            w.writerow(c)
+        atomic_write_text(self.out / "cells.csv", buf.getvalue())
+
+    def replay(self, cell: str, model: str, index: int, gif: str | Path, tracker: str | None = None) -> tuple:
+        """Re-run one episode (scenario key, model key, row index) and write its GIF."""
+        from trl_nav.envs.recording import record_episode_gif
+
+        r = self.recipe
+        if cell not in r.scenarios or model not in r.models:
+            raise ValueError(f"unknown cell {cell!r} or model {model!r}; cells: {list(r.scenarios)}, "
+                             f"models: {list(r.models)}")
+        if not 0 <= index < r.episodes:
+            raise ValueError(f"episode index must be in [0, {r.episodes}), got {index}")
+        env, actor = self.env_for(r.scenarios[cell], r.models[model], tracker or r.trackers[0])
+        return record_episode_gif(env, actor, gif, row=index)
+
+
+def _recipe_dict(recipe: EvalRecipe) -> dict:
+    return json.loads(json.dumps(asdict(recipe)))
