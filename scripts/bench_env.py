@@ -20,6 +20,10 @@ from trl_nav.envs.nav_env import NavEnv
 
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False):
+    if compile:
+        # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
+        # few configs and later ones silently run eager with guard overhead.
+        torch._dynamo.reset()
     env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile), batch_size=batch,
                  device=device, seed=0)
     td = env.reset()

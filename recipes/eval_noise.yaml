@@ -1,0 +1,16 @@
+# Noise study (E4): Building 2, 20 pedestrians, PD goals, lidar sigma 0.1 / 0.2 / 0.4 / 0.8 m.
+name: noise
+episodes: 100
+seed: 2024
+trackers: [gt]
+scenarios:
+  sigma 0.1: {scenario: building2_pd_20, overrides: {lidar_noise_std: 0.1}}
+  sigma 0.2: {scenario: building2_pd_20, overrides: {lidar_noise_std: 0.2}}
+  sigma 0.4: {scenario: building2_pd_20, overrides: {lidar_noise_std: 0.4}}
+  sigma 0.8: {scenario: building2_pd_20, overrides: {lidar_noise_std: 0.8}}
+models:
+  OP-DDPG: {strategy: op_ddpg}
+  Hybrid: {strategy: hybrid}
+  ARP: {strategy: arp}
+  APP: {strategy: app}
+  APP+AT: {strategy: app_at}
