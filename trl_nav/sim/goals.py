@@ -31,9 +31,22 @@ class GoalSampler:
         """``n`` start/goal pairs ``((n, 2), (n, 2))`` [m]."""
         if self.mode == "ed":
             return sample_start_goal_ed(self.sampler, n, gen, self.dist_range)
-        return self._sample_pd(n, gen)
+        # PD planning is slow; evaluations draw the same episodes for every model from the same
+        # generator state, so identical requests are answered from a small cache (and leave the
+        # generator exactly where the planning run left it: results stay bit-identical).
+        cache = self.sampler.world._cache.setdefault("pd_pairs", {})  # shared by every env on this map
+        key = (n, tuple(self.dist_range), self.sampler.clearance_m, self.planner.clearance_m, str(gen.device),
+               bytes(gen.get_state().cpu().numpy()))
+        if key not in cache:
+            pairs = self._sample_pd(n, gen)
+            cache[key] = (pairs, gen.get_state())
+            while len(cache) > 16:
+                cache.pop(next(iter(cache)))
+        (start, goal), state = cache[key]
+        gen.set_state(state)
+        return start.clone(), goal.clone()
 
-    def _sample_pd(self, n: int, gen: torch.Generator, rounds: int = 16) -> tuple[torch.Tensor, torch.Tensor]:
+    def _sample_pd(self, n: int, gen: torch.Generator, rounds: int = 48, per_row: int = 4):
         lo, hi = self.dist_range
         dev = self.sampler.device
         start, goal = torch.zeros(n, 2, device=dev), torch.zeros(n, 2, device=dev)
@@ -41,13 +54,18 @@ class GoalSampler:
         for _ in range(rounds):
             if todo.numel() == 0:
                 return start, goal
-            # Candidate pairs whose straight distance could give a path length in range.
-            s, g = sample_start_goal_ed(self.sampler, todo.numel(), gen, (min(lo, hi) * 0.5, hi))
-            length = self.planner.path_length(s, g, gen)
+            # ``per_row`` candidate pairs per unresolved row, planned together; a straight distance
+            # above ``hi`` can never give a path length in range.
+            m = todo.numel()
+            s, g = sample_start_goal_ed(self.sampler, m * per_row, gen, (min(lo, hi) * 0.6, hi))
+            length = self.planner.path_length(s, g, gen).reshape(m, per_row)
             ok = (length >= lo) & (length <= hi)
-            start[todo[ok]], goal[todo[ok]] = s[ok], g[ok]
-            todo = todo[~ok]
+            has = ok.any(-1)
+            first = ok.float().argmax(-1)
+            pick = torch.arange(m, device=dev) * per_row + first
+            start[todo[has]], goal[todo[has]] = s[pick[has]], g[pick[has]]
+            todo = todo[~has]
         if todo.numel():
             raise SamplingError(f"map {self.sampler.world.name!r}: no PD start/goal pair with an RRT path of "
-                                f"{lo}-{hi} m after {rounds} rounds")
+                                f"{lo}-{hi} m after {rounds} rounds of {per_row} candidates per episode")
         return start, goal

@@ -30,9 +30,10 @@ class BatchedRRT:
     """
 
     def __init__(self, world: WorldMap, clearance_m: float, device="cpu", step_m: float = 0.5,
-                 goal_bias: float = 0.1, max_iters: int = 2000, margin_m: float = 4.0) -> None:
+                 goal_bias: float = 0.1, max_iters: int = 1200, margin_m: float = 4.0) -> None:
         self.world = world
         self.device = torch.device(device)
+        self.clearance_m = clearance_m
         self.ok = torch.as_tensor(world.clearance_m >= clearance_m, device=self.device)
         self.step, self.goal_bias, self.max_iters, self.margin = step_m, goal_bias, max_iters, margin_m
         self.samples_per_m = 2.0 / world.raster_res_m
