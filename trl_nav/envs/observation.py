@@ -11,6 +11,16 @@ from tensordict import TensorDictBase
 from torchrl.envs import CatFrames, Transform
 
 
+def env_generator(transform: Transform, fallback: torch.Generator, device) -> torch.Generator:
+    """The generator of the NavEnv under ``transform`` (so the env seed fixes every draw), else ``fallback``."""
+    parent = transform.parent
+    base = getattr(parent, "base_env", None) if parent is not None else None
+    rng = getattr(base, "rng", None)
+    if rng is not None and rng.device == torch.device(device):
+        return rng
+    return fallback
+
+
 class LidarNoise(Transform):
     """Additive Gaussian lidar noise N(0, σ) per beam, then clipped to ``[0, range_max]`` (SPEC §1.9).
 
@@ -38,14 +48,9 @@ class LidarNoise(Transform):
         self._gen = torch.Generator().manual_seed(seed)
 
     def _generator(self, device: torch.device) -> torch.Generator:
-        parent = self.parent
-        base = getattr(parent, "base_env", None) if parent is not None else None
-        rng = getattr(base, "rng", None)
-        if rng is not None and rng.device == device:
-            return rng
         if self._gen.device != device:
             self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
-        return self._gen
+        return env_generator(self, self._gen, device)
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
         for key in self.in_keys:

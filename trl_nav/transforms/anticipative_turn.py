@@ -12,6 +12,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
+from trl_nav.envs.observation import env_generator
 from trl_nav.sim.geometry import point_segment_distance
 from trl_nav.sim.lidar import beam_angles
 
@@ -57,9 +58,7 @@ class AnticipativeTurn(Transform):
         self._gen = torch.Generator().manual_seed(seed)
 
     def _generator(self, device) -> torch.Generator:
-        base = getattr(self.parent, "base_env", None) if self.parent is not None else None
-        rng = getattr(base, "rng", None)
-        return rng if rng is not None and rng.device == torch.device(device) else self._gen
+        return env_generator(self, self._gen, device)
 
     def _ensure(self, b: int, device) -> None:
         if self.phase.shape[0] != b:

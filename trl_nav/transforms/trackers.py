@@ -15,13 +15,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
+from trl_nav.envs.observation import env_generator
 from trl_nav.sim.lidar import beam_angles
-
-
-def _parent_rng(transform: Transform, fallback: torch.Generator, device) -> torch.Generator:
-    base = getattr(transform.parent, "base_env", None) if transform.parent is not None else None
-    rng = getattr(base, "rng", None)
-    return rng if rng is not None and rng.device == torch.device(device) else fallback
 
 
 class NoisyTracker(Transform):
@@ -36,7 +31,7 @@ class NoisyTracker(Transform):
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
         ag = td["agents"]
-        g = _parent_rng(self, self._gen, ag["rel_pos"].device)
+        g = env_generator(self, self._gen, ag["rel_pos"].device)
         shape = ag["rel_pos"].shape
         dev = ag["rel_pos"].device
         keep = ag["mask"] & (torch.rand(shape[:-1], generator=g, device=dev) >= self.dropout)
