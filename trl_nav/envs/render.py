@@ -113,6 +113,7 @@ def atomic_save(img_or_frames, path: str | Path, fps: float = 5.0) -> Path:
             first.save(tmp, format="GIF", save_all=True, append_images=rest, duration=int(1000 / fps), loop=0)
         else:
             img_or_frames.save(tmp, format="PNG")
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
