@@ -92,6 +92,8 @@ def test_smoke_run_writes_and_reloads_checkpoint(tmp_path):
     td = tr.env.reset()
     assert torch.equal(actor(td.clone())["action"], tr.actor(td.clone())["action"])
     assert (tr.run_dir / "progress.csv").read_text().count("\n") >= 3
+    best = load_checkpoint(tr.run_dir / "best.pt")  # the best evaluated policy so far
+    assert best["history"][-1]["SR"] == max(h["SR"] for h in ckpt["history"])
 
 
 def test_checkpoint_of_another_env_version_or_shape_fails(tmp_path):

@@ -234,7 +234,10 @@ class Trainer:
                     next_log += cfg.logger.log_every_frames
                 if self.frames >= next_eval:
                     ev = self.evaluate()
+                    best = max((h["SR"] for h in self.history), default=-1.0)
                     self.history.append({"frames": self.frames, **ev})
+                    if ev["SR"] > best:  # keep the best held-out policy: DDPG's success rate is not monotone
+                        self.save("best.pt")
                     row = row or {"frames": self.frames, "updates": self.updates}
                     row.update({"eval_SR": ev["SR"], "eval_CR": ev["CR"], "eval_TR": ev["TR"],
                                 "eval_return": round(ev["mean_return"], 2)})
