@@ -38,3 +38,25 @@ def test_recorded_bag_decodes_with_rosbags(tmp_path):
     assert len(scans[0]) == 64 and max(scans[0]) <= 5.0
     # Our own reader agrees.
     assert len(list(iter_messages(path, "/scan"))) == steps
+
+
+def test_record_a_recipe_writes_one_bag_per_cell(tmp_path):
+    import yaml
+
+    from trl_nav.cli import main
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.train.ddpg import Trainer, export_policy
+    from trl_nav.train.typed_config import from_dict
+
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "empty", "batch_size": 2},
+                                  "logger": {"dir": str(tmp_path / "run"), "tensorboard": False}})
+    ckpt = export_policy(Trainer(cfg).state_dict(), tmp_path / "p.pt")
+    recipe = {"name": "rec", "episodes": 2, "seed": 1,
+              "scenarios": {"E": {"scenario": "empty_ed_35", "overrides": {"num_agents": 3}}},
+              "models": {"hyb": {"strategy": "hybrid", "checkpoint": str(ckpt)},
+                         "app": {"strategy": "app", "checkpoint": str(ckpt)}}}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(recipe))
+    main(["record", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "bags.mcap")])
+    bags = sorted((tmp_path / "bags").glob("*.mcap"))
+    assert [b.name for b in bags] == ["E__app.mcap", "E__hyb.mcap"]
+    assert len(list(iter_messages(bags[0], "/scan_app"))) > 0

@@ -209,6 +209,20 @@ def cmd_record(args) -> None:
     from trl_nav.transforms.strategy import with_strategy
 
     torch.set_num_threads(1)
+    if args.scenario.endswith((".yaml", ".yml")):  # an eval recipe: one bag per scenario x model
+        from trl_nav.eval.harness import Harness, load_recipe
+
+        recipe = load_recipe(args.scenario)
+        h = Harness(recipe, Path(args.out).parent / "_record")
+        out_dir = Path(args.out).with_suffix("")
+        for s in recipe.scenarios:
+            for m in recipe.models:
+                env, actor = h.env_for(recipe.scenarios[s], recipe.models[m], recipe.trackers[0], batch=1)
+                safe = "".join(ch if ch.isalnum() else "_" for ch in f"{s}__{m}")
+                path = record_episodes(env, actor, out_dir / f"{safe}.mcap", recipe.scenarios[s].scenario,
+                                       recipe.seed)
+                print(f"{s} / {m} -> {path}")
+        return
     actor, cfg = _load_policy(args.checkpoint)
     env = with_strategy(make_env(args.scenario, batch_size=1, seed=args.seed, history=cfg.env.history,
                                  **_tuplify(_kv(args.overrides))), args.strategy, policy=actor, tracker=args.tracker)
@@ -268,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.set_defaults(func=cmd_export)
 
     rc = sub.add_parser("record", help="record an episode as a ROS 2 bag (MCAP) for Foxglove / ROS 2 tools")
-    rc.add_argument("scenario")
+    rc.add_argument("scenario", help="a scenario name, or an eval recipe (.yaml): one bag per scenario x model")
     rc.add_argument("--out", default="outputs/episode.mcap")
     rc.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
     rc.add_argument("--strategy", default="app")
