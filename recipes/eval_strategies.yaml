@@ -6,9 +6,13 @@ trackers: [gt, lidar]
 scenarios:
   B2-20 PD: {scenario: building2_pd_20}
   Empty-50 ED: {scenario: empty_ed_50}
+  # Pedestrians that see the robot (SPEC §3.3 flag): with robot-blind pedestrians most collisions are
+  # people walking into the robot from the side or from behind the lidar's 220° field of view.
+  Empty-50 ED (peds see robot): {scenario: empty_ed_50, overrides: {agents_see_robot: true}}
 models:
   OP-DDPG: {strategy: op_ddpg}
   Hybrid: {strategy: hybrid}
   ARP: {strategy: arp}
   APP: {strategy: app}
   APP+AT: {strategy: app_at}
+  ARP (moving only): {strategy: arp, params: {arp: {min_over: moving_only}}}

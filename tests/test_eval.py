@@ -99,3 +99,10 @@ def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):
     p.write_text(yaml.safe_dump(recipe))
     with pytest.raises(ConfigError, match=match):
         load_recipe(p)
+
+
+@pytest.mark.parametrize("name", ["eval_table1", "eval_table2", "eval_table3", "eval_noise", "eval_strategies"])
+def test_shipped_eval_recipes_validate(name):
+    from pathlib import Path
+
+    load_recipe(Path(__file__).resolve().parents[1] / "recipes" / f"{name}.yaml")

@@ -170,3 +170,14 @@ def test_learns_a_trivial_task(tmp_path):
                 exploration={"annealing_frames": 40000}, eval={"every_frames": 61440, "episodes": 100})
     metrics = Trainer(cfg).train()
     assert metrics["SR"] >= 90.0, metrics
+
+
+def test_shipped_policy_loads_and_matches_its_recipe():
+    from trl_nav.train.typed_config import to_dict
+
+    actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_shaped.yaml")
+    a, b = to_dict(recipe), to_dict(cfg)
+    a["logger"]["dir"] = b["logger"]["dir"] = None
+    assert a == b  # the shipped policy is reproducible from its recipe
+    assert ckpt["metrics"]["SR"] == max(h["SR"] for h in ckpt["history"])
