@@ -306,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO chatter drowns the tables
     args = build_parser().parse_args(argv)
     try:
         args.func(args)

@@ -12,7 +12,16 @@ from torchrl.envs import CatFrames, Transform
 
 
 def env_generator(transform: Transform, fallback: torch.Generator, device) -> torch.Generator:
-    """The generator of the NavEnv under ``transform`` (so the env seed fixes every draw), else ``fallback``."""
+    """The generator of the NavEnv under ``transform`` (so the env seed fixes every draw), else ``fallback``.
+
+    A generator bound with ``transform.env_rng = env.rng`` wins (robust to TorchRL re-wrapping transforms
+    into new containers); otherwise the parent env's is looked up.
+    """
+    bound = getattr(transform, "env_rng", None)
+    if bound is not None and bound.device == torch.device(device):
+        return bound
+    if getattr(transform, "_container", None) is None:
+        return fallback
     parent = transform.parent
     base = getattr(parent, "base_env", None) if parent is not None else None
     rng = getattr(base, "rng", None)

@@ -68,7 +68,9 @@ def make_env(scenario: str = "train", batch_size: int = 1, seed: int | None = 0,
     """
     cfg, wrapper = scenario_config(scenario, **overrides)
     base = NavEnv(cfg, batch_size=batch_size, device=device, seed=seed)
-    transforms = [LidarNoise(wrapper["lidar_noise_std"], cfg.range_max)]
+    noise = LidarNoise(wrapper["lidar_noise_std"], cfg.range_max)
+    noise.env_rng = base.rng  # the env seed fixes the noise draws, whatever wraps the env later
+    transforms = [noise]
     if wrapper["history"] > 1:
         transforms.append(observation_history(int(wrapper["history"])))
     return TransformedEnv(base, Compose(*transforms))

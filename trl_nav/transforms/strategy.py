@@ -111,4 +111,7 @@ def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: st
         parts.append(t)
     if names:
         parts.extend(list(build_strategy(list(names), env, policy=policy, **params)))
+    base = env.base_env if hasattr(env, "base_env") else env
+    for p in parts:  # randomised transforms draw from the env's generator (seeded with the env)
+        p.env_rng = base.rng
     return TransformedEnv(env, Compose(*parts)) if parts else env
