@@ -241,3 +241,27 @@ def test_arp_rolls_the_policy_and_executes_the_min_distance_action():
     assert (segs[0, :, 0] < 1e5).sum() == 23 and (segs[1, :, 0] < 1e5).sum() == 0
     with pytest.raises(ValueError, match="pass policy"):
         build_strategy(["sfm_delta", "arp"])
+
+
+def test_arp_contract_on_env():
+    from trl_nav.models import make_actor
+    from trl_nav.transforms.strategy import with_strategy
+
+    torch.manual_seed(0)
+    actor = make_actor()
+    env = with_strategy(make_env("empty_ed_35", batch_size=3, seed=0, num_agents=8), "arp", policy=actor)
+    check_env_specs(env)
+    td = env.reset()
+    with torch.no_grad():
+        td = env.step(actor(td))
+    assert td["next", "robot_vel"].shape == (3, 2)
+    nxt = td["next"].clone()
+    nxt["_reset"] = torch.tensor([[True], [False], [False]])
+    assert env.reset(nxt).batch_size == torch.Size([3])
+    arp = [t for t in env.transform if type(t).__name__ == "RobotPedestrianPropagation"][0]
+    assert arp.last_k.shape == (3,)
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    t2 = RobotPedestrianPropagation(make_actor())
+    t2.load_state_dict(arp.state_dict())  # the policy it rolls out is part of its state
+    assert all(torch.equal(a, b) for a, b in zip(t2.policy.parameters(), actor.parameters()))
