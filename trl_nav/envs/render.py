@@ -6,14 +6,13 @@ Pure functions over numpy/tensors; the env and the CLI call them, nothing here s
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
 
+from trl_nav.atomic import atomic_write
 from trl_nav.sim.world_map import WorldMap
 
 FREE_RGB = (245, 245, 240)
@@ -103,19 +102,11 @@ def draw_frame(background: Image.Image, view: View, robot_pose: np.ndarray, goal
 
 def atomic_save(img_or_frames, path: str | Path, fps: float = 5.0) -> Path:
     """Save a PNG (one image) or a GIF (a list of frames) atomically (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=path.suffix)
-    os.close(fd)
-    try:
+    def write(tmp: str) -> None:
         if isinstance(img_or_frames, list):
             first, *rest = img_or_frames
             first.save(tmp, format="GIF", save_all=True, append_images=rest, duration=int(1000 / fps), loop=0)
         else:
             img_or_frames.save(tmp, format="PNG")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return atomic_write(path, write, suffix=Path(path).suffix)

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from mcap_ros2.writer import Writer
 
+from trl_nav.atomic import atomic_write
 from trl_nav.envs.episodes import OUTCOMES, run_first_episodes
 from trl_nav.io.ros_msgs import MSGDEFS
 
@@ -48,10 +47,6 @@ def record_episodes(env, policy, out: str | Path, scenario: str, seed: int, rows
     base = env.base_env
     cfg = base.cfg
     angles = base.beam_angles.cpu()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".mcap.tmp")
-    os.close(fd)
     steps: list[dict] = []
 
     def grab(td, finished):
@@ -66,7 +61,7 @@ def record_episodes(env, policy, out: str | Path, scenario: str, seed: int, rows
 
     res = run_first_episodes(env, policy, on_step=grab)
     outcome = OUTCOMES[int(res.outcome[0])]
-    try:
+    def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
             w = Writer(f)
             schemas = {k: w.register_msgdef(k, v) for k, v in MSGDEFS.items()}
@@ -113,10 +108,7 @@ def record_episodes(env, policy, out: str | Path, scenario: str, seed: int, rows
             w.write_message("/trl_nav/episode", schemas["std_msgs/msg/String"], {"data": json.dumps(meta)},
                             (len(steps) + 1) * DT_NS, (len(steps) + 1) * DT_NS)
             w.finish()
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
+
+    return atomic_write(out, write, suffix=".mcap.tmp")
 
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
-import tempfile
 from pathlib import Path
 
 import torch
 
+from trl_nav.atomic import atomic_write
 from trl_nav.envs.config import ENV_VERSION
 
 FORMAT = "trl_nav.op_ddpg/1"
@@ -29,18 +28,7 @@ def git_commit() -> str:
 
 def atomic_torch_save(obj, path: str | Path) -> Path:
     """``torch.save`` to a temp file in the same folder, then rename over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; checkpoints are shared artefacts
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda tmp: torch.save(obj, tmp))
 
 
 def load_checkpoint(path: str | Path, expect_env_version: str = ENV_VERSION) -> dict:
