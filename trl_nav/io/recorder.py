@@ -42,7 +42,7 @@ def _marker(t_ns, frame, ns, mid, mtype, x=0.0, y=0.0, scale=(0.6, 0.6, 0.1), co
             "mesh_use_embedded_materials": False}
 
 
-def record_episodes(env, policy, out: str | Path, scenario: str, seed: int, rows: int | None = None) -> Path:
+def record_episodes(env, policy, out: str | Path, scenario: str, seed: int) -> Path:
     """Run the first episode of row 0 of ``env`` with ``policy`` and write it to ``out`` atomically."""
     base = env.base_env
     cfg = base.cfg
