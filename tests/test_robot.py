@@ -107,3 +107,34 @@ def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_pa
     assert all(-0.2 <= v <= 1.0 and -1.0 <= w <= 1.0 for v, w in cmds)
     ctrl.on_odom(3.0, 1.0, 0.0)
     assert ctrl.step() == (0.0, 0.0)  # at the goal
+
+
+def test_robot_side_runs_without_torchrl(shared_data, tmp_path):
+    """The controller, scan conversion and replay import and run with TorchRL and TensorDict blocked."""
+    import subprocess
+    import sys
+
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    code = f"""
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('torchrl', 'tensordict'):
+            raise ImportError('blocked ' + name)
+sys.meta_path.insert(0, Block())
+from trl_nav.io.mcap import iter_messages
+from trl_nav.robot.controller import NavController
+c = NavController({str(tmp_path / "p.ts")!r})
+c.on_goal(3.0, 0.0)
+for i, (_, m) in enumerate(iter_messages({str(shared_data / BAG)!r}, 'right_scan')):
+    c.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max)
+    v, w = c.step()
+    if i == 20:
+        break
+print('ok', v, w)
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.startswith("ok"), res.stderr[-2000:]

@@ -210,7 +210,7 @@ def test_noisy_tracker_and_tracker_contract():
     sd = t.state_dict()
     t2 = LidarTracker()
     t2.load_state_dict(sd)
-    assert torch.equal(t2.x, t.x)
+    assert torch.equal(t2.core.x, t.core.x)
 
 
 def test_arp_rolls_the_policy_and_executes_the_min_distance_action():

@@ -1,8 +1,9 @@
 """The robot-side control loop, free of ROS: latest scan + odometry + goal (+ people) → (v, ω) at 5 Hz.
 
 :class:`NavController` runs the exported pipeline (``trl-nav export --pipeline``: APP + actor + SFM
-delta, TorchScript) and, when no external people tracker is given, the lidar-only tracker. The ROS 2
-node ``scripts/ros2_nav_node.py`` only converts messages and calls these methods.
+delta, TorchScript) and, when no external people tracker is given, the lidar-only tracker. It needs
+torch (+ numpy) only — no TorchRL or TensorDict on the robot. The ROS 2 node
+``scripts/ros2_nav_node.py`` only converts messages and calls these methods.
 """
 
 from __future__ import annotations
@@ -12,10 +13,9 @@ import math
 from pathlib import Path
 
 import torch
-from tensordict import TensorDict
 
 from trl_nav.robot.scan import ScanLayout, goal_polar, laserscan_to_policy
-from trl_nav.transforms.trackers import LidarTracker
+from trl_nav.sim.people_tracking import TrackerCore
 
 
 class NavController:
@@ -36,7 +36,7 @@ class NavController:
         self.layout = ScanLayout(inp.get("beams", 64), inp.get("fov_deg", 220.0), inp.get("range_max_m", 5.0))
         self.model = torch.jit.load(str(pipeline))
         self.mount_yaw, self.k, self.goal_tolerance = mount_yaw, max_tracked, goal_tolerance
-        self.tracker = LidarTracker(capacity=max_tracked, dt=meta.get("dt_s", 0.2), range_max=self.layout.range_max,
+        self.tracker = TrackerCore(capacity=max_tracked, dt=meta.get("dt_s", 0.2), range_max=self.layout.range_max,
                                     num_beams=self.layout.num_beams, fov_deg=self.layout.fov_deg)
         self.scan: torch.Tensor | None = None
         self.pose = (0.0, 0.0, 0.0)
@@ -69,10 +69,8 @@ class NavController:
         if d <= self.goal_tolerance:
             self.last_cmd = torch.zeros(2)
             return 0.0, 0.0
-        td = TensorDict({"lidar": self.scan[None], "robot_vel": self.last_cmd[None]}, batch_size=[1])
         if self.people is None:
-            ag = self.tracker(td)["agents"]
-            rel_pos, rel_vel, mask = ag["rel_pos"], ag["rel_vel"], ag["mask"]
+            rel_pos, rel_vel, mask = self.tracker.update(self.scan[None], self.last_cmd[None])
         else:
             p, v = self.people
             n = min(self.k, p.shape[0])

@@ -16,7 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
 from trl_nav.envs.observation import env_generator
-from trl_nav.sim.lidar import beam_angles
+from trl_nav.sim.people_tracking import TrackerCore, cluster_scan  # noqa: F401 (re-export)
 
 
 class NoisyTracker(Transform):
@@ -49,143 +49,24 @@ class NoisyTracker(Transform):
         return self._call(td)
 
 
-def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, gap_m: float = 0.3,
-                 min_size_m: float = 0.05, max_size_m: float = 0.8, body_radius: float = 0.3):
-    """Person-sized clusters of consecutive scan returns.
-
-    Returns:
-        ``(centres (B, N, 2), valid (B, N))``: one slot per possible cluster (robot frame [m]); the
-        centre is the points' mean pushed ``0.6 · body_radius`` away from the sensor (the visible arc
-        of a disc lies in front of its centre).
-    """
-    b, n = ranges.shape
-    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
-    ret = ranges < range_max - 1e-6
-    gap = torch.linalg.vector_norm(pts[:, 1:] - pts[:, :-1], dim=-1) > gap_m
-    brk = torch.cat((torch.ones(b, 1, dtype=torch.bool, device=ranges.device), gap | ~ret[:, :-1] | ~ret[:, 1:]), 1)
-    cid = torch.cumsum(brk.long(), 1) - 1  # (B, N) cluster id per beam
-    w = ret.float()
-    cnt = torch.zeros(b, n, device=ranges.device).scatter_add_(1, cid, w)
-    sx = torch.zeros(b, n, device=ranges.device).scatter_add_(1, cid, pts[..., 0] * w)
-    sy = torch.zeros(b, n, device=ranges.device).scatter_add_(1, cid, pts[..., 1] * w)
-    big = torch.full((b, n), 1e9, device=ranges.device)
-    ext = []
-    for c in (0, 1):
-        v = torch.where(ret, pts[..., c], torch.full_like(pts[..., c], float("nan")))
-        hi = (-big).scatter_reduce(1, cid, torch.nan_to_num(v, nan=-1e9), "amax")
-        lo = big.clone().scatter_reduce(1, cid, torch.nan_to_num(v, nan=1e9), "amin")
-        ext.append(hi - lo)
-    size = torch.sqrt(ext[0] ** 2 + ext[1] ** 2)
-    mean = torch.stack((sx, sy), -1) / cnt.clamp_min(1)[..., None]
-    valid = (cnt >= 1) & (size >= min_size_m) & (size <= max_size_m)
-    dist = torch.linalg.vector_norm(mean, dim=-1, keepdim=True).clamp_min(1e-6)
-    centres = mean + 0.6 * body_radius * mean / dist
-    return centres, valid
-
-
 class LidarTracker(Transform):
-    """Lidar-only people tracker (clusters + mutual-NN association + constant-velocity Kalman filter).
+    """Lidar-only people tracker as a transform around :class:`~trl_nav.sim.people_tracking.TrackerCore`.
 
-    Args:
-        capacity: K track slots (= the env's ``max_tracked`` for the output shape).
-        dt: step [s]; range_max [m]; num_beams, fov_deg: lidar layout.
-        gate_m: association gate [m]; max_misses: steps a track survives without a detection;
-        confirm_hits: detections before a track is reported.
-        meas_std: cluster-centre noise [m]; accel_std: process noise [m/s²].
-        scan_key: the scan to cluster (``lidar_real`` when APP runs, else ``lidar``).
+    Reads the scan (``scan_key``) and ``robot_vel``; writes ``agents``; keeps the track state (reset per
+    row on partial resets). Args are those of ``TrackerCore`` plus ``scan_key``.
     """
 
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
                  meas_std: float = 0.1, accel_std: float = 1.0, scan_key: str = "lidar") -> None:
         super().__init__(in_keys=[], out_keys=[])
-        self.k, self.dt, self.range_max, self.gate = capacity, dt, range_max, gate_m
-        self.max_misses, self.confirm_hits, self.scan_key = max_misses, confirm_hits, scan_key
-        self.register_buffer("angles", beam_angles(num_beams, fov_deg))
-        f = torch.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q = torch.zeros(4, 4)
-        g = torch.tensor([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
-        q = g @ g.T * accel_std ** 2
-        self.register_buffer("F", f)
-        self.register_buffer("Q", q)
-        self.register_buffer("R", torch.eye(2) * meas_std ** 2)
-        for name, shape, dtype in (("x", (0, capacity, 4), torch.float32), ("P", (0, capacity, 4, 4), torch.float32),
-                                   ("hits", (0, capacity), torch.long), ("misses", (0, capacity), torch.long)):
-            self.register_buffer(name, torch.zeros(shape, dtype=dtype))
-
-    def _ensure(self, b: int, device) -> None:
-        if self.x.shape[0] != b:
-            self.x = torch.zeros(b, self.k, 4, device=device)
-            self.P = torch.eye(4, device=device).expand(b, self.k, 4, 4).clone()
-            self.hits = torch.zeros(b, self.k, dtype=torch.long, device=device)
-            self.misses = torch.full((b, self.k), 10**6, dtype=torch.long, device=device)
-
-    def _ego_motion(self, robot_vel: torch.Tensor) -> None:
-        v, w = robot_vel[:, 0], robot_vel[:, 1]
-        th = w * self.dt
-        tx, ty = v * self.dt * torch.cos(th / 2), v * self.dt * torch.sin(th / 2)
-        c, s = torch.cos(-th)[:, None], torch.sin(-th)[:, None]
-        px, py = self.x[..., 0] - tx[:, None], self.x[..., 1] - ty[:, None]
-        vx, vy = self.x[..., 2], self.x[..., 3]
-        self.x = torch.stack((c * px - s * py, s * px + c * py, c * vx - s * vy, s * vx + c * vy), -1)
+        self.core = TrackerCore(capacity, dt, range_max, num_beams, fov_deg, gate_m, max_misses, confirm_hits,
+                                meas_std, accel_std)
+        self.scan_key = scan_key
 
     def _update(self, td: TensorDictBase, fresh: torch.Tensor | None = None) -> TensorDictBase:
-        scan = td[self.scan_key][..., -self.angles.shape[0]:]
-        b, dev = scan.shape[0], scan.device
-        self._ensure(b, dev)
-        if fresh is not None:  # rows starting an episode forget their tracks
-            self.hits = torch.where(fresh[:, None], 0, self.hits)
-            self.misses = torch.where(fresh[:, None], 10**6, self.misses)
-        robot_vel = td["robot_vel"]
-        self._ego_motion(robot_vel)
-        # Predict.
-        self.x = self.x @ self.F.T
-        self.P = self.F @ self.P @ self.F.T + self.Q
-        alive = self.misses <= self.max_misses
-        det, dvalid = cluster_scan(scan, self.angles, self.range_max)
-        cost = torch.linalg.vector_norm(self.x[:, :, None, :2] - det[:, None, :, :], dim=-1)  # (B, K, N)
-        cost = torch.where(alive[:, :, None] & dvalid[:, None, :], cost, torch.full_like(cost, float("inf")))
-        best_det = cost.argmin(-1)  # (B, K)
-        best_trk = cost.argmin(1)  # (B, N)
-        mutual = best_trk.gather(1, best_det) == torch.arange(self.k, device=dev)[None]
-        matched = mutual & (cost.gather(2, best_det[..., None]).squeeze(-1) < self.gate)
-        z = det.gather(1, best_det[..., None].expand(-1, -1, 2))
-        # Kalman update of matched tracks.
-        h = torch.zeros(2, 4, device=dev)
-        h[0, 0] = h[1, 1] = 1.0
-        s = h @ self.P @ h.T + self.R
-        gain = self.P @ h.T @ torch.linalg.inv(s)
-        innov = z - self.x[..., :2]
-        x_new = self.x + (gain @ innov[..., None]).squeeze(-1)
-        p_new = (torch.eye(4, device=dev) - gain @ h) @ self.P
-        self.x = torch.where(matched[..., None], x_new, self.x)
-        self.P = torch.where(matched[..., None, None], p_new, self.P)
-        self.hits = torch.where(matched, self.hits + 1, self.hits)
-        self.misses = torch.where(matched, 0, self.misses + 1)
-        # Births: unmatched detections fill free slots in order.
-        used = torch.zeros_like(dvalid).scatter(1, best_det, matched)
-        newdet = dvalid & ~used
-        free = self.misses > self.max_misses
-        det_rank = torch.cumsum(newdet.long(), 1) - 1
-        slot_rank = torch.cumsum(free.long(), 1) - 1
-        # slot j takes the detection whose rank equals the slot's rank
-        want = torch.where(free, slot_rank, -1)  # (B, K)
-        match_det = (det_rank[:, None, :] == want[:, :, None]) & newdet[:, None, :]  # (B, K, N)
-        born = match_det.any(-1)
-        src = match_det.float().argmax(-1)
-        zb = det.gather(1, src[..., None].expand(-1, -1, 2))
-        self.x = torch.where(born[..., None], torch.cat((zb, torch.zeros_like(zb)), -1), self.x)
-        p0 = torch.diag(torch.tensor([0.05, 0.05, 1.0, 1.0], device=dev))
-        self.P = torch.where(born[..., None, None], p0.expand_as(self.P), self.P)
-        self.hits = torch.where(born, 1, self.hits)
-        self.misses = torch.where(born, 0, self.misses)
-        report = (self.hits >= self.confirm_hits) & (self.misses == 0)
-        rv = robot_vel[:, 0]
-        rel_vel = self.x[..., 2:] - torch.stack((rv, torch.zeros_like(rv)), -1)[:, None]
-        td.set("agents", TensorDict({"rel_pos": self.x[..., :2] * report[..., None],
-                                     "rel_vel": rel_vel * report[..., None], "mask": report},
-                                    batch_size=td.batch_size))
+        rel_pos, rel_vel, mask = self.core.update(td[self.scan_key], td["robot_vel"], fresh)
+        td.set("agents", TensorDict({"rel_pos": rel_pos, "rel_vel": rel_vel, "mask": mask}, batch_size=td.batch_size))
         return td
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
@@ -195,21 +76,15 @@ class LidarTracker(Transform):
         b = tensordict_reset.batch_size[0]
         mask = tensordict.get("_reset", None) if tensordict is not None else None
         fresh = torch.ones(b, dtype=torch.bool, device=tensordict_reset.device) if mask is None else mask.reshape(b)
-        # Rows not being reset keep their state untouched: run the update on a copy and merge.
-        keep = {n: getattr(self, n).clone() for n in ("x", "P", "hits", "misses")} if self.x.shape[0] == b else None
+        core = self.core
+        # Rows not being reset keep their state untouched: update, then merge the old state back.
+        keep = {n: getattr(core, n).clone() for n in core.STATE} if core.x.shape[0] == b else None
         out = self._update(tensordict_reset, fresh)
         if keep is not None:
             for n, old in keep.items():
                 m = fresh.view(b, *([1] * (old.dim() - 1)))
-                setattr(self, n, torch.where(m, getattr(self, n), old))
+                setattr(core, n, torch.where(m, getattr(core, n), old))
         return out
-
-    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
-        for name in ("x", "P", "hits", "misses"):
-            saved = state_dict.get(prefix + name)
-            if saved is not None:
-                setattr(self, name, torch.zeros_like(saved))
-        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
     def forward(self, td):
         """Apply to a standalone TensorDict (advances the tracks)."""
