@@ -138,3 +138,37 @@ print('ok', v, w)
 """
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.startswith("ok"), res.stderr[-2000:]
+
+
+def test_cli_replay_runs_the_exported_pipeline(shared_data, tmp_path):
+    import json
+
+    from trl_nav.cli import main
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+
+    torch.manual_seed(1)
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    (tmp_path / "p.ts.json").write_text(json.dumps({"format": "torchscript-pipeline", "dt_s": 0.2,
+                                                   "input": {"beams": 64, "fov_deg": 220.0, "range_max_m": 5.0}}))
+    main(["replay", str(shared_data / BAG), "--topic", "right_scan", "--goal", "3,1", "--model",
+          str(tmp_path / "p.ts"), "--out", str(tmp_path / "c.csv")])
+    lines = (tmp_path / "c.csv").read_text().splitlines()
+    assert len(lines) == 401 and lines[0].startswith("t_s,v_mps,omega_radps")
+
+
+def test_controller_with_external_people_tracks(tmp_path):
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.robot.controller import NavController
+
+    torch.manual_seed(2)
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    ctrl = NavController(tmp_path / "p.ts")
+    ctrl.on_goal(3.0, 0.0)
+    ctrl.on_scan([4.0] * 360, -math.pi, 2 * math.pi / 360, 0.1, 10.0)
+    ctrl.on_people([], [])
+    free = ctrl.step()
+    ctrl.last_cmd = torch.tensor([free[0], free[1]])
+    ctrl.on_people([(1.0, 0.0)], [(-1.5, 0.0)])  # a person closing in head-on
+    assert ctrl.step() != free  # the SFM delta (and APP) react to the external track

@@ -185,17 +185,24 @@ def cmd_replay(args) -> None:
         gx, gy = (float(v) for v in args.goal.split(","))
     except ValueError:
         raise SystemExit(f"error: --goal must be X,Y in metres, got {args.goal!r}") from None
-    if args.model:
+    controller = None
+    model, history = None, 1
+    side = Path(args.model + ".json") if args.model else None
+    meta = json.loads(side.read_text()) if side is not None and side.exists() else {}
+    if args.model and meta.get("format") == "torchscript-pipeline":
+        from trl_nav.robot.controller import NavController
+
+        controller = NavController(args.model, mount_yaw=args.mount_yaw)
+    elif args.model:
         model = torch.jit.load(args.model)
-        history = json.loads(Path(args.model + ".json").read_text())["input"]["history"] \
-            if Path(args.model + ".json").exists() else 1
+        history = meta.get("input", {}).get("history", 1)
     else:
         from trl_nav.io.export import DeployableActor
 
         actor, cfg = _load_policy(args.checkpoint)
         model, history = DeployableActor(actor.module, 64, cfg.env.history), cfg.env.history
     rows = replay_bag(args.bag, args.topic, (gx, gy), model, history=history, out_csv=args.out, gif=args.gif,
-                      mount_yaw=args.mount_yaw)
+                      mount_yaw=args.mount_yaw, controller=controller)
     v = [r["v_mps"] for r in rows]
     print(f"{len(rows)} scans from {args.bag}:{args.topic}; mean v {sum(v) / len(v):.2f} m/s; commands -> {args.out}"
           + (f", GIF -> {args.gif}" if args.gif else ""))
@@ -295,7 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("bag")
     r.add_argument("--topic", default="/scan")
     r.add_argument("--goal", required=True, help="X,Y in the sensor frame [m]")
-    r.add_argument("--model", default=None, help="exported TorchScript actor (.ts); default: --checkpoint")
+    r.add_argument("--model", default=None,
+                   help="exported TorchScript actor, or a --pipeline export (then the deployed controller runs: "
+                        "lidar-only tracker, APP, actor, SFM delta); default: the actor of --checkpoint")
     r.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
     r.add_argument("--mount-yaw", type=float, default=0.0, help="sensor yaw in the robot frame [rad]")
     r.add_argument("--out", default="outputs/replay_commands.csv")

@@ -59,7 +59,8 @@ class NavController:
 
     def on_people(self, rel_pos, rel_vel) -> None:
         """External tracks ``(K', 2)``: positions and (agent − robot) velocities, robot frame."""
-        self.people = (torch.as_tensor(rel_pos, dtype=torch.float32), torch.as_tensor(rel_vel, dtype=torch.float32))
+        self.people = (torch.as_tensor(rel_pos, dtype=torch.float32).reshape(-1, 2),
+                       torch.as_tensor(rel_vel, dtype=torch.float32).reshape(-1, 2))
 
     def step(self) -> tuple[float, float]:
         """The command for this control period; (0, 0) without a scan or goal, or at the goal."""

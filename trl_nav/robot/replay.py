@@ -19,11 +19,13 @@ from trl_nav.sim.lidar import beam_angles
 
 def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model, history: int = 1,
                layout: ScanLayout = DEFAULT_LAYOUT, mount_yaw: float = 0.0, out_csv: str | Path | None = None,
-               gif: str | Path | None = None, max_frames: int = 200) -> list[dict]:
-    """Commands ``[{t, v, w, min_range}]`` of ``model`` (flat obs → (v, ω)) on every scan of ``topic``.
+               gif: str | Path | None = None, max_frames: int = 200, controller=None) -> list[dict]:
+    """Commands ``[{t, v, w, min_range}]`` on every scan of ``topic``.
 
-    Without odometry in the bag the robot is taken as standing at the origin of the sensor frame, so
-    the goal polar coordinates stay those of ``goal_xy`` [m] (sensor frame).
+    ``model`` is an exported actor (flat obs → (v, ω)); or pass ``controller`` (a
+    :class:`~trl_nav.robot.controller.NavController` around an exported pipeline: lidar-only tracking,
+    APP, actor and SFM delta, exactly as deployed) and ``model=None``. Without odometry in the bag the
+    robot is taken as standing at the origin of the sensor frame, so the goal stays ``goal_xy`` [m].
     """
     d, b = goal_polar(goal_xy, (0.0, 0.0, 0.0))
     frames: list[torch.Tensor] = []
@@ -35,10 +37,15 @@ def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model,
         frames = (frames + [scan])[-history:]
         while len(frames) < history:
             frames.insert(0, scan)
-        goal = torch.tensor([d, b] * history, dtype=torch.float32)
-        obs = torch.cat((torch.cat(frames), goal))[None]
-        with torch.no_grad():
-            v, w = (float(x) for x in model(obs)[0])
+        if controller is not None:
+            controller.on_goal(*goal_xy)
+            controller.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
+            v, w = controller.step()
+        else:
+            goal = torch.tensor([d, b] * history, dtype=torch.float32)
+            obs = torch.cat((torch.cat(frames), goal))[None]
+            with torch.no_grad():
+                v, w = (float(x) for x in model(obs)[0])
         t0 = t if t0 is None else t0
         rows.append({"t_s": round((t - t0) * 1e-9, 3), "v_mps": round(v, 4), "omega_radps": round(w, 4),
                      "min_range_m": round(float(scan.min()), 3), "covered_beams": int(covered.sum())})
