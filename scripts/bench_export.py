@@ -1,6 +1,6 @@
 """Latency per call of the exported actor on one CPU core: eager vs TorchScript vs torch.export vs ONNX Runtime.
 
-Usage: python scripts/bench_export.py CHECKPOINT [--calls 2000]
+Usage: python scripts/bench_export.py CHECKPOINT [--calls 2000]  (actor in every format + the whole pipeline)
 """
 
 from __future__ import annotations
@@ -41,6 +41,18 @@ def main() -> None:
         rows["torchscript"] = timeit(torch.jit.load(str(ts)), obs, args.calls)
         pt2, _ = export_actor(args.checkpoint, "export", Path(tmp) / "a.pt2")
         rows["torch.export"] = timeit(torch.export.load(str(pt2)).module(), obs, args.calls)
+        from trl_nav.io.export import export_pipeline
+
+        pipe_path, _ = export_pipeline(args.checkpoint, Path(tmp) / "planner.ts")
+        pipe = torch.jit.load(str(pipe_path))
+        k = 10
+        gen = torch.Generator().manual_seed(0)
+        rel_pos = torch.rand(1, k, 2, generator=gen) * 4
+        rel_vel = torch.randn(1, k, 2, generator=gen)
+        mask = torch.ones(1, k, dtype=torch.bool)
+        scan, goal, vel = obs[:, :64], obs[:, 64:66], torch.tensor([[0.5, 0.0]])
+        rows["pipeline (APP + actor + SFM, TorchScript, 10 tracks)"] = timeit(
+            lambda _: pipe(scan, goal, rel_pos, rel_vel, mask, vel), obs, args.calls)
         try:
             import onnxruntime as ort
 
