@@ -127,7 +127,7 @@ def test_recipe_validation_names_the_key(tmp_path):
 
 def test_sigkill_resume_continues_to_the_same_total(tmp_path):
     data = {k: dict(v) for k, v in TINY.items()}
-    data["collector"] = {"total_frames": 4096, "frames_per_batch": 256, "init_random_frames": 256}
+    data["collector"] = {"total_frames": 8192, "frames_per_batch": 256, "init_random_frames": 256}
     data["logger"].update({"dir": str(tmp_path / "run"), "checkpoint_every_frames": 512})
     data["eval"] = {"every_frames": 100000, "episodes": 4}
     recipe = tmp_path / "r.yaml"
@@ -145,14 +145,14 @@ def test_sigkill_resume_continues_to_the_same_total(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = load_checkpoint(ckpt_path)
-    assert 1024 <= before["frames"] < 4096
+    assert 1024 <= before["frames"] < 8192
     first = min(before["opt_critic"]["state"])
     step_before = before["opt_critic"]["state"][first]["step"]
     eps_before = before["noise"]["eps"]
     out = subprocess.run([*cmd, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     after = load_checkpoint(ckpt_path)
-    assert after["frames"] == 4096
+    assert after["frames"] == 8192
     assert after["updates"] > before["updates"]
     assert after["opt_critic"]["state"][first]["step"] > step_before
     assert float(after["noise"]["eps"]) < float(eps_before)
