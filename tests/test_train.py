@@ -32,7 +32,7 @@ def _tiny(tmp_path, **sections) -> TrainConfig:
     data = {k: dict(v) for k, v in TINY.items()}
     for k, v in sections.items():
         data.setdefault(k, {}).update(v)
-    data["logger"]["dir"] = str(tmp_path / "run")
+    data["logger"].setdefault("dir", str(tmp_path / "run"))
     return from_dict(TrainConfig, data)
 
 
@@ -181,3 +181,17 @@ def test_shipped_policy_loads_and_matches_its_recipe():
     a["logger"]["dir"] = b["logger"]["dir"] = None
     assert a == b  # the shipped policy is reproducible from its recipe
     assert ckpt["metrics"]["SR"] == max(h["SR"] for h in ckpt["history"])
+
+
+def test_resume_accepts_a_new_run_folder_and_refuses_a_changed_recipe(tmp_path):
+    from trl_nav.train.ddpg import resume_or_start
+
+    tr = Trainer(_tiny(tmp_path))
+    tr.frames = 512
+    (tmp_path / "moved").mkdir()
+    atomic_torch_save(tr.state_dict(), tmp_path / "moved" / "checkpoint.pt")
+    cfg = _tiny(tmp_path, logger={"dir": str(tmp_path / "moved")})
+    assert resume_or_start(cfg, True).frames == 512
+    changed = _tiny(tmp_path, logger={"dir": str(tmp_path / "moved")}, reward={"col": -80.0})
+    with pytest.raises(CheckpointError, match="recipe differs"):
+        resume_or_start(changed, True)

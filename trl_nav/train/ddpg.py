@@ -283,9 +283,13 @@ def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None =
     if resume and path.exists():
         ckpt = load_checkpoint(path)
         saved = from_dict(TrainConfig, ckpt["config"])
-        if to_dict(replace(saved, collector=cfg.collector)) != to_dict(replace(cfg, collector=cfg.collector)):
+        # Where the run lives and how long it runs may change; everything else must match.
+        same = dict(collector=replace(saved.collector, total_frames=cfg.collector.total_frames),
+                    logger=replace(saved.logger, dir=cfg.logger.dir))
+        if to_dict(replace(saved, **same)) != to_dict(cfg):
             raise CheckpointError(f"{path}: the recipe differs from the one the run was started with; "
-                                  "resume with the same recipe (only collector.total_frames may change)")
+                                  "resume with the same recipe (only collector.total_frames and logger.dir "
+                                  "may change)")
         trainer.load_state_dict(ckpt)
         log.info("resumed %s at %d frames (replay buffer refilled for %d frames)", path, trainer.frames,
                  trainer.refill_frames)
