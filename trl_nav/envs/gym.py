@@ -1,6 +1,6 @@
 """Gymnasium front-ends over the same batched world.
 
-``gymnasium.make("trl_nav/Nav-v0", scenario="train")`` gives a single env;
+``gymnasium.make("trl_nav/Nav-v0", scenario="train")`` gives a single env (registered by ``import trl_nav``);
 ``gymnasium.make_vec("trl_nav/Nav-v0", num_envs=B, vectorization_mode="vector_entry_point")``
 (or :class:`NavVectorEnv` directly) steps B robots in one batched :class:`NavEnv`, with
 same-step autoreset (the final observation of a finished episode is in ``info["final_obs"]``).
@@ -109,13 +109,3 @@ class NavVectorEnv(VectorEnv):
         self._td = root
         return (_obs(root), nxt["reward"].reshape(-1).cpu().numpy().astype(np.float64),
                 nxt["terminated"].reshape(-1).cpu().numpy(), nxt["truncated"].reshape(-1).cpu().numpy(), info)
-
-
-def register() -> None:
-    """Register ``trl_nav/Nav-v0`` (idempotent)."""
-    if "trl_nav/Nav-v0" not in gym.registry:
-        gym.register(id="trl_nav/Nav-v0", entry_point="trl_nav.envs.gym:NavGymEnv",
-                     vector_entry_point="trl_nav.envs.gym:NavVectorEnv")
-
-
-register()
