@@ -17,9 +17,9 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
-from trl_nav.io.results import atomic_write_text
 from trl_nav.train.ddpg import load_actor
 from trl_nav.transforms.strategy import with_strategy
 

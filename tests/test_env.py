@@ -93,3 +93,44 @@ def test_unknown_scenario_and_override_list_valid_names():
         make_env("train", num_agent=3)
     with pytest.raises(ValueError, match="agent_model"):
         make_env("train", agent_model="boids")
+
+
+def test_forced_crossings_hit_a_robot_driving_straight_at_nominal_speed():
+    """E5 geometry: without jitter, every one of the 12 cases hits a robot driving straight at 0.8 m/s,
+    at the first agent's crossing time s_c / 0.8 (minus the contact distance), whatever the agent speed."""
+    from trl_nav.sim.crossings import CROSSING_CASES
+
+    n = len(CROSSING_CASES)
+    first = [min(case, key=lambda a: a[1]) for case in CROSSING_CASES]  # (θ, s_c) of the first crossing
+    first_sc = torch.tensor([s for _, s in first])
+    th = torch.deg2rad(torch.tensor([t for t, _ in first]))
+    for v in (1.0, 6.0):
+        env = make_env("empty_crossing", batch_size=n, seed=1, crossing_speed=v, crossing_jitter=(0.0, 0.0),
+                       lidar_noise_std=0.0)
+        td = env.reset()
+        hit_step = torch.full((n,), -1)
+        for k in range(45):
+            td["action"] = torch.tensor([[0.8, 0.0]]).expand(n, 2)
+            td = env.step(td)["next"]
+            hit = td["events", "collision_agent"]
+            hit_step = torch.where(hit & (hit_step < 0), k + 1, hit_step)
+        assert (hit_step > 0).all(), f"v={v}: cases {torch.nonzero(hit_step < 0).flatten().tolist()} missed"
+        dt = env.base_env.cfg.dt
+        t_cross = first_sc / 0.8 / dt  # steps until the robot's centre reaches c
+        # Contact (0.6 m) comes at most 0.6 / |v_a·û_a − 0.8·û_r| before the crossing.
+        v_rel = torch.linalg.vector_norm(torch.stack((-v * torch.cos(th) - 0.8, -v * torch.sin(th)), -1), dim=-1)
+        assert ((hit_step <= t_cross + 1) & (hit_step >= t_cross - 0.6 / (v_rel * dt) - 1)).all(), hit_step
+
+
+def test_crossing_jitter_is_seeded_and_rows_cycle_through_cases():
+    a = make_env("empty_crossing", batch_size=24, seed=3, crossing_speed=2.0)
+    b = make_env("empty_crossing", batch_size=24, seed=3, crossing_speed=2.0)
+    a.reset(), b.reset()
+    ca, cb = a.base_env.crowd, b.base_env.crowd
+    assert torch.equal(ca.pos, cb.pos) and torch.equal(ca.case[:12], ca.case[12:])
+    assert not torch.equal(ca.pos[:12], ca.pos[12:])  # the repetitions differ by their jitter
+    assert ca.active.sum(-1).tolist()[:12] == [1] * 5 + [2] * 4 + [3] * 3
+    with pytest.raises(ValueError, match="crossing_speed"):
+        make_env("empty_crossing", crossing_speed=0.0)
+    with pytest.raises(ValueError, match="fixed_start"):
+        make_env("empty_ed_35", agent_model="crossing", num_agents=3)

@@ -91,6 +91,8 @@ def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     ({"models": {"m": {"strategy": ["at", "sfm_delta"]}}}, "models.m: invalid order"),
     ({"trackers": ["radar"]}, "unknown tracker"),
     ({"scenarios": {"x": {"scenario": "train", "overrides": {"num_agent": 3}}}}, "unknown override"),
+    ({"x_label": "speed"}, r"x_label is set .* no x value"),
+    ({"scenarios": {"x": {"scenario": "empty_crossing", "overrides": {"crossing_cases": [12]}}}}, "crossing_cases"),
 ])
 def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):
     _, _, base = tiny_recipe
@@ -101,7 +103,22 @@ def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):
         load_recipe(p)
 
 
-@pytest.mark.parametrize("name", ["eval_table1", "eval_table2", "eval_table3", "eval_noise", "eval_strategies"])
+def test_sweep_recipe_writes_sr_against_x_plot(tiny_recipe, tmp_path):
+    _, _, base = tiny_recipe
+    recipe = {**base, "name": "sweep", "episodes": 12, "x_label": "agent speed [m/s]",
+              "scenarios": {f"v{v}": {"scenario": "empty_crossing", "overrides": {"crossing_speed": v}, "x": v}
+                            for v in (1.0, 5.0)},
+              "models": {"op": base["models"]["op"]}}
+    p = tmp_path / "sweep.yaml"
+    p.write_text(yaml.safe_dump(recipe))
+    res = Harness(load_recipe(p), tmp_path / "out").run()
+    assert set(res["cells"]) == {"v1.0/op/gt", "v5.0/op/gt"}
+    png = (tmp_path / "out" / "sweep.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+@pytest.mark.parametrize("name", ["eval_table1", "eval_table2", "eval_table3", "eval_noise", "eval_strategies",
+                                  "eval_speed"])
 def test_shipped_eval_recipes_validate(name):
     from pathlib import Path
 

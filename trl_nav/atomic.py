@@ -22,3 +22,13 @@ def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = "
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to a temp file beside ``path`` and rename it over ``path``."""
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to a temp file beside ``path`` and rename it over ``path``."""
+    return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))

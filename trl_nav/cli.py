@@ -123,7 +123,7 @@ def cmd_eval(args) -> None:
     print(f"{args.scenario} [{args.strategy}, tracker {args.tracker}]: SR-CR-TR = "
           f"{rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f} ({args.episodes} episodes, seed {args.seed})")
     if args.json:
-        from trl_nav.io.results import atomic_write_text
+        from trl_nav.atomic import atomic_write_text
 
         atomic_write_text(args.json, json.dumps({**rates, "episodes": args.episodes, "scenario": args.scenario,
                                                  "strategy": args.strategy, "tracker": args.tracker,

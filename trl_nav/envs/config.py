@@ -9,7 +9,7 @@ from trl_nav.sim.reward import RewardWeights
 #: Bump when dynamics, observations or reward semantics change; stored in every checkpoint.
 ENV_VERSION = "nav-v1"
 
-AGENT_MODELS = ("sfm", "cvm", "replay")
+AGENT_MODELS = ("sfm", "cvm", "replay", "crossing")
 GOAL_MODES = ("ed", "pd")
 
 
@@ -38,7 +38,7 @@ class NavEnvConfig:
     start_clearance: float = 0.5  # [m] start and goal clearance from walls
     agent_start_clearance: float = 1.0  # [m] start/goal to any pedestrian at t = 0
     num_agents: int = 0
-    agent_model: str = "sfm"  # "sfm", "cvm" or "replay"
+    agent_model: str = "sfm"  # "sfm", "cvm", "replay" or "crossing" (E5 forced CVM crossings)
     max_tracked: int = 10  # K, agents reported under ("agents", ...)
     agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
@@ -52,6 +52,9 @@ class NavEnvConfig:
     fixed_start: tuple[float, float, float] | None = None  # (x, y, heading) for scripted encounters
     fixed_goal: tuple[float, float] | None = None  # (x, y) [m]
     cvm_agents: tuple[tuple[float, float, float, float], ...] | None = None  # CVM initial (x, y, vx, vy)
+    crossing_speed: float = 1.0  # [m/s] agent speed of the "crossing" model (E5, SPEC §7.4)
+    crossing_jitter: tuple[float, float] = (0.3, 0.5)  # ([m] lateral, [s] timing) uniform half-widths
+    crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: all 12)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
 
     def __post_init__(self) -> None:
@@ -68,6 +71,18 @@ class NavEnvConfig:
             raise ValueError(f"goal_dist_range must satisfy 0 < low <= high, got {self.goal_dist_range}")
         if self.cvm_agents is not None and (self.agent_model != "cvm" or len(self.cvm_agents) != self.num_agents):
             raise ValueError("cvm_agents needs agent_model='cvm' and one (x, y, vx, vy) per agent (num_agents)")
+        if self.agent_model == "crossing":
+            from trl_nav.sim.crossings import CROSSING_CASES, MAX_CROSSING_AGENTS
+
+            if self.fixed_start is None or self.num_agents != MAX_CROSSING_AGENTS:
+                raise ValueError(f"agent_model='crossing' needs fixed_start/fixed_goal and num_agents = "
+                                 f"{MAX_CROSSING_AGENTS} (got num_agents={self.num_agents})")
+            if self.crossing_speed <= 0:
+                raise ValueError(f"crossing_speed must be > 0 m/s, got {self.crossing_speed}")
+            bad = [c for c in (self.crossing_cases or ()) if not 0 <= c < len(CROSSING_CASES)]
+            if bad or self.crossing_cases == ():
+                raise ValueError(f"crossing_cases must be a non-empty list of indices in [0, {len(CROSSING_CASES)}),"
+                                 f" got {self.crossing_cases}")
         if (self.fixed_start is None) != (self.fixed_goal is None):
             raise ValueError("fixed_start and fixed_goal go together (a scripted episode needs both)")
         if isinstance(self.reward, dict):

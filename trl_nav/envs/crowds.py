@@ -11,6 +11,7 @@ import math
 
 import torch
 
+from trl_nav.sim.crossings import CROSSING_CASES, crossing_states
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
@@ -92,6 +93,29 @@ class ConstantVelocityCrowd(Crowd):
         self.vel = torch.where(out[..., None], new_vel, self.vel)
 
 
+class CrossingCrowd(Crowd):
+    """Forced CVM crossings of the speed sweep (E5, :mod:`trl_nav.sim.crossings`); never respawned.
+
+    Row ``i`` of the batch always plays case ``cases[i % len(cases)]``, so a batch of 12·k rows holds
+    k jittered repetitions of every case. Agents start outside the map at high speed and fly through
+    the border walls (CVM avoids nothing); the lidar sees them only once they are inside.
+    """
+
+    def __init__(self, cfg, world, batch, device):
+        super().__init__(cfg, world, batch, device)
+        cases = torch.tensor(cfg.crossing_cases or range(len(CROSSING_CASES)), dtype=torch.long, device=device)
+        self.case = cases[torch.arange(batch, device=device) % cases.numel()]
+
+    def reset(self, rows, start, goal, gen):
+        heading = torch.atan2(goal[:, 1] - start[:, 1], goal[:, 0] - start[:, 0])
+        pos, vel, active = crossing_states(self.case[rows], start, heading, self.cfg.crossing_speed, gen,
+                                           self.cfg.crossing_jitter)
+        self.pos[rows], self.vel[rows], self.active[rows] = pos, vel, active
+
+    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        self.pos = self.pos + self.vel * self.cfg.dt
+
+
 class SocialForceCrowd(Crowd):
     """Helbing–Molnár pedestrians following geodesic waypoints through the map (SPEC §3.1–3.3)."""
 
@@ -161,5 +185,6 @@ def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:
     """The crowd for ``cfg.agent_model`` (an empty crowd when ``cfg.num_agents == 0``)."""
     if cfg.num_agents == 0:
         return Crowd(cfg, world, batch, device)
-    return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd}[cfg.agent_model](
+    return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd,
+            "crossing": CrossingCrowd}[cfg.agent_model](
         cfg, world, batch, device)

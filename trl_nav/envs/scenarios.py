@@ -29,6 +29,9 @@ def _scenarios() -> dict[str, dict]:
         s[f"empty_ed_{n}"] = {"map": "empty", "goal_mode": "ed", "num_agents": n, "agent_model": "sfm"}  # E3
     s["empty_cvm_3"] = {"map": "empty", "goal_mode": "ed", "num_agents": 3, "agent_model": "cvm",
                         "agent_speed_range": (1.0, 6.0), "agent_max_speed": 6.0}  # E5-style crossings
+    # E5 speed sweep: robot at the left of the empty map facing +x, goal 9 m ahead, forced crossings.
+    s["empty_crossing"] = {"map": "empty", "goal_mode": "ed", "num_agents": 3, "agent_model": "crossing",
+                           "fixed_start": (5.5, 10.0, 0.0), "fixed_goal": (14.5, 10.0)}
     return s
 
 

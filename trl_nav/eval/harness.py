@@ -29,10 +29,10 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.metrics import mcnemar_exact, summarize
-from trl_nav.io.results import atomic_write_text
 from trl_nav.train.typed_config import ConfigError, load_config
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
 
@@ -45,6 +45,7 @@ class ScenarioSpec:
 
     scenario: str
     overrides: dict = field(default_factory=dict)
+    x: float | None = None  # value of the swept parameter (recipes with ``x_label`` plot SR against it)
 
 
 @dataclass
@@ -67,6 +68,7 @@ class EvalRecipe:
     scenarios: dict[str, ScenarioSpec] = field(default_factory=dict)
     models: dict[str, ModelSpec] = field(default_factory=dict)
     baseline: str | None = None  # model the paired tests compare against (default: the first)
+    x_label: str | None = None  # a sweep: every scenario has ``x``; writes sweep.png (SR against x)
 
 
 def _strategy_names(spec: ModelSpec) -> list[str]:
@@ -94,6 +96,10 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
         ckpt = Path(m.checkpoint or DEFAULT_CHECKPOINT)
         if not ckpt.exists():
             raise ConfigError(f"{path}: models.{key}: checkpoint not found: {ckpt}")
+    if recipe.x_label is not None:
+        missing = [k for k, s in recipe.scenarios.items() if s.x is None]
+        if missing:
+            raise ConfigError(f"{path}: x_label is set (a sweep) but scenarios {missing} have no x value")
     bad = [t for t in recipe.trackers if t not in TRACKERS]
     if bad:
         raise ConfigError(f"{path}: unknown tracker(s) {bad}; valid: {', '.join(TRACKERS)}")
@@ -109,7 +115,7 @@ def load_recipe(path: str | Path) -> EvalRecipe:
 
 
 class Harness:
-    """Runs a recipe into ``out_dir`` (``results.json``, ``table.md``, ``cells.csv``)."""
+    """Runs a recipe into ``out_dir`` (``results.json``, ``table.md``, ``cells.csv``; ``sweep.png`` for a sweep)."""
 
     def __init__(self, recipe: EvalRecipe, out_dir: str | Path, threads: int = 1) -> None:
         self.recipe, self.out = recipe, Path(out_dir)
@@ -205,6 +211,11 @@ class Harness:
         for c in cells.values():
             w.writerow(c)
         atomic_write_text(self.out / "cells.csv", buf.getvalue())
+        if r.x_label is not None:
+            from trl_nav.eval.plots import plot_sweep
+
+            plot_sweep(cells, {k: s.x for k, s in r.scenarios.items()}, list(r.models), r.trackers, r.x_label,
+                       self.out / "sweep.png", title=f"{r.name}: {r.episodes} episodes per point, seed {r.seed}")
 
     def replay(self, cell: str, model: str, index: int, gif: str | Path, tracker: str | None = None) -> tuple:
         """Re-run one episode (scenario key, model key, row index) and write its GIF."""

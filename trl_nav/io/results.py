@@ -1,12 +1,5 @@
-"""Atomic writes of result files."""
+"""Atomic writes of result files (re-exported from :mod:`trl_nav.atomic`, shared by every layer)."""
 
-from __future__ import annotations
+from trl_nav.atomic import atomic_write_bytes, atomic_write_text
 
-from pathlib import Path
-
-from trl_nav.atomic import atomic_write
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to a temp file beside ``path`` and rename it over ``path``."""
-    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+__all__ = ["atomic_write_bytes", "atomic_write_text"]

@@ -1,0 +1,19 @@
+# Speed sweep (E5, SPEC §7.4): empty map, robot 9 m from its goal, 12 forced-crossing cases of 1-3 CVM
+# agents (θ ∈ {-60, -30, 0, 30, 60}°, timed to hit the robot driving straight at 0.8 m/s), 10 jittered
+# repetitions per case (lateral ±0.3 m, timing ±0.5 s) => 120 episodes per speed. Writes sweep.png.
+name: speed_sweep
+episodes: 120
+seed: 2024
+trackers: [gt, lidar]
+x_label: agent speed [m/s]
+scenarios:
+  v 1 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 1.0}, x: 1.0}
+  v 2 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 2.0}, x: 2.0}
+  v 3 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 3.0}, x: 3.0}
+  v 4 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 4.0}, x: 4.0}
+  v 5 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 5.0}, x: 5.0}
+  v 6 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 6.0}, x: 6.0}
+models:
+  Hybrid: {strategy: hybrid}
+  ARP: {strategy: arp}
+  APP: {strategy: app}
