@@ -2,7 +2,7 @@
 name: table1
 episodes: 100
 seed: 2024
-trackers: [gt]
+trackers: [gt, lidar]
 scenarios:
   Building 1 ED: {scenario: building1_ed}
   Building 2 ED: {scenario: building2_ed}

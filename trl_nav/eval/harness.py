@@ -20,6 +20,7 @@ written after every cell (atomic JSON); an interrupted run continues with the ce
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import time
@@ -140,6 +141,12 @@ class Harness:
             self._actors[key] = load_actor(key)
         return self._actors[key]
 
+    def _policy_id(self, ckpt: str | None) -> dict:
+        """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
+        path = Path(ckpt or DEFAULT_CHECKPOINT)
+        frames = self._actor(ckpt)[2].get("frames")
+        return {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12], "frames": frames}
+
     def env_for(self, scen: ScenarioSpec, model: ModelSpec, tracker: str, batch: int | None = None):
         """The env of one cell (same seed and batch for every model of the scenario)."""
         actor, cfg, _ = self._actor(model.checkpoint)
@@ -160,7 +167,7 @@ class Harness:
             dt = env.base_env.cfg.dt
             self.results["cells"]["/".join((s, m, t))] = {
                 "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
-                "seed": r.seed, "batch": r.episodes,
+                "seed": r.seed, "batch": r.episodes, "policy": self._policy_id(r.models[m].checkpoint),
                 **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                             res.path_length.tolist(), res.min_agent_dist.tolist(),
                             {k: v.tolist() for k, v in res.intrusions.items()}, dt),
@@ -174,7 +181,10 @@ class Harness:
         """``table.md`` (paper layout + statistics) and ``cells.csv``."""
         r, cells = self.recipe, self.results["cells"]
         base = r.baseline or next(iter(r.models))
-        lines = [f"# {r.name}", "", f"{r.episodes} episodes per cell, seed {r.seed}; SR-CR-TR in %.", ""]
+        policies = sorted({f"{c['policy']['file']} (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
+                           for c in cells.values() if "policy" in c})
+        lines = [f"# {r.name}", "", f"{r.episodes} episodes per cell, seed {r.seed}; SR-CR-TR in %. "
+                 f"Policy: {', '.join(policies) or '—'}.", ""]
         for t in r.trackers:
             lines += [f"## tracker: {t}", "", "| scenario | " + " | ".join(r.models) + " |",
                       "|---|" + "---|" * len(r.models)]
