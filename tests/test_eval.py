@@ -123,3 +123,21 @@ def test_shipped_eval_recipes_validate(name):
     from pathlib import Path
 
     load_recipe(Path(__file__).resolve().parents[1] / "recipes" / f"{name}.yaml")
+
+
+def test_claim_verdicts_on_hand_built_cells():
+    from trl_nav.eval.reproduction import claim_rows, judge
+
+    def cell(succ, n=40):
+        out = [0] * succ + [1] * (n - succ)
+        return {"outcomes": out, "SR": 100 * succ / n}
+
+    assert judge(cell(30), cell(10))[0] == "holds"  # 20 discordant pairs, all one way
+    assert judge(cell(12), cell(10))[0] == "not significant"
+    assert judge(cell(10), cell(10))[0] == "fails"
+    assert judge(cell(10), cell(10), strict=False)[0] == "holds"
+    assert judge(cell(9), cell(10), strict=False)[0] == "holds within noise"
+    assert judge(cell(5), cell(30), strict=False)[0] == "fails"
+    cells = {"E. Map ED-35/APP/gt": cell(30), "E. Map ED-35/Hybrid/gt": cell(10), "E. Map ED-35/ARP/gt": cell(31)}
+    rows = claim_rows("table3", cells, "gt")
+    assert [(r["claim"], r["verdict"]) for r in rows] == [("APP > Hybrid", "holds"), ("APP > ARP", "fails")]

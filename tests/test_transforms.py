@@ -265,3 +265,26 @@ def test_arp_contract_on_env():
     t2 = RobotPedestrianPropagation(make_actor())
     t2.load_state_dict(arp.state_dict())  # the policy it rolls out is part of its state
     assert all(torch.equal(a, b) for a, b in zip(t2.policy.parameters(), actor.parameters()))
+
+
+def test_arp_local_map_compaction_changes_no_action(monkeypatch):
+    """Dropping the absent padding of the local map (speed) gives bit-identical ARP actions."""
+    import trl_nav.transforms.robot_pedestrian_propagation as arp_mod
+    from trl_nav.models import make_actor
+    from trl_nav.transforms.strategy import with_strategy
+
+    def run():
+        torch.manual_seed(0)
+        actor = make_actor()
+        env = with_strategy(make_env("building2_pd_20", batch_size=6, seed=4, num_agents=8), "arp", policy=actor)
+        td, acts = env.reset(), []
+        with torch.no_grad():
+            for _ in range(6):
+                td = env.step(actor(td))
+                acts.append(td["next", "truth", "robot_pose"].clone())  # follows the executed actions
+                td = td["next"]
+        return torch.stack(acts)
+
+    fast = run()
+    monkeypatch.setattr(arp_mod, "_compact", lambda x, keep: x)
+    assert torch.equal(fast, run())

@@ -40,7 +40,16 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
     linked[:, :-1] |= link
     iso = ret & ~linked
     discs = torch.cat((pts, torch.where(iso, point_radius, 0.0)[..., None]), -1)
-    return segs, discs
+    return _compact(segs, link), _compact(discs, iso)
+
+
+def _compact(x: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
+    """Move the kept entries of ``x`` ``(B, M, F)`` to the front (stable) and drop the columns no row keeps
+    (at least one stays). The dropped ones are absent padding, so every hit and distance is unchanged;
+    the roll-out then casts against the few isolated returns instead of all N beams (one host sync)."""
+    n = max(int(keep.sum(-1).max()), 1) if keep.numel() else 1
+    order = torch.argsort((~keep).to(torch.int8), dim=1, stable=True)[:, :n]
+    return x.gather(1, order[..., None].expand(-1, -1, x.shape[-1]))
 
 
 class RobotPedestrianPropagation(Transform):
