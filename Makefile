@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow lint bench clean
+.PHONY: demo test test-slow lint bench reproduce clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -23,6 +23,10 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) scripts/bench_env.py --threads 1
+
+reproduce: $(STAMP)  ## every experiment of the paper (both trackers), then REPRODUCTION.md (hours on 2 cores)
+	for r in table1 table2 table3 noise speed; do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml || exit 1; done
+	$(PY) scripts/reproduction_report.py --collect outputs/eval
 
 clean:
 	rm -rf $(VENV) outputs .pytest_cache

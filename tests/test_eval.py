@@ -141,3 +141,37 @@ def test_claim_verdicts_on_hand_built_cells():
     cells = {"E. Map ED-35/APP/gt": cell(30), "E. Map ED-35/Hybrid/gt": cell(10), "E. Map ED-35/ARP/gt": cell(31)}
     rows = claim_rows("table3", cells, "gt")
     assert [(r["claim"], r["verdict"]) for r in rows] == [("APP > Hybrid", "holds"), ("APP > ARP", "fails")]
+
+
+def test_reproduction_report_from_results(tmp_path):
+    """scripts/reproduction_report.py turns harness outputs into the paper-beside-ours document."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    def cell(s, m, t, succ, n=20, wall=6.0):
+        out = [0] * succ + [1] * (n - succ)
+        return {"scenario": s, "model": m, "tracker": t, "episodes": n, "SR": 100 * succ / n,
+                "CR": 100 * (n - succ) / n, "TR": 0.0, "SR_ci95": [0.0, 100.0], "outcomes": out, "wall_s": wall,
+                "policy": {"file": "op_ddpg.pt", "sha256": "abc123", "frames": 7}}
+
+    t3 = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "models": {"Hybrid": {}, "ARP": {}, "APP": {}},
+                     "scenarios": {"E. Map ED-35": {"x": None}}},
+          "cells": {f"E. Map ED-35/{m}/gt": cell("E. Map ED-35", m, "gt", k)
+                    for m, k in (("Hybrid", 5), ("ARP", 6), ("APP", 18))}}
+    sw = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "x_label": "agent speed [m/s]",
+                     "models": {"APP": {}}, "scenarios": {"v1": {"x": 1.0}, "v6": {"x": 6.0}}},
+          "cells": {"v1/APP/gt": cell("v1", "APP", "gt", 15), "v6/APP/gt": cell("v6", "APP", "gt", 3)}}
+    for name, res in (("table3", t3), ("speed_sweep", sw)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(res))
+    out = tmp_path / "R.md"
+    script = Path(__file__).resolve().parents[1] / "scripts" / "reproduction_report.py"
+    subprocess.run([sys.executable, str(script), "--root", str(tmp_path), "--out", str(out), "--discussion",
+                    str(tmp_path / "none.md")], check=True, capture_output=True)
+    text = out.read_text()
+    assert "| E. Map ED-35 | 25-75-0 / 95-5-0 | 30-70-0 / 95-5-0 | 90-10-0 / 98-2-0 |" in text
+    assert "| APP > Hybrid | E. Map ED-35 | gt | 90 vs 25 | +65 |" in text and "| holds |" in text
+    assert "| APP (gt) | 75 | 15 | -60 |" in text
+    assert "Table 2 (E2)" in text and "Not run yet" in text
+    assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
