@@ -18,8 +18,8 @@ from trl_nav.envs.scenarios import make_env
 from trl_nav.train.ddpg import load_actor
 from trl_nav.transforms.strategy import with_strategy
 
-CASES = [("op_ddpg", "gt"), ("hybrid", "gt"), ("app", "gt"), ("at", "gt"), ("app_at", "gt"), ("arp", "gt"),
-         ("hybrid", "noisy"), ("hybrid", "lidar")]
+CASES = [("op_ddpg", "gt", {}), ("hybrid", "gt", {}), ("app", "gt", {}), ("at", "gt", {}), ("app_at", "gt", {}),
+         ("arp", "gt", {}), ("arp", "gt", {"arp": {"compile": True}}), ("hybrid", "noisy", {}), ("hybrid", "lidar", {})]
 
 
 @torch.no_grad()
@@ -47,12 +47,13 @@ def main() -> None:
     for b in args.batches:
         steps = 40 if b == 1 else 4
         base = None
-        for strategy, tracker in CASES:
+        for strategy, tracker, params in CASES:
             env = with_strategy(make_env("empty_ed_35", batch_size=b, seed=0, history=cfg.env.history), strategy,
-                                policy=actor, tracker=tracker)
-            ms = per_step_ms(env, actor, steps)
+                                policy=actor, tracker=tracker, **params)
+            ms = per_step_ms(env, actor, steps)  # compiled variants compile in the 2 warm-up steps
             base = base or ms
-            print(f"| {b} | {strategy} | {tracker} | {ms:.2f} | {ms / base:.2f}x |", flush=True)
+            name = strategy + (" (compiled casts)" if params else "")
+            print(f"| {b} | {name} | {tracker} | {ms:.2f} | {ms / base:.2f}x |", flush=True)
 
 
 if __name__ == "__main__":

@@ -288,3 +288,19 @@ def test_arp_local_map_compaction_changes_no_action(monkeypatch):
     fast = run()
     monkeypatch.setattr(arp_mod, "_compact", lambda x, keep: x)
     assert torch.equal(fast, run())
+
+
+@pytest.mark.slow
+def test_arp_compiled_casts_match_eager():
+    """ARP(compile=True) casts with one dynamic-shape kernel: ranges match eager to 1e-4 m for any local-map size."""
+    from trl_nav.models import make_actor
+    from trl_nav.sim.lidar import cast_rays
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    arp = RobotPedestrianPropagation(make_actor(), compile=True)
+    g = torch.Generator().manual_seed(0)
+    for b, k, m in ((8, 63, 20), (5, 17, 3), (8, 40, 11)):
+        args = (torch.rand(b, 2, generator=g), torch.rand(b, generator=g), arp.angles, 5.0,
+                torch.rand(b, k, 4, generator=g) * 4 - 2,
+                torch.cat((torch.rand(b, m, 2, generator=g) * 4 - 2, torch.rand(b, m, 1, generator=g) * 0.3), -1))
+        assert torch.allclose(arp._cast(*args), cast_rays(*args), atol=1e-4)

@@ -63,12 +63,15 @@ class RobotPedestrianPropagation(Transform):
         gated: only override when the roll-out predicts a collision or a clearance below R_r + 0.3 m.
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
+        compile: fuse the roll-out's ray casting with ``torch.compile(dynamic=True)`` (2.6–4.7× faster casts
+            on CPU, ~25 s to compile once; ranges differ from eager by ~1e-5 m, so not bit-identical: where
+            two roll-out steps tie in clearance the chosen step, hence the action, can differ).
     """
 
     def __init__(self, policy, sfm: SocialForceDelta | None = None, horizon: int = 20, min_over: str = "any",
                  gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
                  range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
-                 moving_speed: float = 0.1) -> None:
+                 moving_speed: float = 0.1, compile: bool = False) -> None:
         super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
         if min_over not in ("any", "moving_only"):
             raise ValueError(f"min_over must be 'any' or 'moving_only', got {min_over!r}")
@@ -79,6 +82,7 @@ class RobotPedestrianPropagation(Transform):
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.last_k = None
+        self._cast = torch.compile(cast_rays, dynamic=True) if compile else cast_rays
 
     @torch.no_grad()
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
@@ -103,7 +107,7 @@ class RobotPedestrianPropagation(Transform):
             apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
             agent_discs = torch.cat((apos, torch.where(ag["mask"], self.agent_radius, 0.0)[..., None]), -1)
             circles = torch.cat((agent_discs, discs), 1)
-            lidar = cast_rays(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
+            lidar = self._cast(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
             delta = goal - pose[:, :2]
             bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
             bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
