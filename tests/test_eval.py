@@ -118,7 +118,7 @@ def test_sweep_recipe_writes_sr_against_x_plot(tiny_recipe, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["eval_table1", "eval_table2", "eval_table3", "eval_noise", "eval_strategies",
-                                  "eval_speed"])
+                                  "eval_quality", "eval_speed"])
 def test_shipped_eval_recipes_validate(name):
     from pathlib import Path
 
