@@ -23,7 +23,7 @@ reward:                      # θ of SPEC §1.8 [SEED §4.5]
   distg_mode: delta          # progress reward d_{t-1} - d_t (SPEC §1.8 variant)
   clear_cap_m: 0.5           # cap r_clear so that standing in open space does not pay (SPEC §1.8 mitigation)
 collector:
-  total_frames: 1500000      # env steps (SPEC §2.2 has 2e6; 1.5e6 fits this session's budget)
+  total_frames: 2000000      # env steps (SPEC §2.2); the shipped run reached it in three --resume segments
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:
@@ -48,7 +48,7 @@ exploration:
   ou_dt: 1.0
   eps_init: 1.0
   eps_end: 0.2
-  annealing_frames: 1500000
+  annealing_frames: 1500000  # OU scale 1.0 -> 0.2 over the first 1.5e6 frames, then 0.2
 eval:
   every_frames: 100000
   episodes: 100
