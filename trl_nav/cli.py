@@ -10,6 +10,8 @@ from pathlib import Path
 
 import yaml
 
+from trl_nav.eval.metrics import sr_cr_tr
+
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "op_ddpg.pt"
 
 
@@ -121,7 +123,7 @@ def cmd_eval(args) -> None:
     res = run_first_episodes(env, actor)
     rates = res.rates()
     print(f"{args.scenario} [{args.strategy}, tracker {args.tracker}]: SR-CR-TR = "
-          f"{rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f} ({args.episodes} episodes, seed {args.seed})")
+          f"{sr_cr_tr(rates)} ({args.episodes} episodes, seed {args.seed})")
     if args.json:
         from trl_nav.atomic import atomic_write_text
 
@@ -153,7 +155,7 @@ def cmd_demo(args) -> None:
     res = run_first_episodes(env, policy)
     r = res.rates()
     print(f"policy: {name}")
-    print(f"scenario {args.scenario}: {args.episodes} episodes, SR-CR-TR = {r['SR']:.0f}-{r['CR']:.0f}-{r['TR']:.0f}")
+    print(f"scenario {args.scenario}: {args.episodes} episodes, SR-CR-TR = {sr_cr_tr(r)}")
     print("outcomes:", " ".join("SCT"[int(o)] for o in res.outcome))
     path, outcome = record_episode_gif(make_env(args.scenario, batch_size=1, seed=args.seed, history=history),
                                        policy, args.gif)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from trl_nav.sim.crossings import CROSSING_CASES, MAX_CROSSING_AGENTS
 from trl_nav.sim.reward import RewardWeights
 
 #: Bump when dynamics, observations or reward semantics change; stored in every checkpoint.
@@ -72,8 +73,6 @@ class NavEnvConfig:
         if self.cvm_agents is not None and (self.agent_model != "cvm" or len(self.cvm_agents) != self.num_agents):
             raise ValueError("cvm_agents needs agent_model='cvm' and one (x, y, vx, vy) per agent (num_agents)")
         if self.agent_model == "crossing":
-            from trl_nav.sim.crossings import CROSSING_CASES, MAX_CROSSING_AGENTS
-
             if self.fixed_start is None or self.num_agents != MAX_CROSSING_AGENTS:
                 raise ValueError(f"agent_model='crossing' needs fixed_start/fixed_goal and num_agents = "
                                  f"{MAX_CROSSING_AGENTS} (got num_agents={self.num_agents})")

@@ -33,7 +33,7 @@ from tqdm import tqdm
 from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
-from trl_nav.eval.metrics import mcnemar_exact, summarize
+from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.typed_config import ConfigError, load_config
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
 
@@ -123,6 +123,7 @@ class Harness:
         self.out.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(threads)
         self._actors: dict[str, tuple] = {}
+        self._policy_ids: dict[str, dict] = {}
         self.results = self._load_existing()
 
     def _load_existing(self) -> dict:
@@ -143,9 +144,12 @@ class Harness:
 
     def _policy_id(self, ckpt: str | None) -> dict:
         """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
-        path = Path(ckpt or DEFAULT_CHECKPOINT)
-        frames = self._actor(ckpt)[2].get("frames")
-        return {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12], "frames": frames}
+        key = ckpt or DEFAULT_CHECKPOINT
+        if key not in self._policy_ids:
+            path = Path(key)
+            self._policy_ids[key] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
+                                     "frames": self._actor(ckpt)[2].get("frames")}
+        return self._policy_ids[key]
 
     def env_for(self, scen: ScenarioSpec, model: ModelSpec, tracker: str, batch: int | None = None):
         """The env of one cell (same seed and batch for every model of the scenario)."""
@@ -192,7 +196,7 @@ class Harness:
                 row = []
                 for m in r.models:
                     c = cells.get(f"{s}/{m}/{t}")
-                    row.append(f"{c['SR']:.0f}-{c['CR']:.0f}-{c['TR']:.0f}" if c else "—")
+                    row.append(sr_cr_tr(c) if c else "—")
                 lines.append(f"| {s} | " + " | ".join(row) + " |")
             lines += ["", f"SR with Wilson 95 % interval; McNemar exact p against **{base}** on the same episodes:",
                       "", "| scenario | model | SR [95 % CI] | p vs " + base + " | wall / agent collisions | wall s |",

@@ -21,6 +21,16 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     return (100 * max(0.0, centre - half), 100 * min(1.0, centre + half))
 
 
+def sr_cr_tr(rates: dict) -> str:
+    """``"SR-CR-TR"`` of a cell or rates dict (percentages), rounded to whole percent.
+
+    Example:
+        >>> sr_cr_tr({"SR": 61.0, "CR": 7.4, "TR": 31.6})
+        '61-7-32'
+    """
+    return f"{rates['SR']:.0f}-{rates['CR']:.0f}-{rates['TR']:.0f}"
+
+
 def mcnemar_exact(a_success: list[bool], b_success: list[bool]) -> dict:
     """Exact (binomial) McNemar test on paired episodes: does model B succeed on different episodes than A?
 

@@ -11,7 +11,7 @@ The paper's numbers are those of SPEC §8 (Gil & Sanfeliu, Tables 1–3; SR-CR-T
 
 from __future__ import annotations
 
-from trl_nav.eval.metrics import mcnemar_exact
+from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr
 
 #: SPEC §8: the paper's SR-CR-TR per row and model.
 PAPER = {
@@ -57,9 +57,7 @@ CLAIMS = [
 ]
 
 
-def sr_cr_tr(cell: dict) -> str:
-    """``"SR-CR-TR"`` of a harness cell, rounded to whole percent."""
-    return f"{cell['SR']:.0f}-{cell['CR']:.0f}-{cell['TR']:.0f}"
+__all__ = ["CLAIMS", "PAPER", "claim_rows", "comparison_table", "judge", "sr_cr_tr"]
 
 
 def judge(better: dict, worse: dict, strict: bool = True, alpha: float = 0.05) -> tuple[str, float, float]:

@@ -12,6 +12,7 @@ with jitter δl ~ U(±lateral) [m] perpendicular to the agent's line and δt ~ U
 
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -27,8 +28,10 @@ CROSSING_CASES: tuple[tuple[tuple[float, float], ...], ...] = (
 MAX_CROSSING_AGENTS = max(len(c) for c in CROSSING_CASES)
 
 
+@functools.cache
 def case_table(device: torch.device | str = "cpu") -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """``(C, A)`` tensors θ [rad], s_c [m] and the active mask of :data:`CROSSING_CASES` (padded)."""
+    """``(C, A)`` tensors θ [rad], s_c [m] and the active mask of :data:`CROSSING_CASES` (padded; built once
+    per device, read-only)."""
     c, a = len(CROSSING_CASES), MAX_CROSSING_AGENTS
     theta = torch.zeros(c, a)
     s_c = torch.zeros(c, a)
