@@ -31,7 +31,10 @@ TINY = {
 def _tiny(tmp_path, **sections) -> TrainConfig:
     data = {k: dict(v) for k, v in TINY.items()}
     for k, v in sections.items():
-        data.setdefault(k, {}).update(v)
+        if isinstance(v, dict):
+            data.setdefault(k, {}).update(v)
+        else:
+            data[k] = v
     data["logger"].setdefault("dir", str(tmp_path / "run"))
     return from_dict(TrainConfig, data)
 
@@ -195,3 +198,60 @@ def test_resume_accepts_a_new_run_folder_and_refuses_a_changed_recipe(tmp_path):
     changed = _tiny(tmp_path, logger={"dir": str(tmp_path / "moved")}, reward={"col": -80.0})
     with pytest.raises(CheckpointError, match="recipe differs"):
         resume_or_start(changed, True)
+
+
+def test_nstep_targets_end_at_terminals_and_bootstrap_truncations():
+    from tensordict import TensorDict
+
+    from trl_nav.train.nstep import NStepTargets
+
+    t = 8
+    term = torch.zeros(2, t, 1, dtype=torch.bool)
+    term[0, 3] = True  # collision / goal after step 3 of row 0
+    trunc = torch.zeros(2, t, 1, dtype=torch.bool)
+    trunc[0, 6] = True  # timeout after step 6 of row 0
+    obs = torch.arange(t, dtype=torch.float32).expand(2, t).unsqueeze(-1)
+    nxt = TensorDict({"obs": obs + 1, "reward": torch.ones(2, t, 1), "done": term | trunc, "terminated": term,
+                      "truncated": trunc}, [2, t])
+    td = TensorDict({"obs": obs, "next": nxt}, [2, t])
+    out = NStepTargets(gamma=0.5, n_steps=3)(td)
+    row = {k: out[k][0].view(-1).tolist() for k in [("next", "obs"), ("next", "reward"), ("next", "terminated"),
+                                                      ("next", "truncated"), "steps_to_next_obs"]}
+    assert row["steps_to_next_obs"] == [3, 3, 2, 1, 3, 2, 1, 1]
+    assert row[("next", "obs")] == [3, 4, 4, 4, 7, 7, 7, 8]
+    assert row[("next", "reward")] == [1.75, 1.75, 1.5, 1.0, 1.75, 1.5, 1.0, 1.0]
+    # Windows reaching the terminal step carry its flag (torchrl's MultiStep alone leaves them False).
+    assert row[("next", "terminated")] == [False, True, True, True, False, False, False, False]
+    assert row[("next", "truncated")] == [False, False, False, False, True, True, True, False]
+    # Row 1 has no episode end: only the batch end shortens the windows.
+    assert out["steps_to_next_obs"][1].view(-1).tolist() == [3, 3, 3, 3, 3, 3, 2, 1]
+    assert not out["next", "terminated"][1].any()
+    assert NStepTargets(0.5, 1)(td) is td
+    with pytest.raises(ValueError, match="n_steps"):
+        NStepTargets(0.5, 0)
+
+
+def test_nstep_run_and_init_from_a_run_or_a_shipped_policy(tmp_path):
+    src = Trainer(_tiny(tmp_path / "a"))
+    src.train()
+    src_ckpt = src.run_dir / "checkpoint.pt"
+    shipped = export_policy(src.state_dict(), tmp_path / "policy.pt")
+    # From a resumable checkpoint: actor, critic and targets are copied; frames start at 0.
+    tr = Trainer(_tiny(tmp_path / "b", optim={"n_steps": 4}, init_from=str(src_ckpt)))
+    for a, b in zip(tr.loss.state_dict().values(), src.loss.state_dict().values()):
+        assert torch.equal(a, b)
+    assert tr.frames == 0
+    tr.train()
+    assert tr.frames >= 1024 and tr.updates > 0
+    sample = tr.buffer.sample()
+    assert int(sample["steps_to_next_obs"].max()) <= 4 and int(sample["steps_to_next_obs"].max()) > 1
+    # From a shipped policy: the actor (and its target) are copied, the critic starts fresh.
+    tr2 = Trainer(_tiny(tmp_path / "c", init_from=str(shipped)))
+    for a, b in zip(tr2.actor.state_dict().values(), src.actor.state_dict().values()):
+        assert torch.equal(a, b)
+    tgt = tr2.loss.target_actor_network_params.flatten_keys()
+    src_act = src.loss.actor_network_params.flatten_keys()
+    assert all(torch.equal(tgt[k], src_act[k]) for k in src_act.keys())
+    # A network of another width fails with the file named.
+    with pytest.raises(CheckpointError, match="init_from .*policy.pt"):
+        Trainer(_tiny(tmp_path / "d", network={"actor_hidden": [32, 8, 8]}, init_from=str(shipped)))

@@ -57,6 +57,11 @@ class OptimSection:
     tau: float = 0.005
     updates_per_batch: int = 64  # gradient steps per collected batch
     max_grad_norm: float = 10.0
+    n_steps: int = 1  # TD(0) over n-step windows (1 = one-step, SPEC §2.2); trl_nav.train.nstep
+
+    def __post_init__(self) -> None:
+        if self.n_steps < 1:
+            raise ValueError(f"optim.n_steps must be >= 1, got {self.n_steps}")
 
 
 @dataclass
@@ -121,3 +126,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"
     threads: int = 1  # torch threads for this process (1 avoids 10× slow-downs on a shared 2-core box)
+    # Start from the weights of another run (fine-tuning): a resumable checkpoint.pt gives actor, critic and
+    # their targets; a shipped policy (actor only) gives the actor and its target, the critic starts fresh.
+    # Frames, optimisers, exploration schedule and replay buffer start anew. null = random initialisation.
+    init_from: str | None = None

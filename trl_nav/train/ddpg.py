@@ -26,6 +26,7 @@ from trl_nav.envs.scenarios import make_env
 from trl_nav.models import make_actor, make_critic
 from trl_nav.train.checkpoint import FORMAT, CheckpointError, atomic_torch_save, git_commit, load_checkpoint
 from trl_nav.train.config import TrainConfig
+from trl_nav.train.nstep import NStepTargets
 from trl_nav.train.typed_config import from_dict, to_dict
 
 log = logging.getLogger(__name__)
@@ -85,11 +86,22 @@ class Trainer:
         self.env = TransformedEnv(env, Compose(InitTracker()))
         self.nav_env = env.base_env  # the NavEnv under the transforms (owner of the env generator)
         self.actor, self.critic = build_models(cfg, env)
+        init = self._init_weights(cfg.init_from) if cfg.init_from else None
         self.noise = build_exploration(cfg, env).to(cfg.device)
         self.explore = TensorDictSequential(self.actor, self.noise)
         self.loss = DDPGLoss(self.actor, self.critic, delay_actor=True, delay_value=True, loss_function="l2")
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.optim.gamma)
+        self.nstep = NStepTargets(cfg.optim.gamma, cfg.optim.n_steps)
+        self.buffer_keys = BUFFER_KEYS + (("steps_to_next_obs",) if cfg.optim.n_steps > 1 else ())
         self.target_updater = SoftUpdate(self.loss, tau=cfg.optim.tau)
+        if init is not None and "loss" in init:
+            # Critic and both targets of the source run; after SoftUpdate, whose init copies online → target.
+            try:
+                self.loss.load_state_dict(init["loss"])
+            except RuntimeError as err:
+                raise CheckpointError(f"init_from {cfg.init_from}: its critic does not fit network {cfg.network} "
+                                      f"of this recipe ({err})") from None
+            self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.optim.gamma)  # not the source γ
         o = cfg.optim
         self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
@@ -101,6 +113,18 @@ class Trainer:
         self.history: list[dict] = []
         self.timing = {"collect": 0.0, "sample": 0.0, "update": 0.0, "eval": 0.0}
         self.refill_frames = 0  # after a resume: frames to collect before learning continues
+
+    def _init_weights(self, path: str) -> dict:
+        """Load ``init_from`` weights into the actor (and return the checkpoint for the critic/targets)."""
+        ckpt = load_checkpoint(path)
+        try:
+            self.actor.load_state_dict(ckpt["actor"])
+        except RuntimeError as err:
+            raise CheckpointError(f"init_from {path}: its actor does not fit network {self.cfg.network} "
+                                  f"of this recipe ({err})") from None
+        log.info("initialised from %s (%d frames; %s)", path, int(ckpt.get("frames", 0)),
+                 "actor, critic and targets" if "loss" in ckpt else "actor only, fresh critic")
+        return ckpt
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -214,7 +238,7 @@ class Trainer:
                 ep_count += int(done.sum())
                 ep_success += int(batch["next", "events", "success"].reshape(-1).sum())
                 ep_ret += float(batch["next", "reward"].sum())
-                self.buffer.extend(batch.reshape(-1).select(*BUFFER_KEYS))
+                self.buffer.extend(self.nstep(batch).reshape(-1).select(*self.buffer_keys))
                 self.refill_frames = max(0, self.refill_frames - n)
                 if self.frames >= c.init_random_frames and self.refill_frames == 0 and len(self.buffer) >= \
                         cfg.buffer.batch_size:
