@@ -175,3 +175,28 @@ def test_reproduction_report_from_results(tmp_path):
     assert "| APP (gt) | 75 | 15 | -60 |" in text
     assert "Table 2 (E2)" in text and "Not run yet" in text
     assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
+
+
+def test_difficulty_line_of_sight_and_detour_on_a_wall_with_a_gap():
+    import numpy as np
+    from shapely.geometry import box
+
+    from trl_nav.eval.difficulty import difficulty_groups, episode_difficulty
+    from trl_nav.maps.polygon import world_map_from_polygons
+
+    # 10 x 10 m room, a wall x in [4.9, 5.1] from y = 0 to 8: the only way across is the gap y in [8, 10].
+    world = world_map_from_polygons("gap", (0.0, 0.0, 10.0, 10.0), [box(4.9, 0.0, 5.1, 8.0)])
+    start = np.array([[2.0, 2.0], [2.0, 2.0], [2.0, 9.0], [2.0, 2.0]])
+    goal = np.array([[2.0, 7.0], [8.0, 2.0], [8.0, 9.0], [4.7, 2.0]])
+    d = episode_difficulty(world, start, goal, radius_m=0.3)
+    assert d.los.tolist() == [True, False, True, False]  # the last one ends 0.2 m from the wall
+    np.testing.assert_allclose(d.euclid_m, [5.0, 6.0, 6.0, 2.7])
+    # Straight pairs: the raster path is within a cell diagonal of straight.
+    assert abs(d.detour[0] - 1.0) < 0.03 and abs(d.detour[2] - 1.0) < 0.03
+    # Across the wall: around its inflated end (4.6..5.4, 8.3) and back down, >= 2 * 6.82 + 0.8 m; the
+    # 8-connected raster metric is at most 8 % longer than the true shortest path.
+    geo_lb = 2 * np.hypot(2.6, 6.3) + 0.8
+    assert geo_lb - 0.1 < d.geodesic_m[1] < 1.09 * geo_lb
+    assert np.isinf(d.geodesic_m[3])  # goal cell inside the inflated wall: no path on the raster
+    g = difficulty_groups(d)
+    assert g["line of sight"].sum() == 2 and g["detour >= 1.5"].tolist() == [False, True, False, True]

@@ -1,0 +1,115 @@
+"""How hard a start/goal pair is for a map-less reactive policy: line of sight and detour ratio.
+
+A P2P policy sees 5 m of lidar and the goal's polar coordinates, nothing of the map (SPEC §1.4–1.5). A
+goal in line of sight is a matter of obstacle avoidance; a goal behind walls needs a detour the policy
+must find without memory. Both are measured on the map's clearance raster with the robot radius:
+
+- **line of sight**: every raster cell on the straight start–goal segment has clearance ≥ ``radius``
+  (the robot disc could slide along it);
+- **detour ratio**: shortest 8-connected path length through cells of clearance ≥ ``radius``, divided by
+  the Euclidean distance (1 = straight; ∞ when the raster path does not connect them). The 8-connected
+  metric overestimates a straight run by up to 8 % (22.5° off the grid axes), so the ratio bins are coarse.
+
+Batched: one vectorised segment sampling for all pairs, one multi-source Dijkstra (scipy) for all
+starts. The grid graph of a map is built once per radius and cached on the :class:`WorldMap`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from trl_nav.sim.world_map import WorldMap
+
+#: Detour-ratio bins of :func:`difficulty_groups` (upper bounds; the last bin is open).
+DETOUR_BINS = (1.2, 1.5)
+
+
+@dataclass
+class Difficulty:
+    """Per-pair measures, each ``(B,)``: ``los`` (bool), ``euclid_m``, ``geodesic_m`` and ``detour``."""
+
+    los: np.ndarray
+    euclid_m: np.ndarray
+    geodesic_m: np.ndarray
+    detour: np.ndarray
+
+
+def _cells(world: WorldMap, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    nx, ny = world.free.shape
+    i = np.clip(np.floor((xy[..., 0] - world.raster_origin[0]) / world.raster_res_m).astype(np.int64), 0, nx - 1)
+    j = np.clip(np.floor((xy[..., 1] - world.raster_origin[1]) / world.raster_res_m).astype(np.int64), 0, ny - 1)
+    return i, j
+
+
+def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
+    """``(B,)`` whether the straight segment start→goal keeps ``radius_m`` of clearance everywhere."""
+    start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
+    ok = world.clearance_m >= radius_m
+    length = np.linalg.norm(goal - start, axis=-1)
+    m = int(np.ceil(length.max(initial=0.0) / (0.5 * world.raster_res_m))) + 2  # half-cell steps
+    t = np.linspace(0.0, 1.0, m)[None, :, None]
+    pts = start[:, None, :] + (goal - start)[:, None, :] * t  # (B, M, 2)
+    i, j = _cells(world, pts)
+    return ok[i, j].all(axis=1)
+
+
+def _grid_graph(world: WorldMap, radius_m: float) -> tuple[csr_matrix, np.ndarray]:
+    """8-connected graph of the cells with clearance ≥ ``radius_m`` and the cell → node id raster."""
+    key = ("grid_graph", round(radius_m, 4))
+    if key not in world._cache:
+        ok = world.clearance_m >= radius_m
+        nx, ny = ok.shape
+        node = np.full(ok.shape, -1, dtype=np.int64)
+        node[ok] = np.arange(int(ok.sum()))
+        rows, cols, vals = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            # Cells (i, j) and (i + di, j + dj), both inside the raster.
+            i0, i1 = 0, nx - di
+            j0, j1 = max(0, -dj), ny - max(0, dj)
+            a = ok[i0:i1, j0:j1] & ok[i0 + di:i1 + di, j0 + dj:j1 + dj]
+            ii, jj = np.nonzero(a)
+            ii, jj = ii + i0, jj + j0
+            rows.append(node[ii, jj])
+            cols.append(node[ii + di, jj + dj])
+            vals.append(np.full(ii.size, world.raster_res_m * float(np.hypot(di, dj))))
+        n = int(ok.sum())
+        graph = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        world._cache[key] = (graph, node)
+    return world._cache[key]
+
+
+def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
+    """``(B,)`` shortest path length [m] start→goal through cells of clearance ≥ ``radius_m`` (∞ if none)."""
+    graph, node = _grid_graph(world, radius_m)
+    si, sj = _cells(world, np.asarray(start, np.float64))
+    gi, gj = _cells(world, np.asarray(goal, np.float64))
+    src, dst = node[si, sj], node[gi, gj]
+    out = np.full(src.shape, np.inf)
+    valid = (src >= 0) & (dst >= 0)
+    if valid.any():
+        uniq, inv = np.unique(src[valid], return_inverse=True)
+        dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))
+        out[valid] = dist[inv, dst[valid]]
+    return out
+
+
+def episode_difficulty(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float = 0.3) -> Difficulty:
+    """Line of sight, Euclidean and geodesic distance, detour ratio of each start/goal pair."""
+    start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
+    eu = np.linalg.norm(goal - start, axis=-1)
+    geo = geodesic_distance(world, start, goal, radius_m)
+    return Difficulty(los=line_of_sight(world, start, goal, radius_m), euclid_m=eu, geodesic_m=geo,
+                      detour=geo / np.maximum(eu, 1e-9))
+
+
+def difficulty_groups(d: Difficulty) -> dict[str, np.ndarray]:
+    """Named masks: all, line of sight, no line of sight, and detour-ratio bins."""
+    lo, hi = DETOUR_BINS
+    n = d.los.shape[0]
+    return {"all": np.ones(n, bool), "line of sight": d.los, "no line of sight": ~d.los,
+            f"detour < {lo}": d.detour < lo, f"detour {lo}-{hi}": (d.detour >= lo) & (d.detour < hi),
+            f"detour >= {hi}": d.detour >= hi}
