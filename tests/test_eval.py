@@ -80,6 +80,22 @@ def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     h3.run()
     assert json.loads((tmp / "out1" / "results.json").read_text())["cells"]["train/hyb/gt"]["outcomes"] == \
         r2["cells"]["train/hyb/gt"]["outcomes"]
+    # Other weights under the same recipe: every stored cell is stale and recomputed, none is reused.
+    other = tmp / "policy2.pt"
+    ck = torch.load(tmp / "policy.pt", weights_only=True)
+    ck["actor"] = {k: v + 0.05 for k, v in ck["actor"].items()}
+    torch.save(ck, other)
+    rec = yaml.safe_load(path.read_text())
+    for m in rec["models"].values():
+        m.pop("checkpoint")  # the models fall back on the harness default (--checkpoint of the CLI)
+    path2 = tmp / "tiny2.yaml"
+    path2.write_text(yaml.safe_dump(rec))
+    Harness(load_recipe(path2), tmp / "out4", checkpoint=tmp / "policy.pt").run()
+    h5 = Harness(load_recipe(path2), tmp / "out4", checkpoint=other)
+    h5.run()
+    r5 = json.loads((tmp / "out4" / "results.json").read_text())
+    assert {c["policy"]["file"] for c in r5["cells"].values()} == {"policy2.pt"}
+    assert (tmp / "out4" / "table.md").read_text().count("policy2.pt") >= 1
     gif, outcome = h3.replay("empty-6", "op", 2, tmp / "ep.gif")
     assert gif.exists() and outcome in ("success", "collision", "timeout")
     assert outcome == ("success", "collision", "timeout")[r2["cells"]["empty-6/op/gt"]["outcomes"][2]]

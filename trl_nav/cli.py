@@ -80,7 +80,7 @@ def cmd_eval_recipe(args) -> None:
 
     recipe = load_recipe(args.recipe)
     out = args.out or f"outputs/eval/{recipe.name}"
-    h = Harness(recipe, out)
+    h = Harness(recipe, out, checkpoint=args.checkpoint)  # --checkpoint: the weights of models naming none
     if args.episode:
         try:
             cell, model, index = args.episode.rsplit(":", 2)
@@ -271,7 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("recipe", nargs="?", default=None, help="eval recipe YAML (recipes/eval_*.yaml)")
     e.add_argument("--out", default=None, help="recipe mode: output folder (default outputs/eval/<name>)")
     e.add_argument("--episode", default=None, help="recipe mode: CELL:MODEL:INDEX to re-play one episode (--gif)")
-    e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
+    e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
+                   help="policy weights (recipe mode: of every model that names no checkpoint)")
     e.add_argument("--scenario", default=None)
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--seed", type=int, default=0)

@@ -23,6 +23,7 @@ import csv
 import hashlib
 import io
 import json
+import logging
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -38,6 +39,8 @@ from trl_nav.train.typed_config import ConfigError, load_config
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
 
 DEFAULT_CHECKPOINT = str(Path(__file__).resolve().parents[2] / "checkpoints" / "op_ddpg.pt")
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -118,8 +121,11 @@ def load_recipe(path: str | Path) -> EvalRecipe:
 class Harness:
     """Runs a recipe into ``out_dir`` (``results.json``, ``table.md``, ``cells.csv``; ``sweep.png`` for a sweep)."""
 
-    def __init__(self, recipe: EvalRecipe, out_dir: str | Path, threads: int = 1) -> None:
+    def __init__(self, recipe: EvalRecipe, out_dir: str | Path, threads: int = 1,
+                 checkpoint: str | Path | None = None) -> None:
         self.recipe, self.out = recipe, Path(out_dir)
+        # The weights of every model that names no checkpoint of its own.
+        self.default_checkpoint = str(checkpoint or DEFAULT_CHECKPOINT)
         self.out.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(threads)
         self._actors: dict[str, tuple] = {}
@@ -137,14 +143,14 @@ class Harness:
     def _actor(self, ckpt: str | None):
         from trl_nav.train.ddpg import load_actor
 
-        key = ckpt or DEFAULT_CHECKPOINT
+        key = ckpt or self.default_checkpoint
         if key not in self._actors:
             self._actors[key] = load_actor(key)
         return self._actors[key]
 
     def _policy_id(self, ckpt: str | None) -> dict:
         """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
-        key = ckpt or DEFAULT_CHECKPOINT
+        key = ckpt or self.default_checkpoint
         if key not in self._policy_ids:
             path = Path(key)
             self._policy_ids[key] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
@@ -163,7 +169,13 @@ class Harness:
         """Run every missing cell, then write the tables."""
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
-        todo = [c for c in cells if "/".join(c) not in self.results["cells"]]
+        done = self.results["cells"]
+        # A stored cell counts only if the same weights produced it (a retrained policy recomputes it).
+        todo = [c for c in cells if "/".join(c) not in done or done["/".join(c)].get("policy", {}).get("sha256")
+                != self._policy_id(r.models[c[1]].checkpoint)["sha256"]]
+        stale = sum("/".join(c) in done for c in todo)
+        if stale:
+            log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
         for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
             t0 = time.perf_counter()
             env, actor = self.env_for(r.scenarios[s], r.models[m], t)
