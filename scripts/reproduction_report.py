@@ -9,6 +9,7 @@ Usage:
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import shutil
 import sys
@@ -105,7 +106,22 @@ def main() -> None:
            "(SPEC §7.3), so absolute numbers are not comparable; the orderings are the yardstick (SPEC §8).", ""]
     timing = ["## Wall time (this machine: 2 cores, CPU, one core per run)", "",
               "| experiment | cells | episodes | minutes | by model [min] | command |", "|---|---|---|---|---|---|"]
-    policies = set()
+    policies, shas = set(), set()
+    for name in EXPERIMENTS:
+        if (root / name / "results.json").exists():
+            shas |= {c["policy"]["sha256"] for c in json.loads((root / name / "results.json").read_text())[
+                "cells"].values() if "policy" in c}
+    # Which file in checkpoints/ holds the tables' weights now (the shipped policy may have moved on).
+    files = {hashlib.sha256(p.read_bytes()).hexdigest()[:12]: p for p in sorted((ROOT / "checkpoints").glob("*.pt"))}
+    shipped = files and next((k for k, v in files.items() if v.name == "op_ddpg.pt"), None)
+    ckpt_arg = ""
+    if len(shas) == 1 and shipped and shas != {shipped}:
+        sha = next(iter(shas))
+        where = f"`checkpoints/{files[sha].name}`" if sha in files else "no file in `checkpoints/`"
+        ckpt_arg = f" --checkpoint checkpoints/{files[sha].name}" if sha in files else ""
+        out[1:1] = ["", f"**Not the shipped policy.** These tables were measured with weights sha256 {sha} "
+                    f"({where}); the shipped `checkpoints/op_ddpg.pt` (sha256 {shipped}) is newer and has not "
+                    "been run through them. The commands below name the tables' weights."]
     for name, (recipe, title) in EXPERIMENTS.items():
         path = root / name / "results.json"
         if not path.exists():
@@ -116,7 +132,7 @@ def main() -> None:
         models, trackers = list(rec["models"]), rec["trackers"]
         policies |= {f"`{c['policy']['file']}` (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
                      for c in cells.values() if "policy" in c}
-        cmd = f"`trl-nav eval {recipe} --out outputs/eval/{name}`"
+        cmd = f"`trl-nav eval {recipe}{ckpt_arg} --out outputs/eval/{name}`"
         out += [f"## {title}", "", f"{rec['episodes']} episodes per cell, seed {rec['seed']}. Command: {cmd}.", ""]
         if name in PAPER:
             out += comparison_table(name, cells, models, trackers)
