@@ -106,22 +106,10 @@ def main() -> None:
            "(SPEC §7.3), so absolute numbers are not comparable; the orderings are the yardstick (SPEC §8).", ""]
     timing = ["## Wall time (this machine: 2 cores, CPU, one core per run)", "",
               "| experiment | cells | episodes | minutes | by model [min] | command |", "|---|---|---|---|---|---|"]
-    policies, shas = set(), set()
-    for name in EXPERIMENTS:
-        if (root / name / "results.json").exists():
-            shas |= {c["policy"]["sha256"] for c in json.loads((root / name / "results.json").read_text())[
-                "cells"].values() if "policy" in c}
-    # Which file in checkpoints/ holds the tables' weights now (the shipped policy may have moved on).
+    policies = set()
+    # Which file in checkpoints/ holds each table's weights now (the shipped policy may have moved on).
     files = {hashlib.sha256(p.read_bytes()).hexdigest()[:12]: p for p in sorted((ROOT / "checkpoints").glob("*.pt"))}
-    shipped = files and next((k for k, v in files.items() if v.name == "op_ddpg.pt"), None)
-    ckpt_arg = ""
-    if len(shas) == 1 and shipped and shas != {shipped}:
-        sha = next(iter(shas))
-        where = f"`checkpoints/{files[sha].name}`" if sha in files else "no file in `checkpoints/`"
-        ckpt_arg = f" --checkpoint checkpoints/{files[sha].name}" if sha in files else ""
-        out[1:1] = ["", f"**Not the shipped policy.** These tables were measured with weights sha256 {sha} "
-                    f"({where}); the shipped `checkpoints/op_ddpg.pt` (sha256 {shipped}) is newer and has not "
-                    "been run through them. The commands below name the tables' weights."]
+    shipped = next((k for k, v in files.items() if v.name == "op_ddpg.pt"), None)
     for name, (recipe, title) in EXPERIMENTS.items():
         path = root / name / "results.json"
         if not path.exists():
@@ -130,10 +118,22 @@ def main() -> None:
         res = json.loads(path.read_text())
         rec, cells = res["recipe"], res["cells"]
         models, trackers = list(rec["models"]), rec["trackers"]
-        policies |= {f"`{c['policy']['file']}` (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
-                     for c in cells.values() if "policy" in c}
+        pols = {f"`{c['policy']['file']}` (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
+                for c in cells.values() if "policy" in c}
+        policies |= pols
+        shas = {c["policy"]["sha256"] for c in cells.values() if "policy" in c}
+        ckpt_arg, note = "", ""
+        if len(shas) == 1 and shipped and shas != {shipped}:
+            sha = next(iter(shas))
+            if sha in files:
+                ckpt_arg = f" --checkpoint checkpoints/{files[sha].name}"
+            note = (f" **Not the shipped policy:** weights sha256 {sha} ("
+                    + (f"now `checkpoints/{files[sha].name}`" if sha in files else "no file in `checkpoints/`")
+                    + f"); the shipped `checkpoints/op_ddpg.pt` (sha256 {shipped}) has not been run through this "
+                    "table.")
         cmd = f"`trl-nav eval {recipe}{ckpt_arg} --out outputs/eval/{name}`"
-        out += [f"## {title}", "", f"{rec['episodes']} episodes per cell, seed {rec['seed']}. Command: {cmd}.", ""]
+        out += [f"## {title}", "", f"{rec['episodes']} episodes per cell, seed {rec['seed']}. Policy: "
+                + (", ".join(sorted(pols)) or "—") + f".{note} Command: {cmd}.", ""]
         if name in PAPER:
             out += comparison_table(name, cells, models, trackers)
             out += _claims(name, cells, trackers)
@@ -148,7 +148,8 @@ def main() -> None:
     total = sum(_minutes(json.loads((root / n / "results.json").read_text())["cells"])
                 for n in EXPERIMENTS if (root / n / "results.json").exists())
     timing += ["", f"Total: {total:.1f} min of single-core compute (target of the issue: the whole set in ≤ 30 min)."]
-    out[1:1] = ["", "Policy of every cell: " + (", ".join(sorted(policies)) or "—") + "."]
+    out[1:1] = ["", "Policies of the cells: " + (", ".join(sorted(policies)) or "—") + "; shipped now: "
+                f"`checkpoints/op_ddpg.pt` (sha256 {shipped})."]
     out += timing
     disc = Path(args.discussion)
     if disc.exists():

@@ -192,7 +192,7 @@ def test_reproduction_report_from_results(tmp_path):
     assert "Table 2 (E2)" in text and "Not run yet" in text
     assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
     # Weights that are not the shipped checkpoints/op_ddpg.pt (nor any file there) are flagged as such.
-    assert "**Not the shipped policy.**" in text and "sha256 abc123 (no file in `checkpoints/`)" in text
+    assert "**Not the shipped policy:** weights sha256 abc123 (no file in `checkpoints/`)" in text
 
 
 def test_difficulty_line_of_sight_and_detour_on_a_wall_with_a_gap():
