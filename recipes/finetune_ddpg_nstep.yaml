@@ -1,9 +1,12 @@
-# Fine-tuning of the 2e6-frame shaped run (checkpoints/op_ddpg_resume.pt: actor, critic and targets) with
+# Fine-tuning stage 1 of the shipped policy: the 2e6-frame one-step run (checkpoints/op_ddpg_v1_resume.pt,
+# the state behind checkpoints/op_ddpg_v1.pt: actor, critic and targets) with
 # n-step TD targets (optim.n_steps, trl_nav/train/nstep.py), the full ED goal range from the first frame,
 # a fresh replay buffer and optimisers, and a small exploration noise (OU scale 0.3 -> 0.1).
 #   trl-nav train recipes/finetune_ddpg_nstep.yaml                 # n = 5
 #   trl-nav train recipes/finetune_ddpg_nstep.yaml optim.n_steps=1 logger.dir=runs/finetune_1step  # control
-init_from: checkpoints/op_ddpg_resume.pt
+# Its state at 1e6 frames is checkpoints/op_ddpg_nstep5_resume.pt, where stage 2 starts
+# (recipes/finetune_ddpg_nstep10.yaml).
+init_from: checkpoints/op_ddpg_v1_resume.pt  # run with its former name checkpoints/op_ddpg_resume.pt
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
   batch_size: 16             # robots stepped together

@@ -1,11 +1,12 @@
 """Plot a training run's learning curve (eval success rate and training return against frames).
 
 Usage: python scripts/plot_learning_curve.py RUN_DIR [--out curve.png] [--csv out.csv]
-           [--before SOURCE_progress.csv] [--compare OTHER_RUN_DIR LABEL]
+           [--before FIRST_progress.csv[:FRAMES] ...] [--compare OTHER_RUN_DIR LABEL]
 
-A fine-tuned run (``init_from``) is drawn after the run it started from: ``--before`` takes that run's
-progress CSV, whose frames come first; this run's frames are offset by its last frame. ``--compare`` adds
-another run started from the same source (e.g. a control) as a dashed held-out SR line.
+A fine-tuned run (``init_from``) is drawn after the runs it descends from: ``--before`` takes their
+progress CSVs, oldest first, chained on one frame axis (each starts where the previous one ended), and
+this run comes last; ``CSV:FRAMES`` cuts an ancestor where this lineage branched off it. ``--compare``
+adds another run started from the same source as this one (e.g. a control) as a dotted held-out SR line.
 """
 
 from __future__ import annotations
@@ -40,12 +41,18 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--csv", default=None, help="also copy progress.csv here")
     ap.add_argument("--title", default="OP-DDPG on the training map")
-    ap.add_argument("--before", default=None, help="progress.csv of the run this one was initialised from")
+    ap.add_argument("--before", nargs="+", default=[],
+                    help="progress.csv[:FRAMES] of the runs this one descends from (FRAMES: where it branched)")
     ap.add_argument("--compare", nargs=2, metavar=("RUN_DIR", "LABEL"), default=None)
     args = ap.parse_args()
     run = Path(args.run_dir)
-    before = _rows(Path(args.before)) if args.before else []
-    offset = max((int(r["frames"]) for r in before), default=0)
+    before, offset, starts = [], 0, []
+    for spec in args.before:  # chain the ancestors on one frame axis; CSV:FRAMES keeps rows up to FRAMES
+        path, _, until = spec.partition(":")
+        seg = [r for r in _rows(Path(path)) if not until or int(r["frames"]) <= int(until)]
+        before += [{**r, "frames": int(r["frames"]) + offset} for r in seg]
+        offset += max(int(r["frames"]) for r in seg)
+        starts.append(offset)
     rows = before + [{**r, "frames": int(r["frames"]) + offset} for r in _rows(run / "progress.csv")]
     tr, ev = _series(rows)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
@@ -54,10 +61,10 @@ def main() -> None:
                                                                                     "progress.csv")])
         a1.plot([e[0] for e in cev], [e[1] for e in cev], "o:", color="tab:olive", ms=3,
                 label=f"SR (eval) of {args.compare[1]}")
-    if offset:
+    for i, start in enumerate(starts):
         for a in (a1, a2):
-            a.axvline(offset, color="k", lw=0.8, ls=":")
-        a1.text(offset, 97, " fine-tuning starts", fontsize=8, va="top")
+            a.axvline(start, color="k", lw=0.8, ls=":")
+        a1.text(start, 97, f" fine-tuning {i + 1}", fontsize=8, va="top")
     if ev:
         f = [e[0] for e in ev]
         a1.plot(f, [e[1] for e in ev], "o-", label="SR (eval, ED 5-10 m, 100 ep.)", color="tab:green")

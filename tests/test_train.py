@@ -179,11 +179,19 @@ def test_shipped_policy_loads_and_matches_its_recipe():
     from trl_nav.train.typed_config import to_dict
 
     actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
-    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_shaped.yaml")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_nstep10.yaml")
     a, b = to_dict(recipe), to_dict(cfg)
-    a["logger"]["dir"] = b["logger"]["dir"] = None
+    # Where the run wrote and which path its init weights had then are locations, not the recipe; the recipe
+    # names the copy of those init weights that ships in checkpoints/.
+    assert (ROOT / a["init_from"]).exists() and b["init_from"]
+    a["logger"]["dir"] = b["logger"]["dir"] = a["init_from"] = b["init_from"] = None
     assert a == b  # the shipped policy is reproducible from its recipe
-    assert ckpt["metrics"]["SR"] == max(h["SR"] for h in ckpt["history"])
+    assert ckpt["metrics"] == ckpt["history"][-1]  # the final weights of the run, with their held-out eval
+    # The init weights of each stage ship too, and their recipes match them.
+    for stage, state in (("finetune_ddpg_nstep10.yaml", "op_ddpg_nstep5_resume.pt"),
+                         ("finetune_ddpg_nstep.yaml", "op_ddpg_v1_resume.pt")):
+        assert load_config(TrainConfig, ROOT / "recipes" / stage).init_from == f"checkpoints/{state}"
+        load_checkpoint(ROOT / "checkpoints" / state)
 
 
 def test_resume_accepts_a_new_run_folder_and_refuses_a_changed_recipe(tmp_path):
@@ -241,6 +249,7 @@ def test_nstep_run_and_init_from_a_run_or_a_shipped_policy(tmp_path):
     for a, b in zip(tr.loss.state_dict().values(), src.loss.state_dict().values()):
         assert torch.equal(a, b)
     assert tr.frames == 0
+    assert tr.state_dict()["init_source"]["frames"] == src.frames  # provenance travels with the new run
     tr.train()
     assert tr.frames >= 1024 and tr.updates > 0
     sample = tr.buffer.sample()

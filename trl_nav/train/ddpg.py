@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import logging
 import math
@@ -78,6 +79,7 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path | None = None) -> None:
         self.cfg = cfg
+        self.init_source: dict | None = None  # provenance of init_from weights (file, sha256, frames, commit)
         torch.set_num_threads(max(1, cfg.threads))
         torch.manual_seed(cfg.seed)
         self.run_dir = Path(run_dir or cfg.logger.dir)
@@ -117,6 +119,8 @@ class Trainer:
     def _init_weights(self, path: str) -> dict:
         """Load ``init_from`` weights into the actor (and return the checkpoint for the critic/targets)."""
         ckpt = load_checkpoint(path)
+        self.init_source = {"path": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12],
+                            "frames": int(ckpt.get("frames", 0)), "git_commit": ckpt.get("git_commit", "unknown")}
         try:
             self.actor.load_state_dict(ckpt["actor"])
         except RuntimeError as err:
@@ -136,6 +140,7 @@ class Trainer:
             "opt_actor": self.opt_actor.state_dict(), "opt_critic": self.opt_critic.state_dict(),
             "rng_torch": torch.get_rng_state(), "rng_env": self.nav_env.rng.get_state(),
             "metrics": self.history[-1] if self.history else {},
+            **({"init_source": self.init_source} if self.init_source else {}),
         }
 
     def load_state_dict(self, ckpt: dict) -> None:
@@ -148,6 +153,7 @@ class Trainer:
         torch.set_rng_state(ckpt["rng_torch"])
         self.nav_env.rng.set_state(ckpt["rng_env"])
         self.frames, self.updates, self.history = int(ckpt["frames"]), int(ckpt["updates"]), list(ckpt["history"])
+        self.init_source = ckpt.get("init_source", self.init_source)
         self.refill_frames = min(self.cfg.collector.init_random_frames, self.frames)
 
     def save(self, name: str = "checkpoint.pt") -> Path:
@@ -323,7 +329,7 @@ def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None =
 def export_policy(trainer_ckpt: dict, out: str | Path) -> Path:
     """Write the small shipped checkpoint: actor weights + config + metrics + provenance."""
     small = {k: trainer_ckpt[k] for k in ("format", "env_version", "git_commit", "config", "frames", "updates",
-                                          "history", "metrics", "actor")}
+                                          "history", "metrics", "actor", "init_source") if k in trainer_ckpt}
     return atomic_torch_save(small, out)
 
 
