@@ -218,3 +218,14 @@ def test_difficulty_line_of_sight_and_detour_on_a_wall_with_a_gap():
     assert np.isinf(d.geodesic_m[3])  # goal cell inside the inflated wall: no path on the raster
     g = difficulty_groups(d)
     assert g["line of sight"].sum() == 2 and g["detour >= 1.5"].tolist() == [False, True, False, True]
+
+
+def test_sweep_plot_accepts_a_rounded_wilson_bound_at_100_percent(tmp_path):
+    from trl_nav.eval.plots import plot_sweep
+
+    # The speed sweep's APP cell at 1 m/s: SR 100 with an upper bound a hair below it (float rounding).
+    cells = {"v1/APP/gt": {"scenario": "v1", "model": "APP", "tracker": "gt", "SR": 100.0,
+                           "SR_ci95": [96.89808331071251, 99.99999999999999]},
+             "v2/APP/gt": {"scenario": "v2", "model": "APP", "tracker": "gt", "SR": 50.0, "SR_ci95": [40.0, 60.0]}}
+    plot_sweep(cells, {"v1": 1.0, "v2": 2.0}, ["APP"], ["gt"], "speed", tmp_path / "s.png", title="t")
+    assert (tmp_path / "s.png").stat().st_size > 0

@@ -34,7 +34,9 @@ def plot_sweep(cells: dict, scenarios: dict[str, float], models: list[str], trac
                 continue
             xs = [p[0] for p in pts]
             sr = [p[1]["SR"] for p in pts]
-            err = [[p[1]["SR"] - p[1]["SR_ci95"][0] for p in pts], [p[1]["SR_ci95"][1] - p[1]["SR"] for p in pts]]
+            # Wilson bounds are rounded: at SR = 0 or 100 % a bound can sit a hair inside the point.
+            err = [[max(0.0, p[1]["SR"] - p[1]["SR_ci95"][0]) for p in pts],
+                   [max(0.0, p[1]["SR_ci95"][1] - p[1]["SR"]) for p in pts]]
             label = m if len(trackers) == 1 else f"{m} ({t})"
             ax.errorbar(xs, sr, yerr=err, fmt=styles[ti % len(styles)], color=f"C{mi}", capsize=3, label=label,
                         alpha=1.0 if ti == 0 else 0.7)
