@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -21,13 +20,8 @@ from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
 from trl_nav.eval.difficulty import difficulty_groups, episode_difficulty
-from trl_nav.eval.metrics import sr_cr_tr
+from trl_nav.eval.metrics import outcome_rates, sr_cr_tr
 from trl_nav.train.ddpg import load_actor
-
-
-def rates(outcome: np.ndarray) -> dict[str, float]:
-    n = max(1, outcome.size)
-    return {k: 100.0 * float((outcome == i).sum()) / n for i, k in enumerate(("SR", "CR", "TR"))}
 
 
 def main() -> None:
@@ -58,7 +52,7 @@ def main() -> None:
         for path, (actor, cfg, ckpt) in policies.items():
             env = make_env(scen, batch_size=args.episodes, seed=args.seed, history=cfg.env.history)
             out = run_first_episodes(env, actor).outcome.numpy()
-            cells = [sr_cr_tr(rates(out[m])) if m.any() else "—" for m in groups.values()]
+            cells = [sr_cr_tr(outcome_rates(out[m])) if m.any() else "—" for m in groups.values()]
             lines.append(f"| {Path(path).name} ({int(ckpt['frames'])} frames) | " + " | ".join(cells) + " |")
             bar.update()
     bar.close()

@@ -9,7 +9,6 @@ Usage:
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shutil
 import sys
@@ -20,6 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from trl_nav.atomic import atomic_write_text  # noqa: E402
 from trl_nav.eval.reproduction import PAPER, claim_rows, comparison_table, sr_cr_tr  # noqa: E402
+from trl_nav.train.checkpoint import file_sha256  # noqa: E402
 
 EXPERIMENTS = {  # name -> (recipe, title)
     "table1": ("recipes/eval_table1.yaml", "Table 1 (E1): static buildings, ED and PD goals"),
@@ -108,7 +108,7 @@ def main() -> None:
               "| experiment | cells | episodes | minutes | by model [min] | command |", "|---|---|---|---|---|---|"]
     policies = set()
     # Which file in checkpoints/ holds each table's weights now (the shipped policy may have moved on).
-    files = {hashlib.sha256(p.read_bytes()).hexdigest()[:12]: p for p in sorted((ROOT / "checkpoints").glob("*.pt"))}
+    files = {file_sha256(p): p for p in sorted((ROOT / "checkpoints").glob("*.pt"))}
     shipped = next((k for k, v in files.items() if v.name == "op_ddpg.pt"), None)
     for name, (recipe, title) in EXPERIMENTS.items():
         path = root / name / "results.json"

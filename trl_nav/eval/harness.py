@@ -20,7 +20,6 @@ written after every cell (atomic JSON); an interrupted run continues with the ce
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import logging
@@ -35,6 +34,7 @@ from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
+from trl_nav.train.checkpoint import file_sha256
 from trl_nav.train.typed_config import ConfigError, load_config
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
 
@@ -153,7 +153,7 @@ class Harness:
         key = ckpt or self.default_checkpoint
         if key not in self._policy_ids:
             path = Path(key)
-            self._policy_ids[key] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
+            self._policy_ids[key] = {"file": path.name, "sha256": file_sha256(path),
                                      "frames": self._actor(ckpt)[2].get("frames")}
         return self._policy_ids[key]
 

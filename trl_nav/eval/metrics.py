@@ -52,6 +52,13 @@ def mcnemar_exact(a_success: list[bool], b_success: list[bool]) -> dict:
     return {"b_only": b_only, "a_only": a_only, "p_value": min(1.0, 2 * tail)}
 
 
+def outcome_rates(outcomes) -> dict[str, float]:
+    """SR, CR, TR [%] of per-episode outcomes (0 success, 1 collision, 2 timeout; any iterable of ints)."""
+    outcomes = [int(o) for o in outcomes]
+    n = max(1, len(outcomes))
+    return {k: 100 * sum(1 for o in outcomes if o == i) / n for i, k in enumerate(("SR", "CR", "TR"))}
+
+
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],
               min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float) -> dict:
     """Per-cell metrics from per-episode records (outcome 0 success, 1 collision, 2 timeout)."""
@@ -61,7 +68,7 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
     finite = [d for d in min_agent_m if math.isfinite(d)]
     out = {
         "episodes": n,
-        "SR": 100 * cnt[0] / max(1, n), "CR": 100 * cnt[1] / max(1, n), "TR": 100 * cnt[2] / max(1, n),
+        **outcome_rates(outcomes),
         "SR_ci95": wilson_interval(cnt[0], n), "CR_ci95": wilson_interval(cnt[1], n),
         "collisions_agent": sum(1 for o, c in zip(outcomes, collision_agent) if o == 1 and c),
         "collisions_wall": sum(1 for o, c in zip(outcomes, collision_agent) if o == 1 and not c),

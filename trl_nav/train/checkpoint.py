@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
 from pathlib import Path
 
@@ -24,6 +25,11 @@ def git_commit() -> str:
                               cwd=Path(__file__).parent).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def file_sha256(path: str | Path) -> str:
+    """First 12 hex digits of a file's sha256: the id of a checkpoint in results and provenance records."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
 
 
 def atomic_torch_save(obj, path: str | Path) -> Path:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import logging
 import math
@@ -25,7 +24,14 @@ from trl_nav.envs.config import ENV_VERSION
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
 from trl_nav.models import make_actor, make_critic
-from trl_nav.train.checkpoint import FORMAT, CheckpointError, atomic_torch_save, git_commit, load_checkpoint
+from trl_nav.train.checkpoint import (
+    FORMAT,
+    CheckpointError,
+    atomic_torch_save,
+    file_sha256,
+    git_commit,
+    load_checkpoint,
+)
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.nstep import NStepTargets
 from trl_nav.train.typed_config import from_dict, to_dict
@@ -119,7 +125,7 @@ class Trainer:
     def _init_weights(self, path: str) -> dict:
         """Load ``init_from`` weights into the actor (and return the checkpoint for the critic/targets)."""
         ckpt = load_checkpoint(path)
-        self.init_source = {"path": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12],
+        self.init_source = {"path": str(path), "sha256": file_sha256(path),
                             "frames": int(ckpt.get("frames", 0)), "git_commit": ckpt.get("git_commit", "unknown")}
         try:
             self.actor.load_state_dict(ckpt["actor"])
