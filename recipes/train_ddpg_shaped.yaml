@@ -1,5 +1,5 @@
-# The recipe of the shipped checkpoints/op_ddpg.pt: SPEC §2 with the shaped reward variant (delta
-# progress reward, capped clearance) and the goal curriculum. recipes/train_ddpg.yaml is the faithful form.
+# Stage 1 of the shipped policy (checkpoints/op_ddpg_v1.pt; stages 2-3: finetune_ddpg_nstep*.yaml): SPEC §2
+# with the shaped reward variant (delta progress reward, capped clearance) and the goal curriculum. recipes/train_ddpg.yaml is the faithful form.
 # Retrain with other weights:  trl-nav train recipes/train_ddpg.yaml reward.col=-80 logger.dir=runs/col80
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
