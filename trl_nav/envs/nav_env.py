@@ -17,6 +17,7 @@ from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
 from trl_nav.envs.crowds import make_crowd
 from trl_nav.maps import load_map
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
+from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
@@ -62,6 +63,14 @@ class NavEnv(EnvBase):
         self.vel = torch.zeros(b, 2, device=self.device)
         self.steps = torch.zeros(b, dtype=torch.long, device=self.device)
         self.goal_dist = torch.zeros(b, device=self.device)
+        # Path distance to the goal, only for the ``geodesic`` progress reward (never observed).
+        self.geodesic = None
+        if cfg.reward.distg_mode == "geodesic":
+            # Cells a robot centre can be in without colliding keep R_r; their bilinear corners lie
+            # within √2 cells, hence the margin.
+            margin = max(cfg.robot_radius - 1.5 * self.world.raster_res_m, 0.0)
+            self.geodesic = GeodesicDistance(self.world, b, margin, self.device)
+            self.path_dist = torch.zeros(b, device=self.device)
         self.rng = torch.Generator(device=self.device)
         self._cast = make_ray_caster(cfg.compile)
         self._swept = torch.compile(swept_wall_distance, dynamic=False) if cfg.compile else swept_wall_distance
@@ -124,6 +133,9 @@ class NavEnv(EnvBase):
             self.steps[rows] = 0
             self.crowd.reset(rows, start, goal, self.rng)
             self.goal_dist[rows] = torch.linalg.vector_norm(goal - start, dim=-1)
+            if self.geodesic is not None:
+                self.geodesic.set_goals(rows, goal)
+                self.path_dist[rows] = self.geodesic(self.pose[:, :2])[rows]
             # Only the reset rows need a new scan; the others keep theirs (the output merges per row).
             self.ranges[rows] = self._scan(rows)
         ranges = self.ranges
@@ -163,7 +175,13 @@ class NavEnv(EnvBase):
         prev = self.goal_dist
         self.goal_dist = torch.linalg.vector_norm(self.goal_pos - p1, dim=-1)
         self.ranges = ranges = self._scan()
-        terms = p2p_reward(cfg.reward, self.goal_dist, prev, ranges.amin(-1), action[:, 1], collided, reached)
+        if self.geodesic is None:
+            dist, prev_dist = self.goal_dist, prev
+        else:  # progress along the shortest path; no shaping on a step that ends inside an obstacle
+            prev_dist = self.path_dist
+            d = self.geodesic(p1)
+            self.path_dist = dist = torch.where(torch.isfinite(d), d, prev_dist)
+        terms = p2p_reward(cfg.reward, dist, prev_dist, ranges.amin(-1), action[:, 1], collided, reached)
         terminated = collided | reached
         truncated = (self.steps >= cfg.max_steps) & ~terminated
         out = self._observation(ranges, terms, reached, col_wall, col_agent)

@@ -11,7 +11,8 @@ must find without memory. Both are measured on the map's clearance raster with t
   metric overestimates a straight run by up to 8 % (22.5° off the grid axes), so the ratio bins are coarse.
 
 Batched: one vectorised segment sampling for all pairs, one multi-source Dijkstra (scipy) for all
-starts. The grid graph of a map is built once per radius and cached on the :class:`WorldMap`.
+starts. The grid graph of a map (:mod:`trl_nav.sim.geodesic`) is built once per radius and cached on the
+:class:`WorldMap`.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from trl_nav.sim.geodesic import grid_graph, world_cells
 from trl_nav.sim.world_map import WorldMap
 
 #: Detour-ratio bins of :func:`difficulty_groups` (upper bounds; the last bin is open).
@@ -38,13 +39,6 @@ class Difficulty:
     detour: np.ndarray
 
 
-def _cells(world: WorldMap, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    nx, ny = world.free.shape
-    i = np.clip(np.floor((xy[..., 0] - world.raster_origin[0]) / world.raster_res_m).astype(np.int64), 0, nx - 1)
-    j = np.clip(np.floor((xy[..., 1] - world.raster_origin[1]) / world.raster_res_m).astype(np.int64), 0, ny - 1)
-    return i, j
-
-
 def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
     """``(B,)`` whether the straight segment start→goal keeps ``radius_m`` of clearance everywhere."""
     start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
@@ -53,40 +47,15 @@ def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m
     m = int(np.ceil(length.max(initial=0.0) / (0.5 * world.raster_res_m))) + 2  # half-cell steps
     t = np.linspace(0.0, 1.0, m)[None, :, None]
     pts = start[:, None, :] + (goal - start)[:, None, :] * t  # (B, M, 2)
-    i, j = _cells(world, pts)
+    i, j = world_cells(world, pts)
     return ok[i, j].all(axis=1)
-
-
-def _grid_graph(world: WorldMap, radius_m: float) -> tuple[csr_matrix, np.ndarray]:
-    """8-connected graph of the cells with clearance ≥ ``radius_m`` and the cell → node id raster."""
-    key = ("grid_graph", round(radius_m, 4))
-    if key not in world._cache:
-        ok = world.clearance_m >= radius_m
-        nx, ny = ok.shape
-        node = np.full(ok.shape, -1, dtype=np.int64)
-        node[ok] = np.arange(int(ok.sum()))
-        rows, cols, vals = [], [], []
-        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-            # Cells (i, j) and (i + di, j + dj), both inside the raster.
-            i0, i1 = 0, nx - di
-            j0, j1 = max(0, -dj), ny - max(0, dj)
-            a = ok[i0:i1, j0:j1] & ok[i0 + di:i1 + di, j0 + dj:j1 + dj]
-            ii, jj = np.nonzero(a)
-            ii, jj = ii + i0, jj + j0
-            rows.append(node[ii, jj])
-            cols.append(node[ii + di, jj + dj])
-            vals.append(np.full(ii.size, world.raster_res_m * float(np.hypot(di, dj))))
-        n = int(ok.sum())
-        graph = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
-        world._cache[key] = (graph, node)
-    return world._cache[key]
 
 
 def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
     """``(B,)`` shortest path length [m] start→goal through cells of clearance ≥ ``radius_m`` (∞ if none)."""
-    graph, node = _grid_graph(world, radius_m)
-    si, sj = _cells(world, np.asarray(start, np.float64))
-    gi, gj = _cells(world, np.asarray(goal, np.float64))
+    graph, node = grid_graph(world, radius_m)
+    si, sj = world_cells(world, np.asarray(start, np.float64))
+    gi, gj = world_cells(world, np.asarray(goal, np.float64))
     src, dst = node[si, sj], node[gi, gj]
     out = np.full(src.shape, np.inf)
     valid = (src >= 0) & (dst >= 0)

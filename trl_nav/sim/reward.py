@@ -8,13 +8,18 @@ import torch
 
 #: Term order of the paper's θ vector.
 TERMS = ("step", "distg", "col", "turn", "clear", "goal")
+#: How r_distg is formed (SPEC §1.8: ``absolute`` faithful; ``delta`` and ``geodesic`` variants [PROP]).
+DISTG_MODES = ("absolute", "delta", "geodesic")
 
 
 @dataclass(frozen=True)
 class RewardWeights:
     """θ = (step, distg, col, turn, clear, goal), SPEC §1.8 [SEED §4.5].
 
-    ``distg_mode``: ``absolute`` (faithful: r_distg = −d_goal) or ``delta`` (d_{t−1} − d_t).
+    ``distg_mode``: ``absolute`` (faithful: r_distg = −d_goal), ``delta`` (d_{t−1} − d_t) or ``geodesic``
+    (the same progress with d the shortest-path distance through the map's free space instead of the
+    straight one: potential-based shaping that pays for leaving a room through its door; the env
+    computes the distances, the policy still sees only the straight-line goal).
     ``clear_cap_m``: optional cap on r_clear (SPEC §1.8 mitigation variant, off by default).
     """
 
@@ -28,8 +33,8 @@ class RewardWeights:
     clear_cap_m: float | None = None
 
     def __post_init__(self) -> None:
-        if self.distg_mode not in ("absolute", "delta"):
-            raise ValueError(f"reward.distg_mode must be 'absolute' or 'delta', got {self.distg_mode!r}")
+        if self.distg_mode not in DISTG_MODES:
+            raise ValueError(f"reward.distg_mode must be one of {DISTG_MODES}, got {self.distg_mode!r}")
 
 
 def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: torch.Tensor,
@@ -39,8 +44,8 @@ def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: to
 
     Args:
         w: weights.
-        goal_dist_m: distance to the goal after the step [m].
-        prev_goal_dist_m: distance before the step [m] (``delta`` mode only).
+        goal_dist_m: distance to the goal after the step [m] (path distance in ``geodesic`` mode).
+        prev_goal_dist_m: distance before the step [m] (``delta`` and ``geodesic`` modes).
         clearance_m: r_clear, distance to the closest obstacle (min noise-free lidar range) [m].
         omega_rad_s: executed angular speed [rad/s].
         collided, reached: terminal events this step (bool).

@@ -1,0 +1,108 @@
+"""Path distance fields (sim.geodesic) and the ``geodesic`` progress reward of NavEnv."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+from shapely.geometry import box, mapping
+
+from trl_nav.maps.polygon import world_map_from_polygons
+from trl_nav.sim.geodesic import GeodesicDistance, distances_from, lookup
+
+# 10 x 10 m room, a wall x in [4.9, 5.1] from y = 0 to 8: the only way across is the gap y in [8, 10].
+WALL = box(4.9, 0.0, 5.1, 8.0)
+
+
+def _gap_world():
+    return world_map_from_polygons("gap", (0.0, 0.0, 10.0, 10.0), [WALL])
+
+
+def test_fields_follow_the_free_space_and_interpolate():
+    world = _gap_world()
+    geo = GeodesicDistance(world, 3, radius_m=0.15)
+    geo.set_goals(torch.tensor([0, 1, 2]), torch.tensor([[2.0, 7.0], [8.0, 2.0], [8.0, 2.0]]))
+    pts = torch.tensor([[2.0, 2.0], [2.0, 2.0], [5.0, 4.0]])  # the last one is inside the wall
+    d = geo(pts)
+    # Same side: straight within the 8-connected metric's 8 %.
+    assert 5.0 - 0.1 < float(d[0]) < 5.0 * 1.09
+    # Across the wall: around its inflated end (4.75..5.25, 8.15) and back down.
+    lb = math.hypot(2.75, 6.15) + math.hypot(2.75, 6.15) + 0.5
+    assert lb - 0.1 < float(d[1]) < 1.09 * lb
+    assert math.isinf(float(d[2]))
+    # At the goal the distance is under a cell diagonal; interpolation is continuous between cells.
+    at_goal = geo(torch.tensor([[2.0, 7.0], [8.0, 2.0], [8.0, 2.0]]))
+    assert float(at_goal[:2].max()) < 0.15
+    xs = torch.linspace(1.0, 3.0, 41)
+    line = torch.stack((xs, torch.full_like(xs, 2.0)), -1)
+    fields = geo.fields[:1].expand(41, -1, -1)
+    vals = lookup(fields, line, world.raster_origin, world.raster_res_m)
+    assert float(vals.diff().abs().max()) < 0.05 * 1.5  # 5 cm steps move the value by at most ~5 cm
+
+
+def test_distances_from_snaps_a_source_in_the_margin_and_rejects_an_empty_raster():
+    world = _gap_world()
+    f = distances_from(world, np.array([[4.8, 2.0]]), radius_m=0.3)  # 0.1 m from the wall: below 0.3
+    assert np.isfinite(f).any() and f.min() == 0.0
+    with pytest.raises(ValueError, match="clearance"):
+        distances_from(world, np.array([[2.0, 2.0]]), radius_m=50.0)
+
+
+def _env(tmp_path, mode):
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.nav_env import NavEnv
+    from trl_nav.sim.reward import RewardWeights
+
+    path = tmp_path / "gap.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "name": "gap", "bbox": [0, 0, 10, 10],
+                                "features": [{"type": "Feature", "properties": {},
+                                              "geometry": mapping(WALL)}]}))
+    cfg = NavEnvConfig(map=str(path), fixed_start=(2.0, 2.0, math.pi / 2),
+                       fixed_goal=(8.0, 2.0), reward=RewardWeights(distg=8.0, distg_mode=mode))
+    return NavEnv(cfg, batch_size=2, seed=0)
+
+
+def test_geodesic_reward_pays_for_heading_to_the_gap(tmp_path):
+    # Start west of the wall facing north, goal straight east behind it: driving north (to the gap)
+    # moves away from the goal in a straight line but closer along the path.
+    terms = {}
+    for mode in ("delta", "geodesic"):
+        env = _env(tmp_path, mode)
+        td = env.reset()
+        td["action"] = torch.tensor([[1.0, 0.0], [1.0, 0.0]])
+        out = env.step(td)["next"]
+        terms[mode] = out["reward_terms", "distg"]
+        assert not out["done"].any()
+    assert (terms["delta"] < 0).all()
+    assert (terms["geodesic"] > 0).all()
+    # 0.2 m north, the path to the gap's corner at ~(4.75, 8.15) points 66 deg off east: progress ~0.18 m.
+    assert terms["geodesic"].mean().item() == pytest.approx(8.0 * 0.2 * math.cos(math.atan2(2.75, 6.15)), abs=0.25)
+
+
+def test_geodesic_reward_is_potential_based_over_an_episode(tmp_path):
+    # Whatever the robot does, the summed progress equals 8 x (start path distance - final path distance).
+    env = _env(tmp_path, "geodesic")
+    td = env.reset()
+    start = env.path_dist.clone()
+    total = torch.zeros(2)
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(30):
+        td["action"] = torch.stack((torch.rand(2, generator=gen) * 0.8, torch.rand(2, generator=gen) * 2 - 1), -1)
+        out = env.step(td)["next"]
+        if out["done"].any():
+            break
+        total += out["reward_terms", "distg"]
+        td = out
+    torch.testing.assert_close(total, 8.0 * (start - env.path_dist), atol=1e-3, rtol=1e-4)
+
+
+def test_difficulty_and_reward_share_the_graph():
+    from trl_nav.eval.difficulty import geodesic_distance
+
+    world = _gap_world()
+    d = geodesic_distance(world, np.array([[2.0, 2.0]]), np.array([[8.0, 2.0]]), radius_m=0.3)
+    f = distances_from(world, np.array([[8.0, 2.0]]), radius_m=0.3)
+    i, j = int(2.0 / world.raster_res_m), int(2.0 / world.raster_res_m)
+    assert f[0, i, j] == pytest.approx(d[0])
+    assert ("grid_graph", 0.3) in world._cache

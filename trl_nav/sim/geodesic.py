@@ -1,0 +1,129 @@
+"""Geodesic (shortest-path) distance through a map's free space, on its clearance raster.
+
+The P2P policy never sees these distances (it has no map, SPEC §1.5); they serve the trainer's
+``geodesic`` progress reward (potential-based shaping with the path distance instead of the straight
+one, so that leaving a room through its door pays) and the evaluation's episode-difficulty measures.
+
+Distances are shortest 8-connected paths through raster cells whose clearance is ≥ ``radius_m``
+(edge lengths ``res`` and ``res·√2``: a straight run off the grid axes is overestimated by up to 8 %).
+A field holds the distance of every cell to one goal cell; :func:`lookup` interpolates fields
+bilinearly at world points. Batched: one scipy multi-source Dijkstra for all goals of a reset, one
+gather for all robots of a step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from trl_nav.sim.world_map import WorldMap
+
+
+def grid_graph(world: WorldMap, radius_m: float) -> tuple[csr_matrix, np.ndarray]:
+    """8-connected graph of the cells with clearance ≥ ``radius_m`` and the ``(nx, ny)`` cell → node id
+    raster (−1 where blocked). Cached on the world per radius."""
+    key = ("grid_graph", round(radius_m, 4))
+    if key not in world._cache:
+        ok = world.clearance_m >= radius_m
+        nx, ny = ok.shape
+        node = np.full(ok.shape, -1, dtype=np.int64)
+        node[ok] = np.arange(int(ok.sum()))
+        rows, cols, vals = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            # Cells (i, j) and (i + di, j + dj), both inside the raster.
+            i0, i1 = 0, nx - di
+            j0, j1 = max(0, -dj), ny - max(0, dj)
+            a = ok[i0:i1, j0:j1] & ok[i0 + di:i1 + di, j0 + dj:j1 + dj]
+            ii, jj = np.nonzero(a)
+            ii, jj = ii + i0, jj + j0
+            rows.append(node[ii, jj])
+            cols.append(node[ii + di, jj + dj])
+            vals.append(np.full(ii.size, world.raster_res_m * float(np.hypot(di, dj))))
+        n = int(ok.sum())
+        graph = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        world._cache[key] = (graph, node)
+    return world._cache[key]
+
+
+def world_cells(world: WorldMap, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Raster indices ``(i, j)`` of world points ``(..., 2)`` (numpy), clamped to the raster."""
+    nx, ny = world.free.shape
+    i = np.clip(np.floor((xy[..., 0] - world.raster_origin[0]) / world.raster_res_m).astype(np.int64), 0, nx - 1)
+    j = np.clip(np.floor((xy[..., 1] - world.raster_origin[1]) / world.raster_res_m).astype(np.int64), 0, ny - 1)
+    return i, j
+
+
+def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float) -> np.ndarray:
+    """``(B, nx, ny)`` path distance [m] of every cell from each source point ``(B, 2)`` (∞ where blocked
+    or unreachable). A source in a cell below the clearance starts from the nearest cell above it."""
+    graph, node = grid_graph(world, radius_m)
+    if graph.shape[0] == 0:
+        raise ValueError(f"map {world.name!r}: no raster cell has clearance >= {radius_m} m")
+    key = ("nearest_node", round(radius_m, 4))
+    if key not in world._cache:  # nearest valid cell of every cell (for sources just inside the margin)
+        _, (ni, nj) = ndimage.distance_transform_edt(node < 0, return_indices=True)
+        world._cache[key] = node[ni, nj]
+    si, sj = world_cells(world, np.asarray(sources, np.float64))
+    src = world._cache[key][si, sj]
+    uniq, inv = np.unique(src, return_inverse=True)
+    dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))  # (U, nodes)
+    out = np.full((src.shape[0], *node.shape), np.inf)
+    valid = node >= 0
+    out[:, valid] = dist[inv]
+    return out
+
+
+def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float], res_m: float) -> torch.Tensor:
+    """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``.
+
+    Blocked (∞) corners are left out and the weights of the others renormalised; ``∞`` when all four
+    corners are blocked (a point deep inside an obstacle).
+    """
+    b, nx, ny = fields.shape
+    u = (xy[:, 0] - origin[0]) / res_m - 0.5
+    v = (xy[:, 1] - origin[1]) / res_m - 0.5
+    i0 = u.floor().clamp(0, nx - 2)
+    j0 = v.floor().clamp(0, ny - 2)
+    fu = (u - i0).clamp(0, 1)
+    fv = (v - j0).clamp(0, 1)
+    i0, j0 = i0.long(), j0.long()
+    rows = torch.arange(b, device=fields.device)
+    corners = torch.stack((fields[rows, i0, j0], fields[rows, i0 + 1, j0],
+                           fields[rows, i0, j0 + 1], fields[rows, i0 + 1, j0 + 1]), -1)
+    w = torch.stack(((1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv), -1)
+    finite = torch.isfinite(corners)
+    w = torch.where(finite, w, 0.0)
+    # A point exactly on a blocked corner's side gets weight 0 there; a tiny floor keeps the others.
+    w = torch.where(finite, w + 1e-6, 0.0)
+    total = w.sum(-1)
+    val = (torch.where(finite, corners, 0.0) * w).sum(-1) / total.clamp_min(1e-12)
+    return torch.where(total > 0, val, torch.full_like(val, float("inf")))
+
+
+class GeodesicDistance:
+    """Path distance of robots to their goals on one map: fields set per row at reset, read per step.
+
+    Args:
+        world: the map.
+        batch_size: rows (robots).
+        radius_m: clearance of the cells a path may use (below the robot radius, so that every pose the
+            robot can hold without colliding has valid cells around it).
+        device: torch device of the fields.
+    """
+
+    def __init__(self, world: WorldMap, batch_size: int, radius_m: float, device: torch.device | str = "cpu") -> None:
+        self.world, self.radius_m = world, float(radius_m)
+        grid_graph(world, self.radius_m)  # build (and cache) the graph now, not at the first reset
+        self.fields = torch.full((batch_size, *world.free.shape), float("inf"), device=device)
+
+    def set_goals(self, rows: torch.Tensor, goals: torch.Tensor) -> None:
+        """New goals ``(R, 2)`` for ``rows`` ``(R,)``: recompute their distance fields."""
+        f = distances_from(self.world, goals.detach().cpu().double().numpy(), self.radius_m)
+        self.fields[rows] = torch.as_tensor(f, dtype=self.fields.dtype, device=self.fields.device)
+
+    def __call__(self, xy: torch.Tensor) -> torch.Tensor:
+        """``(B,)`` path distance [m] from the points ``(B, 2)`` to each row's goal (∞ inside obstacles)."""
+        return lookup(self.fields, xy, self.world.raster_origin, self.world.raster_res_m)
