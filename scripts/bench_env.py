@@ -1,6 +1,11 @@
 """Env throughput: env-steps/s (B × steps/s) of the bare NavEnv with lidar, by batch, map and crowd.
 
 Usage: python scripts/bench_env.py [--quick] [--threads N] [--batches 1 64 1024 4096] [--agents 0 20 100]
+                                   [--compile] [--geodesic]
+
+``--compile`` also times the torch.compile'd kernels, ``--geodesic`` the env with the geodesic progress
+reward (a path-distance field per reset goal, a lookup per step), each in the same run as the plain env,
+with the ratio.
 
 Random actions (drawn outside the timed region), auto-reset of finished rows included, as in a
 collector. Prints a markdown table; run it alone on the machine for stable figures.
@@ -17,15 +22,18 @@ from tensordict import TensorDict
 
 from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
+from trl_nav.sim.reward import RewardWeights
 
 
-def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False):
+def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
+          geodesic: bool = False):
     if compile:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
         torch._dynamo.reset()
-    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile), batch_size=batch,
-                 device=device, seed=0)
+    reward = RewardWeights(distg=8.0, distg_mode="geodesic") if geodesic else RewardWeights()
+    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile, reward=reward),
+                 batch_size=batch, device=device, seed=0)
     td = env.reset()
     gen = torch.Generator(device=device).manual_seed(0)
     low, high = env.action_spec.space.low, env.action_spec.space.high
@@ -51,13 +59,17 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--quick", action="store_true", help="fewer steps per configuration")
     ap.add_argument("--compile", action="store_true", help="also time the torch.compile'd kernels (same run)")
+    ap.add_argument("--geodesic", action="store_true", help="also time the geodesic progress reward (same run)")
     args = ap.parse_args()
+    if args.compile and args.geodesic:
+        ap.error("--compile and --geodesic: one comparison per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)
-    if args.compile:
-        print("| map | agents | B | eager env-steps/s | eager ms/step | compiled env-steps/s | compiled ms/step | "
-              "speed-up |")
+    other = "compiled" if args.compile else "geodesic reward" if args.geodesic else None
+    if other:
+        print(f"| map | agents | B | plain env-steps/s | plain ms/step | {other} env-steps/s | {other} ms/step | "
+              "ratio |")
         print("|---|---|---|---|---|---|---|---|")
     else:
         print("| map | agents | B | env-steps/s | ms / step |")
@@ -68,10 +80,10 @@ def main() -> None:
                 work = b * max(1, a) ** 1.3
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
                 sps, ms = bench(m, b, a, steps, args.device)
-                if not args.compile:
+                if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue
-                csps, cms = bench(m, b, a, steps, args.device, compile=True)
+                csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic)
                 print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
                       flush=True)
 
