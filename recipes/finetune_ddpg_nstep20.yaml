@@ -1,6 +1,6 @@
 # Fine-tuning stage 4 (candidate): from the state behind the shipped policy (checkpoints/op_ddpg_resume.pt,
-# stage 3) with 20-step TD targets: goals behind walls need credit over longer detours.
-#   trl-nav train recipes/finetune_ddpg_nstep20.yaml            (discount variant: optim.gamma=0.995)
+# stage 3) with 20-step TD targets and gamma 0.995: goals behind walls need credit over longer detours.
+#   trl-nav train recipes/finetune_ddpg_nstep20.yaml        (was run as: ... optim.gamma=0.995 logger.dir=runs/finetune_nstep20_g995)
 init_from: checkpoints/op_ddpg_resume.pt  # the state behind the shipped op_ddpg.pt (stage 3)
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
@@ -31,7 +31,7 @@ optim:
   actor_lr: 1.0e-4
   critic_lr: 1.0e-3
   critic_weight_decay: 0.0
-  gamma: 0.99
+  gamma: 0.995              # a longer horizon for detours (0.99: 40-18-42 held-out at 1e5, stopped)
   tau: 0.005
   updates_per_batch: 256     # 1 gradient step per 4 env steps
   max_grad_norm: 10.0
@@ -54,7 +54,7 @@ eval:
   seed: 1000003
   scenario: null
 logger:
-  dir: runs/finetune_nstep20
+  dir: runs/finetune_nstep20_g995
   tensorboard: true
   checkpoint_every_frames: 50000
   log_every_frames: 10240
