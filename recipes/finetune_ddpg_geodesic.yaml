@@ -1,9 +1,10 @@
-# Fine-tuning stage 4 (candidate): stage 3 (the shipped policy) with the progress reward measured along the
-# shortest free-space path to the goal (reward.distg_mode: geodesic, trl_nav/sim/geodesic.py) instead of
-# the straight line: potential-based shaping that pays for leaving a room through its door. Training-only
-# privileged information; the policy's inputs are unchanged (lidar + goal polar, no map).
+# Fine-tuning stage 4, the recipe of the shipped checkpoints/op_ddpg.pt: stage 3 with the progress reward
+# measured along the shortest free-space path to the goal (reward.distg_mode: geodesic,
+# trl_nav/sim/geodesic.py) instead of the straight line: potential-based shaping that pays for leaving a
+# room through its door. Training-only privileged information; the policy's inputs are unchanged (lidar +
+# goal polar, no map).
 #   trl-nav train recipes/finetune_ddpg_geodesic.yaml
-init_from: checkpoints/op_ddpg_resume.pt  # the state behind the shipped op_ddpg.pt (stage 3)
+init_from: checkpoints/op_ddpg_nstep10_resume.pt  # stage 3 state (was checkpoints/op_ddpg_resume.pt when this ran; sha256 04d8e1553c59)
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
   batch_size: 16             # robots stepped together

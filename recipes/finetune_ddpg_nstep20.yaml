@@ -1,7 +1,6 @@
-# Fine-tuning stage 4 (candidate): from the state behind the shipped policy (checkpoints/op_ddpg_resume.pt,
-# stage 3) with 20-step TD targets and gamma 0.995: goals behind walls need credit over longer detours.
+# Fine-tuning stage 4, alternative not shipped: from the stage 3 state (checkpoints/op_ddpg_nstep10_resume.pt) with 20-step TD targets and gamma 0.995: goals behind walls need credit over longer detours.
 #   trl-nav train recipes/finetune_ddpg_nstep20.yaml        (was run as: ... optim.gamma=0.995 logger.dir=runs/finetune_nstep20_g995)
-init_from: checkpoints/op_ddpg_resume.pt  # the state behind the shipped op_ddpg.pt (stage 3)
+init_from: checkpoints/op_ddpg_nstep10_resume.pt  # stage 3 state (was checkpoints/op_ddpg_resume.pt when this ran)
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
   batch_size: 16             # robots stepped together

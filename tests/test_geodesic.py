@@ -105,4 +105,20 @@ def test_difficulty_and_reward_share_the_graph():
     f = distances_from(world, np.array([[8.0, 2.0]]), radius_m=0.3)
     i, j = int(2.0 / world.raster_res_m), int(2.0 / world.raster_res_m)
     assert f[0, i, j] == pytest.approx(d[0])
-    assert ("grid_graph", 0.3) in world._cache
+    assert ("grid_graph", 0.3, 0.0, 0.0) in world._cache
+
+
+def test_inflation_makes_paths_near_walls_cost_more():
+    from trl_nav.sim.reward import RewardWeights
+
+    world = _gap_world()
+    goal = np.array([[2.5, 5.0]])
+    plain = distances_from(world, goal, 0.15)[0]
+    infl = distances_from(world, goal, 0.15, inflation_m=0.8, inflation_cost=3.0)[0]
+    assert ("grid_graph", 0.15, 0.8, 3.0) in world._cache and ("grid_graph", 0.15, 0.0, 0.0) in world._cache
+    near, mid = (45, 50), (35, 50)  # cell centres x = 4.55 (0.35 m from the wall) and 3.55 m, y = 5.05
+    assert plain[near] == pytest.approx(2.05, abs=0.1)
+    assert infl[near] > plain[near] + 0.3  # the last half metre hugs the wall: it costs more
+    assert infl[mid] == pytest.approx(plain[mid])  # 1.35 m from every wall: plain length
+    with pytest.raises(ValueError, match="inflation"):
+        RewardWeights(distg_mode="geodesic", path_inflation_m=-1.0)

@@ -69,7 +69,8 @@ class NavEnv(EnvBase):
             # Cells a robot centre can be in without colliding keep R_r; their bilinear corners lie
             # within √2 cells, hence the margin.
             margin = max(cfg.robot_radius - 1.5 * self.world.raster_res_m, 0.0)
-            self.geodesic = GeodesicDistance(self.world, b, margin, self.device)
+            self.geodesic = GeodesicDistance(self.world, b, margin, self.device, cfg.reward.path_inflation_m,
+                                             cfg.reward.path_inflation_cost)
             self.path_dist = torch.zeros(b, device=self.device)
         self.rng = torch.Generator(device=self.device)
         self._cast = make_ray_caster(cfg.compile)

@@ -22,12 +22,21 @@ from scipy.sparse.csgraph import dijkstra
 from trl_nav.sim.world_map import WorldMap
 
 
-def grid_graph(world: WorldMap, radius_m: float) -> tuple[csr_matrix, np.ndarray]:
+def grid_graph(world: WorldMap, radius_m: float, inflation_m: float = 0.0,
+               inflation_cost: float = 0.0) -> tuple[csr_matrix, np.ndarray]:
     """8-connected graph of the cells with clearance ≥ ``radius_m`` and the ``(nx, ny)`` cell → node id
-    raster (−1 where blocked). Cached on the world per radius."""
-    key = ("grid_graph", round(radius_m, 4))
+    raster (−1 where blocked). Cached on the world per radius and inflation.
+
+    Edge weights are lengths [m]; with ``inflation_m > 0`` an edge within ``inflation_m`` of a wall costs
+    ``1 + inflation_cost · (1 − c / inflation_m)`` times its length (c: the mean clearance of its two
+    cells), the shape of a Nav2 inflation layer, so that cheapest paths keep away from walls and corners.
+    """
+    if inflation_m < 0 or inflation_cost < 0:
+        raise ValueError(f"inflation_m and inflation_cost must be >= 0, got {inflation_m}, {inflation_cost}")
+    key = ("grid_graph", round(radius_m, 4), round(inflation_m, 4), round(inflation_cost, 4))
     if key not in world._cache:
-        ok = world.clearance_m >= radius_m
+        clear = world.clearance_m
+        ok = clear >= radius_m
         nx, ny = ok.shape
         node = np.full(ok.shape, -1, dtype=np.int64)
         node[ok] = np.arange(int(ok.sum()))
@@ -41,7 +50,11 @@ def grid_graph(world: WorldMap, radius_m: float) -> tuple[csr_matrix, np.ndarray
             ii, jj = ii + i0, jj + j0
             rows.append(node[ii, jj])
             cols.append(node[ii + di, jj + dj])
-            vals.append(np.full(ii.size, world.raster_res_m * float(np.hypot(di, dj))))
+            length = np.full(ii.size, world.raster_res_m * float(np.hypot(di, dj)))
+            if inflation_m > 0 and inflation_cost > 0:
+                c = 0.5 * (clear[ii, jj] + clear[ii + di, jj + dj])
+                length = length * (1.0 + inflation_cost * np.clip(1.0 - c / inflation_m, 0.0, 1.0))
+            vals.append(length)
         n = int(ok.sum())
         graph = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
         world._cache[key] = (graph, node)
@@ -56,10 +69,12 @@ def world_cells(world: WorldMap, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return i, j
 
 
-def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float) -> np.ndarray:
+def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflation_m: float = 0.0,
+                   inflation_cost: float = 0.0) -> np.ndarray:
     """``(B, nx, ny)`` path distance [m] of every cell from each source point ``(B, 2)`` (∞ where blocked
-    or unreachable). A source in a cell below the clearance starts from the nearest cell above it."""
-    graph, node = grid_graph(world, radius_m)
+    or unreachable; a path cost with inflation, see :func:`grid_graph`). A source in a cell below the
+    clearance starts from the nearest cell above it."""
+    graph, node = grid_graph(world, radius_m, inflation_m, inflation_cost)
     if graph.shape[0] == 0:
         raise ValueError(f"map {world.name!r}: no raster cell has clearance >= {radius_m} m")
     key = ("nearest_node", round(radius_m, 4))
@@ -112,16 +127,19 @@ class GeodesicDistance:
         radius_m: clearance of the cells a path may use (below the robot radius, so that every pose the
             robot can hold without colliding has valid cells around it).
         device: torch device of the fields.
+        inflation_m, inflation_cost: path cost near walls (:func:`grid_graph`; 0: plain length).
     """
 
-    def __init__(self, world: WorldMap, batch_size: int, radius_m: float, device: torch.device | str = "cpu") -> None:
+    def __init__(self, world: WorldMap, batch_size: int, radius_m: float, device: torch.device | str = "cpu",
+                 inflation_m: float = 0.0, inflation_cost: float = 0.0) -> None:
         self.world, self.radius_m = world, float(radius_m)
-        grid_graph(world, self.radius_m)  # build (and cache) the graph now, not at the first reset
+        self.inflation = (float(inflation_m), float(inflation_cost))
+        grid_graph(world, self.radius_m, *self.inflation)  # build (and cache) the graph now, not at the first reset
         self.fields = torch.full((batch_size, *world.free.shape), float("inf"), device=device)
 
     def set_goals(self, rows: torch.Tensor, goals: torch.Tensor) -> None:
         """New goals ``(R, 2)`` for ``rows`` ``(R,)``: recompute their distance fields."""
-        f = distances_from(self.world, goals.detach().cpu().double().numpy(), self.radius_m)
+        f = distances_from(self.world, goals.detach().cpu().double().numpy(), self.radius_m, *self.inflation)
         self.fields[rows] = torch.as_tensor(f, dtype=self.fields.dtype, device=self.fields.device)
 
     def __call__(self, xy: torch.Tensor) -> torch.Tensor:

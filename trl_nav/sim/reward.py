@@ -21,6 +21,9 @@ class RewardWeights:
     straight one: potential-based shaping that pays for leaving a room through its door; the env
     computes the distances, the policy still sees only the straight-line goal).
     ``clear_cap_m``: optional cap on r_clear (SPEC §1.8 mitigation variant, off by default).
+    ``path_inflation_m``, ``path_inflation_cost``: ``geodesic`` mode only: the path cost grows near walls
+    (×(1 + cost · (1 − clearance / inflation_m)) within ``inflation_m``), so that the shaped path keeps
+    away from walls and corners; 0 (default): plain path length.
     """
 
     step: float = -0.43
@@ -31,8 +34,13 @@ class RewardWeights:
     goal: float = 62.0
     distg_mode: str = "absolute"
     clear_cap_m: float | None = None
+    path_inflation_m: float = 0.0
+    path_inflation_cost: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.path_inflation_m < 0 or self.path_inflation_cost < 0:
+            raise ValueError(f"reward.path_inflation_m and reward.path_inflation_cost must be >= 0, got "
+                             f"{self.path_inflation_m}, {self.path_inflation_cost}")
         if self.distg_mode not in DISTG_MODES:
             raise ValueError(f"reward.distg_mode must be one of {DISTG_MODES}, got {self.distg_mode!r}")
 
