@@ -1,4 +1,5 @@
-# Fine-tuning stage 4, the recipe of the shipped checkpoints/op_ddpg.pt: stage 3 with the progress reward
+# Fine-tuning stage 4, alternative (checkpoints/op_ddpg_geodesic.pt; the shipped stage 4 adds path-cost
+# inflation: recipes/finetune_ddpg_geodesic_inflated.yaml): stage 3 with the progress reward
 # measured along the shortest free-space path to the goal (reward.distg_mode: geodesic,
 # trl_nav/sim/geodesic.py) instead of the straight line: potential-based shaping that pays for leaving a
 # room through its door. Training-only privileged information; the policy's inputs are unchanged (lidar +

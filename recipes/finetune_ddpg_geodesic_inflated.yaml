@@ -1,7 +1,9 @@
-# Fine-tuning stage 4, alternative: recipes/finetune_ddpg_geodesic.yaml with an inflated path cost (a Nav2-style
-# inflation layer on the geodesic potential): the plain shortest path hugs walls and corners at 0.15 m, which
-# the shaping then pays the robot to follow.
-#   trl-nav train recipes/finetune_ddpg_geodesic_inflated.yaml
+# Fine-tuning stage 4, the recipe of the shipped checkpoints/op_ddpg.pt: stage 3 with the geodesic progress
+# reward of recipes/finetune_ddpg_geodesic.yaml and an inflated path cost (a Nav2-style inflation layer on the
+# geodesic potential): the plain shortest path hugs walls and corners at 0.15 m, which the shaping then pays
+# the robot to follow. The shipped weights are this run's checkpoint at 700,416 frames: it was stopped at its
+# 7e5 evaluation by a rule fixed before (README, "The shipped policy"); the same run to that point is
+#   trl-nav train recipes/finetune_ddpg_geodesic_inflated.yaml collector.total_frames=700000
 init_from: checkpoints/op_ddpg_nstep10_resume.pt  # stage 3 state, as stage 4
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m

@@ -1,7 +1,7 @@
-# Fine-tuning stage 5 (candidate): the geodesic stage 4 (recipes/finetune_ddpg_geodesic.yaml) with 20-step
+# Fine-tuning candidate, not shipped: the plain-geodesic stage 4 alternative (recipes/finetune_ddpg_geodesic.yaml) with 20-step
 # TD targets and gamma 0.995, the other lever that helped in stage 4 (recipes/finetune_ddpg_nstep20.yaml).
 #   trl-nav train recipes/finetune_ddpg_geodesic_n20.yaml
-init_from: checkpoints/op_ddpg_resume.pt  # stage 4 (the shipped policy's state): recipes/finetune_ddpg_geodesic.yaml at 1e6 frames
+init_from: runs/finetune_geodesic/checkpoint.pt  # recipes/finetune_ddpg_geodesic.yaml at 1e6 frames (its state does not ship)
 env:
   scenario: train            # 24x20 m training map, static, ED goals 5-10 m
   batch_size: 16             # robots stepped together

@@ -2,7 +2,8 @@
 # (checkpoints/op_ddpg_nstep5_resume.pt = runs/finetune_nstep5/checkpoint.pt at 1,000,448 frames of
 # recipes/finetune_ddpg_nstep.yaml) with 10-step TD targets and a constant small exploration noise.
 # Lineage: 2e6 frames one-step (op_ddpg_v1) -> 1e6 frames n = 5 -> 8e5 frames n = 10 (this recipe)
-# -> 1e6 frames geodesic reward (recipes/finetune_ddpg_geodesic.yaml, the shipped op_ddpg.pt).
+# -> 7e5 frames geodesic progress with inflated path cost (recipes/finetune_ddpg_geodesic_inflated.yaml,
+# the shipped op_ddpg.pt).
 #   trl-nav train recipes/finetune_ddpg_nstep10.yaml
 init_from: checkpoints/op_ddpg_nstep5_resume.pt  # trained from the same bytes at runs/finetune_nstep5/checkpoint_1e6.pt
 env:

@@ -179,16 +179,16 @@ def test_shipped_policy_loads_and_matches_its_recipe():
     from trl_nav.train.typed_config import to_dict
 
     actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
-    recipe = load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic.yaml")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic_inflated.yaml")
     a, b = to_dict(recipe), to_dict(cfg)
     # Where the run wrote and which path its init weights had then are locations, not the recipe; the recipe
     # names the copy of those init weights that ships in checkpoints/.
     assert (ROOT / a["init_from"]).exists() and b["init_from"]
     a["logger"]["dir"] = b["logger"]["dir"] = a["init_from"] = b["init_from"] = None
     assert a == b  # the shipped policy is reproducible from its recipe
-    assert ckpt["metrics"] == ckpt["history"][-1]  # the final weights of the run, with their held-out eval
+    assert ckpt["metrics"] == ckpt["history"][-1]  # the weights of the run's last evaluation, with its metrics
     # The init weights of each stage ship too, and their recipes match them.
-    for stage, state in (("finetune_ddpg_geodesic.yaml", "op_ddpg_nstep10_resume.pt"),
+    for stage, state in (("finetune_ddpg_geodesic_inflated.yaml", "op_ddpg_nstep10_resume.pt"),
                          ("finetune_ddpg_nstep10.yaml", "op_ddpg_nstep5_resume.pt"),
                          ("finetune_ddpg_nstep.yaml", "op_ddpg_v1_resume.pt")):
         assert load_config(TrainConfig, ROOT / "recipes" / stage).init_from == f"checkpoints/{state}"
