@@ -20,9 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 from scipy.sparse.csgraph import dijkstra
 
-from trl_nav.sim.geodesic import grid_graph, world_cells
+from trl_nav.sim.geodesic import grid_graph
 from trl_nav.sim.world_map import WorldMap
 
 #: Detour-ratio bins of :func:`difficulty_groups` (upper bounds; the last bin is open).
@@ -39,6 +40,12 @@ class Difficulty:
     detour: np.ndarray
 
 
+def _cells(world: WorldMap, xy) -> tuple[np.ndarray, np.ndarray]:
+    """Raster indices of world points ``(..., 2)`` as numpy arrays (:meth:`WorldMap.world_to_cell`)."""
+    i, j = world.world_to_cell(torch.as_tensor(np.asarray(xy, np.float64)))
+    return i.numpy(), j.numpy()
+
+
 def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
     """``(B,)`` whether the straight segment start→goal keeps ``radius_m`` of clearance everywhere."""
     start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
@@ -47,15 +54,15 @@ def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m
     m = int(np.ceil(length.max(initial=0.0) / (0.5 * world.raster_res_m))) + 2  # half-cell steps
     t = np.linspace(0.0, 1.0, m)[None, :, None]
     pts = start[:, None, :] + (goal - start)[:, None, :] * t  # (B, M, 2)
-    i, j = world_cells(world, pts)
+    i, j = _cells(world, pts)
     return ok[i, j].all(axis=1)
 
 
 def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
     """``(B,)`` shortest path length [m] start→goal through cells of clearance ≥ ``radius_m`` (∞ if none)."""
     graph, node = grid_graph(world, radius_m)
-    si, sj = world_cells(world, np.asarray(start, np.float64))
-    gi, gj = world_cells(world, np.asarray(goal, np.float64))
+    si, sj = _cells(world, start)
+    gi, gj = _cells(world, goal)
     src, dst = node[si, sj], node[gi, gj]
     out = np.full(src.shape, np.inf)
     valid = (src >= 0) & (dst >= 0)

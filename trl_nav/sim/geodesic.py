@@ -61,14 +61,6 @@ def grid_graph(world: WorldMap, radius_m: float, inflation_m: float = 0.0,
     return world._cache[key]
 
 
-def world_cells(world: WorldMap, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Raster indices ``(i, j)`` of world points ``(..., 2)`` (numpy), clamped to the raster."""
-    nx, ny = world.free.shape
-    i = np.clip(np.floor((xy[..., 0] - world.raster_origin[0]) / world.raster_res_m).astype(np.int64), 0, nx - 1)
-    j = np.clip(np.floor((xy[..., 1] - world.raster_origin[1]) / world.raster_res_m).astype(np.int64), 0, ny - 1)
-    return i, j
-
-
 def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflation_m: float = 0.0,
                    inflation_cost: float = 0.0) -> np.ndarray:
     """``(B, nx, ny)`` path distance [m] of every cell from each source point ``(B, 2)`` (∞ where blocked
@@ -81,8 +73,8 @@ def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflat
     if key not in world._cache:  # nearest valid cell of every cell (for sources just inside the margin)
         _, (ni, nj) = ndimage.distance_transform_edt(node < 0, return_indices=True)
         world._cache[key] = node[ni, nj]
-    si, sj = world_cells(world, np.asarray(sources, np.float64))
-    src = world._cache[key][si, sj]
+    si, sj = world.world_to_cell(torch.as_tensor(np.asarray(sources, np.float64)))
+    src = world._cache[key][si.numpy(), sj.numpy()]
     uniq, inv = np.unique(src, return_inverse=True)
     dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))  # (U, nodes)
     out = np.full((src.shape[0], *node.shape), np.inf)
@@ -110,8 +102,8 @@ def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float], 
                            fields[rows, i0, j0 + 1], fields[rows, i0 + 1, j0 + 1]), -1)
     w = torch.stack(((1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv), -1)
     finite = torch.isfinite(corners)
-    w = torch.where(finite, w, 0.0)
-    # A point exactly on a blocked corner's side gets weight 0 there; a tiny floor keeps the others.
+    # Blocked corners get no weight; a tiny floor keeps the others when the point lies on a blocked
+    # corner's side (where their bilinear weights are all 0).
     w = torch.where(finite, w + 1e-6, 0.0)
     total = w.sum(-1)
     val = (torch.where(finite, corners, 0.0) * w).sum(-1) / total.clamp_min(1e-12)
