@@ -13,7 +13,7 @@ import torch
 
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.ddpg import BUFFER_KEYS, Trainer
-from trl_nav.train.typed_config import load_config
+from trl_nav.typed_config import load_config
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ from trl_nav.eval.harness import Harness, load_recipe
 from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.ddpg import Trainer, export_policy
-from trl_nav.train.typed_config import ConfigError, from_dict
+from trl_nav.typed_config import ConfigError, from_dict
 
 
 def test_wilson_interval_known_values():

@@ -10,7 +10,7 @@ import torch
 from trl_nav.io.export import export_actor
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.ddpg import Trainer, export_policy, load_actor
-from trl_nav.train.typed_config import from_dict
+from trl_nav.typed_config import from_dict
 
 
 @pytest.fixture(scope="module")

@@ -26,12 +26,20 @@ def test_gymnasium_single_and_vector():
     venv = gym.make_vec("trl_nav/Nav-v0", num_envs=3, vectorization_mode="vector_entry_point", scenario="empty")
     obs, _ = venv.reset(seed=0)
     assert obs["lidar"].shape == (3, 64)
-    ended = 0
-    for _ in range(80):
-        obs, r, term, trunc, info = venv.step(venv.action_space.sample())
-        ended += int(term.sum() + trunc.sum())
-        assert r.shape == (3,)
-    assert ended > 0  # random driving ends episodes; same-step autoreset keeps going
+    venv.action_space.seed(0)
+    assert venv.action_space.contains(venv.action_space.sample())
+    # Straight ahead at full speed ends every episode (goal or wall: the 20 m map's diagonal is
+    # 141 steps of 0.2 m), whatever the seed; same-step autoreset keeps going with a fresh episode.
+    ended = np.zeros(3, int)
+    straight = np.tile(np.array([1.0, 0.0], np.float32), (3, 1))
+    for _ in range(150):
+        obs, r, term, trunc, info = venv.step(straight)
+        assert r.shape == (3,) and not trunc.any()
+        if term.any():
+            assert info["_final_obs"].tolist() == term.tolist()
+            assert (obs["goal"][term, 0] != info["final_obs"]["goal"][term, 0]).all()  # a new episode
+        ended += term
+    assert (ended >= 1).all()
 
 
 def test_lidar_noise_is_seeded_by_the_env_and_clipped():

@@ -46,7 +46,7 @@ def test_record_a_recipe_writes_one_bag_per_cell(tmp_path):
     from trl_nav.cli import main
     from trl_nav.train.config import TrainConfig
     from trl_nav.train.ddpg import Trainer, export_policy
-    from trl_nav.train.typed_config import from_dict
+    from trl_nav.typed_config import from_dict
 
     cfg = from_dict(TrainConfig, {"env": {"scenario": "empty", "batch_size": 2},
                                   "logger": {"dir": str(tmp_path / "run"), "tensorboard": False}})

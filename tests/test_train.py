@@ -14,7 +14,7 @@ import yaml
 from trl_nav.train.checkpoint import CheckpointError, atomic_torch_save, load_checkpoint
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.ddpg import Trainer, export_policy, load_actor
-from trl_nav.train.typed_config import ConfigError, from_dict, load_config
+from trl_nav.typed_config import ConfigError, from_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -176,7 +176,7 @@ def test_learns_a_trivial_task(tmp_path):
 
 
 def test_shipped_policy_loads_and_matches_its_recipe():
-    from trl_nav.train.typed_config import to_dict
+    from trl_nav.typed_config import to_dict
 
     actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
     recipe = load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic_inflated.yaml")

@@ -57,12 +57,15 @@ def cmd_map_show(args) -> None:
 def cmd_train(args) -> None:
     from trl_nav.train.config import TrainConfig
     from trl_nav.train.ddpg import export_policy, resume_or_start
-    from trl_nav.train.typed_config import load_config
+    from trl_nav.typed_config import load_config
 
     cfg = load_config(TrainConfig, args.recipe, args.overrides)
-    trainer = resume_or_start(cfg, args.resume)
+    trainer = resume_or_start(cfg, args.resume, fresh_if_missing=args.fresh_if_missing)
     metrics = trainer.train()
-    print(json.dumps({"frames": trainer.frames, "updates": trainer.updates, **metrics}))
+    # The run's own frame count; the last held-out evaluation may be older (its frames kept apart).
+    last = {k: v for k, v in metrics.items() if k != "frames"}
+    print(json.dumps({"frames": trainer.frames, "updates": trainer.updates,
+                      "last_eval_frames": metrics.get("frames"), **last}))
     if args.export:
         export_policy(trainer.state_dict(), args.export)
         print(f"policy written to {args.export}")
@@ -78,7 +81,7 @@ def _load_policy(path):
 def cmd_eval_recipe(args) -> None:
     from trl_nav.eval.harness import Harness, load_recipe
 
-    recipe = load_recipe(args.recipe)
+    recipe = load_recipe(args.recipe, args.overrides)  # dotted recipe overrides: applied, or a named error
     out = args.out or f"outputs/eval/{recipe.name}"
     h = Harness(recipe, out, checkpoint=args.checkpoint)  # --checkpoint: the weights of models naming none
     if args.episode:
@@ -104,6 +107,8 @@ def cmd_eval(args) -> None:
         return cmd_eval_recipe(args)
     if not args.scenario:
         raise SystemExit("error: give an eval RECIPE, or --scenario NAME with --checkpoint")
+    if args.episodes < 1:
+        raise SystemExit(f"error: --episodes must be >= 1, got {args.episodes}")
 
     from trl_nav.envs.episodes import run_first_episodes
     from trl_nav.envs.recording import record_episode_gif
@@ -263,7 +268,10 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train OP-DDPG from a recipe")
     t.add_argument("recipe")
     t.add_argument("overrides", nargs="*", help="dotted overrides, e.g. reward.col=-80")
-    t.add_argument("--resume", action="store_true", help="continue from <logger.dir>/checkpoint.pt")
+    t.add_argument("--resume", action="store_true",
+                   help="continue from <logger.dir>/checkpoint.pt (an error if none, unless --fresh-if-missing)")
+    t.add_argument("--fresh-if-missing", action="store_true",
+                   help="with --resume: start a fresh run when <logger.dir> holds no checkpoint (e.g. restart loops)")
     t.add_argument("--export", default=None, help="also write the small policy checkpoint here")
     t.set_defaults(func=cmd_train)
 
@@ -319,7 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO chatter drowns the tables
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    # Dotted overrides may come before or after the flags (``train R --resume a.b=1``): argparse only
+    # gathers those before the first flag into the positional list; the rest are taken here.
+    stray = [x for x in extra if x.startswith("-") or "=" not in x or not hasattr(args, "overrides")]
+    if stray:
+        parser.error(f"unrecognized arguments: {' '.join(stray)}")
+    if extra:
+        args.overrides = list(args.overrides) + extra
     try:
         args.func(args)
     except (ValueError, RuntimeError, FileNotFoundError) as err:

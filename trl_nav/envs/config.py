@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from trl_nav.sim.crossings import CROSSING_CASES, MAX_CROSSING_AGENTS
 from trl_nav.sim.reward import RewardWeights
+from trl_nav.typed_config import check_types, require
 
 #: Bump when dynamics, observations or reward semantics change; stored in every checkpoint.
 ENV_VERSION = "nav-v1"
@@ -38,6 +40,8 @@ class NavEnvConfig:
     goal_dist_range: tuple[float, float] = (5.0, 10.0)  # [m]
     start_clearance: float = 0.5  # [m] start and goal clearance from walls
     agent_start_clearance: float = 1.0  # [m] start/goal to any pedestrian at t = 0
+    agent_respawn_clearance: float = 1.0  # [m] a respawned CVM agent from the robot [PROP]
+    replay_start_candidates: int = 16  # recording start times tried per episode for a clear start/goal
     num_agents: int = 0
     agent_model: str = "sfm"  # "sfm", "cvm", "replay" or "crossing" (E5 forced CVM crossings)
     max_tracked: int = 10  # K, agents reported under ("agents", ...)
@@ -59,6 +63,27 @@ class NavEnvConfig:
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
 
     def __post_init__(self) -> None:
+        if isinstance(self.reward, dict):
+            self.reward = RewardWeights(**self.reward)
+        check_types(self)  # wrong types (e.g. num_agents='abc') are named errors, lists become tuples
+        finite = math.isfinite
+        for key in ("dt", "robot_radius", "agent_radius", "goal_tolerance", "v_max", "w_max", "range_max",
+                    "fov_deg", "replay_fps", "agent_max_speed"):
+            v = getattr(self, key)
+            require(finite(v) and v > 0, key, "a finite number > 0", v)
+        for key in ("start_clearance", "agent_start_clearance", "agent_respawn_clearance", "actuator_noise_std"):
+            v = getattr(self, key)
+            require(finite(v) and v >= 0, key, "a finite number >= 0", v)
+        require(all(finite(v) and v >= 0 for v in self.goal_noise_std), "goal_noise_std", "two numbers >= 0",
+                self.goal_noise_std)
+        require(self.fov_deg <= 360, "fov_deg", "in (0, 360] degrees", self.fov_deg)
+        require(finite(self.v_min) and self.v_min <= self.v_max, "v_min", f"<= v_max = {self.v_max}", self.v_min)
+        for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1)):
+            v = getattr(self, key)
+            require(v >= low, key, f"an integer >= {low}", v)
+        lo, hi = self.agent_speed_range
+        require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_speed_range", "(low, high) with 0 <= low <= high",
+                self.agent_speed_range)
         if self.goal_mode not in GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {GOAL_MODES}, got {self.goal_mode!r}")
         if self.agent_model not in AGENT_MODELS:
@@ -84,5 +109,3 @@ class NavEnvConfig:
                                  f" got {self.crossing_cases}")
         if (self.fixed_start is None) != (self.fixed_goal is None):
             raise ValueError("fixed_start and fixed_goal go together (a scripted episode needs both)")
-        if isinstance(self.reward, dict):
-            self.reward = RewardWeights(**self.reward)

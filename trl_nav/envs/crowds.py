@@ -3,6 +3,14 @@
 Each crowd keeps ``pos``/``vel`` ``(B, P, 2)`` [m, m/s] and ``active`` ``(B, P)`` tensors, is
 reset per row and stepped once per env step with the env's generator. The physics lives in
 :mod:`trl_nav.sim.pedestrians`; this file is the per-row bookkeeping.
+
+Two contracts the env relies on for honest collisions:
+
+* ``teleported`` ``(B, P)``: after :meth:`Crowd.step`, the agents that did not move continuously this
+  step (respawned, or appearing on a recorded track). The env's swept collision test treats them as
+  standing at their new position; it never sweeps them along the jump.
+* :meth:`Crowd.reset` returns the reset rows whose robot start or goal is closer than
+  ``agent_start_clearance`` to an agent (the env then draws those rows' episodes again).
 """
 
 from __future__ import annotations
@@ -27,11 +35,27 @@ class Crowd:
         self.pos = torch.zeros(batch, p, 2, device=device)
         self.vel = torch.zeros(batch, p, 2, device=device)
         self.active = torch.zeros(batch, p, dtype=torch.bool, device=device)
+        self.teleported = torch.zeros(batch, p, dtype=torch.bool, device=device)
         if p:
             self.spawner = FreeSpaceSampler(world, cfg.agent_radius + 0.1, cfg.agent_radius + 0.05, device)
 
-    def reset(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator) -> None:
-        """Respawn the agents of ``rows`` (1-D index), away from the robot's start and goal."""
+    def reset(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+              gen: torch.Generator) -> torch.Tensor | None:
+        """Respawn the agents of ``rows`` (1-D index), away from the robot's start and goal.
+
+        Returns:
+            ``(len(rows),)`` bool: rows whose start or goal an agent crowds (closer than
+            ``agent_start_clearance``), or None when every row is clear by construction.
+        """
+        return None
+
+    def _crowding(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """Rows whose start or goal is closer than ``agent_start_clearance`` to an active agent."""
+        pos, act = self.pos[rows], self.active[rows]
+        c = self.cfg.agent_start_clearance
+        near = (torch.linalg.vector_norm(pos - start[:, None], dim=-1) < c) | \
+            (torch.linalg.vector_norm(pos - goal[:, None], dim=-1) < c)
+        return (near & act).any(-1)
 
     def step(self, robot_pos: torch.Tensor, robot_cmd: torch.Tensor, robot_heading: torch.Tensor,
              gen: torch.Generator) -> None:
@@ -67,10 +91,12 @@ class ConstantVelocityCrowd(Crowd):
             init = torch.tensor(self.cfg.cvm_agents, dtype=torch.float32, device=self.device)
             self.pos[rows] = init[:, :2].expand(n, p, 2)
             self.vel[rows] = init[:, 2:].expand(n, p, 2)
-        else:
-            self.pos[rows] = self._spawn(start, goal, gen)
-            self.vel[rows] = self._random_vel(n, gen)
+            self.active[rows] = True
+            return None  # a scripted encounter: the script owns the geometry
+        self.pos[rows] = self._spawn(start, goal, gen)
+        self.vel[rows] = self._random_vel(n, gen)
         self.active[rows] = True
+        return self._crowding(rows, start, goal)
 
     def _random_vel(self, n: int, gen: torch.Generator) -> torch.Tensor:
         lo, hi = self.cfg.agent_speed_range
@@ -86,11 +112,17 @@ class ConstantVelocityCrowd(Crowd):
         out = (self.pos[..., 0] < xmin) | (self.pos[..., 0] > xmax) | (self.pos[..., 1] < ymin) | \
             (self.pos[..., 1] > ymax)
         # Respawn draws happen every step (fixed shape, no host sync); only leaving agents use them.
+        # A respawn point closer than ``agent_respawn_clearance`` to the robot is refused: the agent
+        # stays outside the map (inactive: unseen, untouchable) and tries again next step.
         b = self.pos.shape[0]
         new_pos, _ = self.spawner.draw((b, self.num_agents), gen)
         new_vel = self._random_vel(b, gen)
-        self.pos = torch.where(out[..., None], new_pos, self.pos)
-        self.vel = torch.where(out[..., None], new_vel, self.vel)
+        clear = torch.linalg.vector_norm(new_pos - robot_pos[:, None], dim=-1) >= self.cfg.agent_respawn_clearance
+        respawn = out & clear
+        self.pos = torch.where(respawn[..., None], new_pos, self.pos)
+        self.vel = torch.where(respawn[..., None], new_vel, self.vel)
+        self.teleported = respawn
+        self.active = ~(out & ~clear)
 
 
 class CrossingCrowd(Crowd):
@@ -111,6 +143,7 @@ class CrossingCrowd(Crowd):
         pos, vel, active = crossing_states(self.case[rows], start, heading, self.cfg.crossing_speed, gen,
                                            self.cfg.crossing_jitter)
         self.pos[rows], self.vel[rows], self.active[rows] = pos, vel, active
+        return None  # the cases start outside the map by design (forced crossings)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
         self.pos = self.pos + self.vel * self.cfg.dt
@@ -140,6 +173,7 @@ class SocialForceCrowd(Crowd):
         self.v0[rows] = lo + (hi - lo) * torch.rand(n, p, generator=gen, device=self.device)
         self.target[rows] = self.field.draw_targets(pos, gen)
         self.active[rows] = True
+        return self._crowding(rows, start, goal)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
         if not self.num_agents:
@@ -156,7 +190,12 @@ class SocialForceCrowd(Crowd):
 
 
 class ReplayCrowd(Crowd):
-    """Agents playing recorded trajectories (4-column text: frame, id, x, y [m]); inactive off-track."""
+    """Agents playing recorded trajectories (4-column text: frame, id, x, y [m]); inactive off-track.
+
+    Each episode starts at a random time of the recording, drawn among ``replay_start_candidates``
+    times so that no pedestrian present then is within ``agent_start_clearance`` of the robot's start
+    or goal (rows where none qualifies are reported to the env, which draws another start/goal).
+    """
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
@@ -166,15 +205,28 @@ class ReplayCrowd(Crowd):
         self.t0 = torch.zeros(batch, dtype=torch.long, device=device)
 
     def reset(self, rows, start, goal, gen):
-        # Each episode starts at a random time of the recording.
+        n, c = rows.numel(), self.cfg.replay_start_candidates
         span = max(1, self.tracks.num_steps)
-        self.t0[rows] = torch.randint(0, span, (rows.numel(),), generator=gen, device=self.device)
+        cand = torch.randint(0, span, (n, c), generator=gen, device=self.device)
+        pos, _, on = self.tracks.at(cand.reshape(-1))
+        pos, on = pos.reshape(n, c, -1, 2), on.reshape(n, c, -1)
+        clr = self.cfg.agent_start_clearance
+        near = (torch.linalg.vector_norm(pos - start[:, None, None], dim=-1) < clr) | \
+            (torch.linalg.vector_norm(pos - goal[:, None, None], dim=-1) < clr)
+        ok = ~(near & on).any(-1)  # (n, c)
+        first = ok.float().argmax(-1)  # the first clear candidate (0 when none: reported below)
+        self.t0[rows] = cand.gather(1, first[:, None]).squeeze(1)
         self.t[rows] = 0
         self._apply()
+        return ~ok.any(-1)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        prev = self.active
         self.t += 1
         self._apply()
+        # A pedestrian entering the recording (or a slot taking its next track) appears; it is not
+        # swept from wherever the slot was before. Slots keep a free step between tracks (load_tracks).
+        self.teleported = self.active & ~prev
 
     def _apply(self) -> None:
         pos, vel, active = self.tracks.at(self.t0 + self.t)

@@ -23,6 +23,8 @@ from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, make_ray_caster
 from trl_nav.sim.reward import TERMS, p2p_reward
+from trl_nav.sim.sampling import SamplingError
+from trl_nav.typed_config import require
 
 TRUTH_KEYS = ("robot_pose", "goal_pos", "agent_pos", "agent_vel")
 
@@ -47,6 +49,8 @@ class NavEnv(EnvBase):
 
     def __init__(self, config: NavEnvConfig | None = None, batch_size: int = 1,
                  device: torch.device | str = "cpu", seed: int | None = None) -> None:
+        require(isinstance(batch_size, int) and not isinstance(batch_size, bool) and batch_size >= 1, "batch_size",
+                "an integer >= 1 (robots)", batch_size)
         super().__init__(device=device, batch_size=torch.Size([batch_size]))
         self.cfg = cfg = config or NavEnvConfig()
         self.version = ENV_VERSION
@@ -121,28 +125,51 @@ class NavEnv(EnvBase):
         else:
             rows = torch.arange(b, device=self.device)
         if rows.numel():
-            if self.cfg.fixed_start is not None:  # a scripted episode
-                fs = torch.tensor(self.cfg.fixed_start, device=self.device).expand(rows.numel(), 3)
-                start, heading = fs[:, :2], fs[:, 2]
-                goal = torch.tensor(self.cfg.fixed_goal, device=self.device).expand(rows.numel(), 2)
-            else:
-                start, goal = self.goals.sample(rows.numel(), self.rng)
-                heading = (torch.rand(rows.numel(), generator=self.rng, device=self.device) * 2 - 1) * math.pi
+            start, goal, heading = self._draw_episodes(rows.numel())
+            self._reset_crowd(rows, start, goal, heading)
             self.pose[rows] = torch.cat((start, heading[:, None]), -1)
             self.goal_pos[rows] = goal
             self.vel[rows] = 0.0
             self.steps[rows] = 0
-            self.crowd.reset(rows, start, goal, self.rng)
             self.goal_dist[rows] = torch.linalg.vector_norm(goal - start, dim=-1)
             if self.geodesic is not None:
                 self.geodesic.set_goals(rows, goal)
                 self.path_dist[rows] = self.geodesic(self.pose[:, :2])[rows]
-            # Only the reset rows need a new scan; the others keep theirs (the output merges per row).
-            self.ranges[rows] = self._scan(rows)
+            # Only the reset rows need a new scan; the others keep theirs. Out of place: the scan
+            # returned by the step that ended these episodes must keep describing its own state.
+            self.ranges = self.ranges.index_put((rows,), self._scan(rows))
         ranges = self.ranges
         zeros = torch.zeros(b, device=self.device)
         false = torch.zeros(b, dtype=torch.bool, device=self.device)
         return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false)
+
+    def _draw_episodes(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``n`` (start, goal, heading) episodes: the scripted one, or sampled from the goal sampler."""
+        if self.cfg.fixed_start is not None:
+            fs = torch.tensor(self.cfg.fixed_start, device=self.device).expand(n, 3)
+            goal = torch.tensor(self.cfg.fixed_goal, device=self.device).expand(n, 2)
+            return fs[:, :2].clone(), goal.clone(), fs[:, 2].clone()
+        start, goal = self.goals.sample(n, self.rng)
+        heading = (torch.rand(n, generator=self.rng, device=self.device) * 2 - 1) * math.pi
+        return start, goal, heading
+
+    def _reset_crowd(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor, heading: torch.Tensor,
+                    rounds: int = 16) -> None:
+        """Reset the crowd of ``rows``; rows whose start or goal a pedestrian crowds draw new episodes
+        (bounded rounds; ``start``/``goal``/``heading`` are updated in place)."""
+        crowded = self.crowd.reset(rows, start, goal, self.rng)
+        for _ in range(rounds):
+            if crowded is None or not bool(crowded.any()):
+                return
+            sub = crowded.nonzero().squeeze(-1)
+            s, g, h = self._draw_episodes(sub.numel())
+            start[sub], goal[sub], heading[sub] = s, g, h
+            again = self.crowd.reset(rows[sub], s, g, self.rng)
+            crowded = torch.zeros_like(crowded).index_put((sub,), again)
+        if crowded is not None and bool(crowded.any()):
+            raise SamplingError(f"map {self.world.name!r}: {int(crowded.sum())} episode(s) found no start and goal "
+                                f"{self.cfg.agent_start_clearance} m (agent_start_clearance) clear of every "
+                                f"pedestrian after {rounds} rounds; the crowd is too dense for this clearance")
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.cfg
@@ -162,6 +189,8 @@ class NavEnv(EnvBase):
         walls = self.near_index.candidates(p0)
         col_wall = self._swept(p0, p1, walls) < cfg.robot_radius
         if self.crowd.num_agents:
+            # Respawned / newly appearing agents did not travel from q0: they stand at their new position.
+            q0 = torch.where(self.crowd.teleported[..., None], self.crowd.pos, q0)
             dmin = swept_disc_distance(p0, p1, q0, self.crowd.pos)
             col_agent = ((dmin < cfg.robot_radius + cfg.agent_radius) & self.crowd.active).any(-1)
         else:

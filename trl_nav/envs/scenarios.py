@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import torch
 from torchrl.envs import Compose, TransformedEnv
@@ -11,6 +12,7 @@ from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
 from trl_nav.envs.observation import LidarNoise, observation_history
 from trl_nav.maps import BUILTIN_MAPS
+from trl_nav.typed_config import require
 
 #: Extra (non-NavEnvConfig) options a scenario or override may set.
 WRAPPER_OPTIONS = {"lidar_noise_std": 0.1, "history": 1}
@@ -49,6 +51,10 @@ def scenario_config(scenario: str, **overrides) -> tuple[NavEnvConfig, dict]:
         raise ValueError(f"unknown override(s) {', '.join(unknown)}; valid overrides: {', '.join(sorted(valid))}")
     merged = {**WRAPPER_OPTIONS, **SCENARIOS[scenario], **overrides}
     wrapper = {k: merged.pop(k) for k in WRAPPER_OPTIONS}
+    h, sigma = wrapper["history"], wrapper["lidar_noise_std"]
+    require(isinstance(h, int) and not isinstance(h, bool) and h >= 1, "history", "an integer >= 1 (θ_n)", h)
+    require(isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and math.isfinite(sigma) and sigma >= 0,
+            "lidar_noise_std", "a finite number >= 0 [m]", sigma)
     return NavEnvConfig(**merged), wrapper
 
 

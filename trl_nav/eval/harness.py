@@ -35,8 +35,8 @@ from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import file_sha256
-from trl_nav.train.typed_config import ConfigError, load_config
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
+from trl_nav.typed_config import ConfigError, load_config
 
 DEFAULT_CHECKPOINT = str(Path(__file__).resolve().parents[2] / "checkpoints" / "op_ddpg.pt")
 
@@ -87,6 +87,8 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
     """Fail before any episode runs: unknown scenario, override, model strategy, tracker or checkpoint."""
     if not recipe.scenarios or not recipe.models:
         raise ConfigError(f"{path}: needs at least one scenario and one model")
+    if recipe.episodes < 1:
+        raise ConfigError(f"{path}: episodes must be an integer >= 1, got {recipe.episodes}")
     for key, s in recipe.scenarios.items():
         try:
             scenario_config(s.scenario, **{k: tuple(v) if isinstance(v, list) else v for k, v in s.overrides.items()})
@@ -111,9 +113,10 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
         raise ConfigError(f"{path}: baseline {recipe.baseline!r} is not one of the models {list(recipe.models)}")
 
 
-def load_recipe(path: str | Path) -> EvalRecipe:
-    """Read and validate an eval recipe."""
-    recipe = load_config(EvalRecipe, path)
+def load_recipe(path: str | Path, overrides: list[str] | None = None) -> EvalRecipe:
+    """Read and validate an eval recipe, with dotted ``key=value`` overrides (``episodes=20``,
+    ``scenarios.b2.overrides.num_agents=10``); an override naming no recipe key is an error."""
+    recipe = load_config(EvalRecipe, path, overrides)
     validate(recipe, str(path))
     return recipe
 

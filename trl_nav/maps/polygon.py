@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -78,14 +79,19 @@ def load_geojson_map(path: Path) -> WorldMap:
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise MapFormatError(f"{path}: expected a GeoJSON FeatureCollection at the top level")
     bbox = doc.get("bbox")
-    if not (isinstance(bbox, list) and len(bbox) == 4 and bbox[2] > bbox[0] and bbox[3] > bbox[1]):
-        raise MapFormatError(f"{path}: key 'bbox' must be [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin")
+    if not (isinstance(bbox, list) and len(bbox) == 4
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in bbox)
+            and bbox[2] > bbox[0] and bbox[3] > bbox[1]):
+        raise MapFormatError(f"{path}: key 'bbox' must be [xmin, ymin, xmax, ymax] of finite numbers with "
+                             f"xmax > xmin, ymax > ymin, got {bbox!r}")
     obstacles = []
     for i, feat in enumerate(doc.get("features", [])):
         try:
             geom = shape(feat["geometry"])
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise MapFormatError(f"{path}: features[{i}] has no valid 'geometry' ({err})") from None
+        if not geom.is_empty and not np.isfinite(np.asarray(geom.bounds, dtype=float)).all():
+            raise MapFormatError(f"{path}: features[{i}] has NaN or infinite coordinates")
         if geom.geom_type not in ("Polygon", "MultiPolygon") or not geom.is_valid:
             raise MapFormatError(f"{path}: features[{i}] must be a valid Polygon or MultiPolygon, "
                                  f"got {geom.geom_type} (valid={geom.is_valid})")

@@ -10,6 +10,7 @@ the mean of their channels, as map_server does; an alpha channel marks transpare
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -43,11 +44,13 @@ def load_ros_map(yaml_path: Path, unknown_is_free: bool = False) -> WorldMap:
     if missing:
         raise MapFormatError(f"{yaml_path}: missing key(s) {', '.join(missing)}")
     res = meta["resolution"]
-    if not isinstance(res, (int, float)) or res <= 0:
-        raise MapFormatError(f"{yaml_path}: 'resolution' must be a positive number of metres per pixel, got {res!r}")
+    if isinstance(res, bool) or not isinstance(res, (int, float)) or not math.isfinite(res) or res <= 0:
+        raise MapFormatError(f"{yaml_path}: 'resolution' must be a finite positive number of metres per pixel, "
+                             f"got {res!r}")
     origin = meta["origin"]
-    if not (isinstance(origin, list) and len(origin) == 3 and all(isinstance(v, (int, float)) for v in origin)):
-        raise MapFormatError(f"{yaml_path}: 'origin' must be [x, y, yaw], got {origin!r}")
+    if not (isinstance(origin, list) and len(origin) == 3
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin)):
+        raise MapFormatError(f"{yaml_path}: 'origin' must be [x, y, yaw] of finite numbers, got {origin!r}")
     if abs(origin[2]) > 1e-9:
         raise MapFormatError(f"{yaml_path}: rotated origins (yaw={origin[2]}) are not supported; expected yaw 0")
     mode = meta.get("mode", "trinary")

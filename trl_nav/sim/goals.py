@@ -57,7 +57,12 @@ class GoalSampler:
             # ``per_row`` candidate pairs per unresolved row, planned together; a straight distance
             # above ``hi`` can never give a path length in range.
             m = todo.numel()
-            s, g = sample_start_goal_ed(self.sampler, m * per_row, gen, (min(lo, hi) * 0.6, hi))
+            try:
+                s, g = sample_start_goal_ed(self.sampler, m * per_row, gen, (min(lo, hi) * 0.6, hi))
+            except SamplingError:  # name the PD request, not the straight-line pre-draw behind it
+                raise SamplingError(f"map {self.sampler.world.name!r}: no PD start/goal pair with an RRT path of "
+                                    f"{lo}-{hi} m: not even a straight-line candidate {0.6 * lo:.2f}-{hi} m apart "
+                                    f"in one free component (clearance {self.sampler.clearance_m} m)") from None
             length = self.planner.path_length(s, g, gen).reshape(m, per_row)
             ok = (length >= lo) & (length <= hi)
             has = ok.any(-1)

@@ -2,9 +2,23 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from trl_nav.sim.reward import RewardWeights
+from trl_nav.typed_config import require
+
+
+def _at_least(section: str, obj, low: int, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        require(v >= low, f"{section}.{n}" if section else n, f"an integer >= {low}", v)
+
+
+def _positive(section: str, obj, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        require(math.isfinite(v) and v > 0, f"{section}.{n}", "a finite number > 0", v)
 
 
 @dataclass
@@ -23,6 +37,9 @@ class EnvSection:
     curriculum: list[tuple[int, float, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        _at_least("env", self, 1, "batch_size", "history")
+        require(math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0, "env.lidar_noise_std",
+                "a finite number >= 0 [m]", self.lidar_noise_std)
         frames = [c[0] for c in self.curriculum]
         if frames != sorted(frames) or any(not 0 < c[1] <= c[2] for c in self.curriculum):
             raise ValueError("env.curriculum must be [[frame, low_m, high_m], ...] with increasing frames and "
@@ -37,6 +54,10 @@ class CollectorSection:
     frames_per_batch: int = 1024
     init_random_frames: int = 10_000  # uniform random actions before learning (SPEC §2.2)
 
+    def __post_init__(self) -> None:
+        _at_least("collector", self, 1, "total_frames", "frames_per_batch")
+        _at_least("collector", self, 0, "init_random_frames")
+
 
 @dataclass
 class BufferSection:
@@ -44,6 +65,9 @@ class BufferSection:
 
     size: int = 1_000_000
     batch_size: int = 256
+
+    def __post_init__(self) -> None:
+        _at_least("buffer", self, 1, "size", "batch_size")
 
 
 @dataclass
@@ -60,8 +84,13 @@ class OptimSection:
     n_steps: int = 1  # TD(0) over n-step windows (1 = one-step, SPEC §2.2); trl_nav.train.nstep
 
     def __post_init__(self) -> None:
-        if self.n_steps < 1:
-            raise ValueError(f"optim.n_steps must be >= 1, got {self.n_steps}")
+        _at_least("optim", self, 1, "n_steps")
+        _at_least("optim", self, 0, "updates_per_batch")
+        _positive("optim", self, "actor_lr", "critic_lr", "max_grad_norm")
+        require(0 < self.gamma <= 1, "optim.gamma", "in (0, 1]", self.gamma)
+        require(0 < self.tau <= 1, "optim.tau", "in (0, 1]", self.tau)
+        require(math.isfinite(self.critic_weight_decay) and self.critic_weight_decay >= 0,
+                "optim.critic_weight_decay", "a finite number >= 0", self.critic_weight_decay)
 
 
 @dataclass
@@ -99,6 +128,9 @@ class EvalSection:
     seed: int = 1_000_003
     scenario: str | None = None  # default: the training scenario
 
+    def __post_init__(self) -> None:
+        _at_least("eval", self, 1, "every_frames", "episodes")
+
 
 @dataclass
 class LoggerSection:
@@ -108,6 +140,9 @@ class LoggerSection:
     tensorboard: bool = True
     checkpoint_every_frames: int = 50_000
     log_every_frames: int = 10_240
+
+    def __post_init__(self) -> None:
+        _at_least("logger", self, 1, "checkpoint_every_frames", "log_every_frames")
 
 
 @dataclass
@@ -130,3 +165,6 @@ class TrainConfig:
     # their targets; a shipped policy (actor only) gives the actor and its target, the critic starts fresh.
     # Frames, optimisers, exploration schedule and replay buffer start anew. null = random initialisation.
     init_from: str | None = None
+
+    def __post_init__(self) -> None:
+        _at_least("", self, 1, "threads")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import logging
 import math
@@ -20,6 +21,7 @@ from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModu
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 from tqdm import tqdm
 
+from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.config import ENV_VERSION
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
@@ -34,7 +36,7 @@ from trl_nav.train.checkpoint import (
 )
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.nstep import NStepTargets
-from trl_nav.train.typed_config import from_dict, to_dict
+from trl_nav.typed_config import from_dict, to_dict
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +92,12 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.run_dir = Path(run_dir or cfg.logger.dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        # Temp files of atomic writes killed mid-write (one trainer owns a run folder).
+        orphans = sorted(self.run_dir.glob("tmp*.tmp"))
+        for f in orphans:
+            f.unlink(missing_ok=True)
+        if orphans:
+            log.info("removed %d orphaned temp file(s) of killed writes in %s", len(orphans), self.run_dir)
         env = build_env(cfg)
         self.env = TransformedEnv(env, Compose(InitTracker()))
         self.nav_env = env.base_env  # the NavEnv under the transforms (owner of the env generator)
@@ -175,6 +183,15 @@ class Trainer:
         if stage is not None:
             self.nav_env.goals.dist_range = stage
 
+    def scheduled_updates(self, frames: int) -> int:
+        """Gradient steps an uninterrupted run has made after ``frames`` frames: ``updates_per_batch`` per
+        collected batch once ``init_random_frames`` are in and the buffer holds a training batch."""
+        c, fpb = self.cfg.collector, self.cfg.collector.frames_per_batch
+        if self.cfg.buffer.size < self.cfg.buffer.batch_size:
+            return 0
+        first = max(1, math.ceil(c.init_random_frames / fpb), math.ceil(self.cfg.buffer.batch_size / fpb))
+        return max(0, frames // fpb - first + 1) * self.cfg.optim.updates_per_batch
+
     # ---------------------------------------------------------------- steps
     def update(self, n: int) -> dict:
         """``n`` gradient steps on critic and actor (each loss only reaches its own network)."""
@@ -222,6 +239,7 @@ class Trainer:
                               total_frames=int(math.ceil(remaining / fpb) * fpb),
                               init_random_frames=random_frames or None, device=cfg.device)
         csv_path = self.run_dir / "progress.csv"
+        self._truncate_progress(csv_path)
         new_csv = not csv_path.exists()
         csv_file = open(csv_path, "a", newline="")  # noqa: SIM115 - closed in finally
         writer = csv.DictWriter(csv_file, fieldnames=["frames", "updates", "fps", "train_success", "train_return",
@@ -254,7 +272,11 @@ class Trainer:
                 self.refill_frames = max(0, self.refill_frames - n)
                 if self.frames >= c.init_random_frames and self.refill_frames == 0 and len(self.buffer) >= \
                         cfg.buffer.batch_size:
-                    stats = self.update(cfg.optim.updates_per_batch)
+                    # After a resume the refill batches made no updates; they are made up here, at most
+                    # one extra batch's worth per batch, so a killed run makes as many as an unkilled one.
+                    upb = cfg.optim.updates_per_batch
+                    owed = max(0, self.scheduled_updates(self.frames) - self.updates - upb)
+                    stats = self.update(upb + min(owed, upb))
                 bar.update(n)
                 row = None
                 if self.frames >= next_log:
@@ -297,8 +319,26 @@ class Trainer:
             bar.close()
             csv_file.close()
         self.save()
-        (self.run_dir / "timing.json").write_text(json.dumps(self.timing, indent=1))
+        atomic_write_text(self.run_dir / "timing.json", json.dumps(self.timing, indent=1))
         return self.history[-1] if self.history else {}
+
+    def _truncate_progress(self, csv_path: Path) -> None:
+        """Drop rows a killed run logged after its last checkpoint (they are collected again on resume),
+        so ``frames`` stays increasing in ``progress.csv``."""
+        if not csv_path.exists():
+            return
+        with open(csv_path, newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows or "frames" not in rows[0]:
+            return
+        i = rows[0].index("frames")
+        keep = [rows[0]] + [r for r in rows[1:] if r and int(float(r[i])) <= self.frames]
+        if len(keep) < len(rows):
+            buf = io.StringIO()
+            csv.writer(buf, lineterminator="\n").writerows(keep)
+            atomic_write_text(csv_path, buf.getvalue())
+            log.info("progress.csv: dropped %d row(s) logged after the checkpoint at %d frames",
+                     len(rows) - len(keep), self.frames)
 
     def _tensorboard(self):
         if not self.cfg.logger.tensorboard:
@@ -312,10 +352,19 @@ class Trainer:
             return None
 
 
-def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None = None) -> Trainer:
-    """A trainer, restored from ``run_dir/checkpoint.pt`` when ``resume`` (its recipe must match)."""
+def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None = None,
+                    fresh_if_missing: bool = False) -> Trainer:
+    """A trainer, restored from ``run_dir/checkpoint.pt`` when ``resume`` (its recipe must match).
+
+    ``resume`` with no checkpoint there is an error (nothing is written), unless ``fresh_if_missing``.
+    """
+    path = Path(run_dir or cfg.logger.dir) / "checkpoint.pt"
+    if resume and not path.exists():
+        if not fresh_if_missing:
+            raise CheckpointError(f"--resume: no checkpoint at {path} (logger.dir = {path.parent}); run without "
+                                  "--resume to start a fresh run, or add --fresh-if-missing")
+        log.warning("--resume: no checkpoint at %s; starting a fresh run (--fresh-if-missing)", path)
     trainer = Trainer(cfg, run_dir)
-    path = trainer.run_dir / "checkpoint.pt"
     if resume and path.exists():
         ckpt = load_checkpoint(path)
         saved = from_dict(TrainConfig, ckpt["config"])

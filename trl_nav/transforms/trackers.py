@@ -13,10 +13,19 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
 from trl_nav.envs.observation import env_generator
 from trl_nav.sim.people_tracking import TrackerCore, cluster_scan  # noqa: F401 (re-export)
+
+
+def estimated_positions_spec(observation_spec):
+    """Widen ``("agents", "rel_pos")`` to unbounded: a tracker's estimates carry noise, so a person at the
+    edge of the lidar's range may be reported just beyond it (the env's bound is the sensor's, exact)."""
+    old = observation_spec["agents", "rel_pos"]
+    observation_spec["agents", "rel_pos"] = Unbounded(shape=old.shape, device=old.device, dtype=old.dtype)
+    return observation_spec
 
 
 class NoisyTracker(Transform):
@@ -43,6 +52,9 @@ class NoisyTracker(Transform):
 
     def _reset(self, tensordict, tensordict_reset):
         return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec):
+        return estimated_positions_spec(observation_spec)
 
     def forward(self, td):
         """Apply to a standalone TensorDict."""
@@ -85,6 +97,9 @@ class LidarTracker(Transform):
                 m = fresh.view(b, *([1] * (old.dim() - 1)))
                 setattr(core, n, torch.where(m, getattr(core, n), old))
         return out
+
+    def transform_observation_spec(self, observation_spec):
+        return estimated_positions_spec(observation_spec)
 
     def forward(self, td):
         """Apply to a standalone TensorDict (advances the tracks)."""

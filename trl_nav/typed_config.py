@@ -1,4 +1,7 @@
-"""Dataclass configs from YAML: unknown keys and wrong types are rejected with the key's dotted name."""
+"""Dataclass configs from YAML: unknown keys and wrong types are rejected with the key's dotted name.
+
+Shared by every layer (env config, training recipe, eval recipe), so it lives at the package root.
+"""
 
 from __future__ import annotations
 
@@ -85,8 +88,25 @@ def from_dict(cls: type[T], data: dict, prefix: str = "") -> T:
     kwargs = {k: _coerce(v, hints[k], f"{prefix}.{k}" if prefix else k) for k, v in data.items()}
     try:
         return cls(**kwargs)
+    except ConfigError:
+        raise  # already names its key
     except (TypeError, ValueError) as err:
         raise ConfigError(f"{prefix or cls.__name__}: {err}") from None
+
+
+def check_types(obj, prefix: str = "") -> None:
+    """Coerce every field of dataclass instance ``obj`` to its annotated type in place (lists → tuples,
+    ints → floats, nested mappings → dataclasses), raising :class:`ConfigError` naming the field."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        setattr(obj, f.name, _coerce(getattr(obj, f.name), hints[f.name], key))
+
+
+def require(ok: bool, key: str, expected: str, value) -> None:
+    """Raise :class:`ConfigError` ``"<key> must be <expected>, got <value>"`` unless ``ok``."""
+    if not ok:
+        raise ConfigError(f"{key} must be {expected}, got {value!r}")
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
