@@ -54,12 +54,12 @@ def test_cvm_respawns_are_not_swept_through_the_robot_and_keep_clear_of_it():
     td = env.reset()
     flags = phantom = respawns = 0
     for _ in range(150):
-        q0, v0, p = base.crowd.pos.clone(), base.crowd.vel.clone(), base.pose[:, :2].clone()
+        q0, p = base.crowd.pos.clone(), base.pose[:, :2].clone()
         td["action"] = torch.zeros(128, 2)  # a standing robot: its true distance to a path is exact
         td = env.step(td)
         col = td["next", "events", "collision_agent"]
         q1, tele, active = base.crowd.pos, base.crowd.teleported, base.crowd.active
-        d_walk = point_segment_distance(p[:, None].expand_as(q0), torch.cat((q0, q0 + v0 * cfg.dt), -1))[0]
+        d_walk = point_segment_distance(p[:, None].expand_as(q0), torch.cat((q0, q1), -1))[0]
         d_new = torch.linalg.vector_norm(q1 - p[:, None], dim=-1)
         real = (torch.where(tele, d_new, d_walk) < reach) & active
         flags += int(col.sum())
