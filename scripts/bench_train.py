@@ -1,5 +1,9 @@
 """Training throughput: collector frames/s, updates/s by batch size, and the collect/sample/update split.
 
+Updates are timed for the fused learner (``optim.fused: true``: fused Adam, foreach clipping) and the
+per-parameter loops (``optim.fused: false``) on the same replay buffer, interleaved in ``--rounds``
+rounds so that load noise hits both alike; the ratio is the same-run speed-up.
+
 Usage: python scripts/bench_train.py [--recipe recipes/train_ddpg.yaml] [--batches 64 256] [--threads 1]
 """
 
@@ -23,10 +27,12 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--frames", type=int, default=4096)
     ap.add_argument("--updates", type=int, default=100)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}", f"threads={args.threads}",
                                                      "logger.tensorboard=false"])
+        torch.set_flush_denormal(True)
         tr = Trainer(cfg)
         print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, env batch {cfg.env.batch_size}, "
               f"scenario {cfg.env.scenario}")
@@ -42,16 +48,28 @@ def main() -> None:
         t_col = time.perf_counter() - t0
         col.shutdown()
         print(f"collector: {n / t_col:,.0f} frames/s ({n} frames)")
+        loop = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/loop", f"threads={args.threads}",
+                                                               "logger.tensorboard=false", "optim.fused=false"]))
+        loop.buffer = tr.buffer
         for b in args.batches:
             tr.buffer._batch_size = b
-            tr.update(5)
-            tr.timing.update(sample=0.0, update=0.0)
-            t0 = time.perf_counter()
-            tr.update(args.updates)
-            dt = time.perf_counter() - t0
+            rate = {}
+            for name, t in (("fused", tr), ("loop", loop)):
+                t.update(5)  # warm-up
+                rate[name] = []
+            for _ in range(args.rounds):
+                for name, t in (("fused", tr), ("loop", loop)):
+                    t.timing.update(sample=0.0, update=0.0)
+                    t0 = time.perf_counter()
+                    t.update(args.updates)
+                    rate[name].append(args.updates / (time.perf_counter() - t0))
+            best = {k: max(v) for k, v in rate.items()}
             s, u = tr.timing["sample"], tr.timing["update"]
-            print(f"batch {b:4d}: {args.updates / dt:7.1f} updates/s, {args.updates * b / dt:,.0f} samples/s "
-                  f"(sample {100 * s / dt:.0f} %, loss+step {100 * u / dt:.0f} %)")
+            print(f"batch {b:4d}: fused {best['fused']:7.1f} updates/s, loop {best['loop']:7.1f} updates/s "
+                  f"(fused/loop {best['fused'] / best['loop']:.2f}x; best of {args.rounds}); fused: "
+                  f"{best['fused'] * b:,.0f} samples/s, sample {100 * s / (s + u):.0f} %, loss+step "
+                  f"{100 * u / (s + u):.0f} %")
+            dt = args.updates / best["fused"]
         fpb, upb = cfg.collector.frames_per_batch, cfg.optim.updates_per_batch
         print(f"recipe ({fpb} frames then {upb} updates per batch): collect {fpb / (n / t_col):.2f} s + "
               f"update {upb / (args.updates / dt):.2f} s per batch (last batch size)")

@@ -265,3 +265,24 @@ def test_nstep_run_and_init_from_a_run_or_a_shipped_policy(tmp_path):
     # A network of another width fails with the file named.
     with pytest.raises(CheckpointError, match="init_from .*policy.pt"):
         Trainer(_tiny(tmp_path / "d", network={"actor_hidden": [32, 8, 8]}, init_from=str(shipped)))
+
+
+def test_fused_adam_matches_the_per_parameter_loop_on_a_fixed_batch(tmp_path):
+    from trl_nav.train.ddpg import BUFFER_KEYS
+
+    runs = {}
+    for fused in (False, True):
+        torch.manual_seed(0)
+        tr = Trainer(_tiny(tmp_path / str(fused), optim={"updates_per_batch": 4, "fused": fused}))
+        assert tr.opt_critic.defaults["fused"] is (True if fused else None)
+        with torch.no_grad():
+            td = tr.env.rollout(40, tr.explore, break_when_any_done=False)
+        tr.buffer.extend(td.reshape(-1).select(*BUFFER_KEYS))
+        torch.manual_seed(1)  # the same sampled batches for both
+        stats = tr.update(5)
+        runs[fused] = (stats, {k: v.detach().clone() for k, v in tr.loss.state_dict().items()})
+    (s0, w0), (s1, w1) = runs[False], runs[True]
+    assert s0["loss_value"] == pytest.approx(s1["loss_value"], rel=1e-4)
+    assert s0["loss_actor"] == pytest.approx(s1["loss_actor"], rel=1e-4)
+    assert w0.keys() == w1.keys()
+    assert all(torch.allclose(w0[k], w1[k], atol=1e-5) for k in w0)

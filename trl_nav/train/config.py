@@ -82,6 +82,7 @@ class OptimSection:
     updates_per_batch: int = 64  # gradient steps per collected batch
     max_grad_norm: float = 10.0
     n_steps: int = 1  # TD(0) over n-step windows (1 = one-step, SPEC §2.2); trl_nav.train.nstep
+    fused: bool = True  # fused Adam + foreach gradient clipping (false: the per-parameter loops of torch's default)
 
     def __post_init__(self) -> None:
         _at_least("optim", self, 1, "n_steps")

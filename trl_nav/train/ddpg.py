@@ -119,9 +119,13 @@ class Trainer:
                                       f"of this recipe ({err})") from None
             self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.optim.gamma)  # not the source γ
         o = cfg.optim
-        self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr)
+        # ``optim.fused``: one fused kernel per optimiser step instead of a Python loop over parameters
+        # (same Adam maths, within float rounding; torch's CPU and CUDA builds both have it).
+        adam = {"fused": True} if o.fused else {"foreach": False}
+        self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr,
+                                          **adam)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
-                                           weight_decay=o.critic_weight_decay)
+                                           weight_decay=o.critic_weight_decay, **adam)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer.size, device=cfg.device),
                                              sampler=RandomSampler(), batch_size=cfg.buffer.batch_size)
         self.frames = 0
@@ -205,7 +209,7 @@ class Trainer:
             self.opt_actor.zero_grad(set_to_none=True)
             self.opt_critic.zero_grad(set_to_none=True)
             (out["loss_actor"] + out["loss_value"]).backward()
-            torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm, foreach=self.cfg.optim.fused)
             self.opt_critic.step()
             self.opt_actor.step()
             self.target_updater.step()
