@@ -99,14 +99,16 @@ def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_pa
     assert ctrl.step() == (0.0, 0.0)  # nothing received yet
     ctrl.on_goal(3.0, 1.0)
     cmds = []
-    for i, (_, m) in enumerate(iter_messages(shared_data / BAG, "right_scan")):
-        ctrl.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max)
-        cmds.append(ctrl.step())
+    for i, (t, m) in enumerate(iter_messages(shared_data / BAG, "right_scan")):
+        ctrl.on_odom(0.0, 0.0, 0.0, v=0.0, w=0.0, stamp=t * 1e-9)
+        ctrl.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max, stamp=t * 1e-9)
+        cmds.append(ctrl.step(now=t * 1e-9))
+        assert ctrl.stop_reason is None  # a live sensor: the policy drives
         if i == 60:
             break
     assert all(-0.2 <= v <= 1.0 and -1.0 <= w <= 1.0 for v, w in cmds)
-    ctrl.on_odom(3.0, 1.0, 0.0)
-    assert ctrl.step() == (0.0, 0.0)  # at the goal
+    ctrl.on_odom(3.0, 1.0, 0.0, stamp=t * 1e-9)
+    assert ctrl.step(now=t * 1e-9) == (0.0, 0.0) and ctrl.stop_reason == "at the goal"
 
 
 def test_robot_side_runs_without_torchrl(shared_data, tmp_path):
@@ -129,9 +131,11 @@ from trl_nav.io.mcap import iter_messages
 from trl_nav.robot.controller import NavController
 c = NavController({str(tmp_path / "p.ts")!r})
 c.on_goal(3.0, 0.0)
-for i, (_, m) in enumerate(iter_messages({str(shared_data / BAG)!r}, 'right_scan')):
-    c.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max)
-    v, w = c.step()
+for i, (t, m) in enumerate(iter_messages({str(shared_data / BAG)!r}, 'right_scan')):
+    c.on_odom(0.0, 0.0, 0.0, stamp=t * 1e-9)
+    c.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max, stamp=t * 1e-9)
+    v, w = c.step(now=t * 1e-9)
+    assert c.stop_reason is None, c.stop_reason
     if i == 20:
         break
 print('ok', v, w)
@@ -166,9 +170,108 @@ def test_controller_with_external_people_tracks(tmp_path):
     torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
     ctrl = NavController(tmp_path / "p.ts")
     ctrl.on_goal(3.0, 0.0)
+    ctrl.on_odom(0.0, 0.0, 0.0)
     ctrl.on_scan([4.0] * 360, -math.pi, 2 * math.pi / 360, 0.1, 10.0)
     ctrl.on_people([], [])
     free = ctrl.step()
     ctrl.last_cmd = torch.tensor([free[0], free[1]])
     ctrl.on_people([(1.0, 0.0)], [(-1.5, 0.0)])  # a person closing in head-on
     assert ctrl.step() != free  # the SFM delta (and APP) react to the external track
+
+
+class _FakeClock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _controller(tmp_path, **limits):
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.robot.controller import NavController, SafetyLimits
+
+    torch.manual_seed(0)
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    clock = _FakeClock()
+    ctrl = NavController(tmp_path / "p.ts", limits=SafetyLimits(**limits), clock=clock)
+    ctrl.on_goal(3.0, 0.0)
+    ctrl.on_odom(0.0, 0.0, 0.0, v=0.0, w=0.0)
+    return ctrl, clock
+
+
+FULL = (-math.pi, 2 * math.pi / 360, 0.1, 10.0)  # a 360-beam 360° lidar
+
+
+@pytest.mark.parametrize("dead", [float("nan"), float("inf"), 0.0])
+def test_a_dead_sensor_stops_the_robot_with_a_throttled_warning(tmp_path, caplog, dead):
+    import logging
+
+    ctrl, clock = _controller(tmp_path)
+    ctrl.on_scan([3.0] * 360, *FULL)
+    assert ctrl.step() != (0.0, 0.0) and ctrl.stop_reason is None  # a live scan drives
+    with caplog.at_level(logging.WARNING, logger="trl_nav.robot.controller"):
+        for _ in range(5):  # 5 control periods of 0.2 s, inside one warn period
+            clock.t += 0.2
+            ctrl.on_odom(0.0, 0.0, 0.0, v=0.0, w=0.0)
+            ctrl.on_scan([dead] * 360, *FULL)
+            assert ctrl.step() == (0.0, 0.0)
+    assert ctrl.stop_reason.startswith("invalid scan: 0 of 64 beams")
+    assert caplog.text.count("stopping, invalid scan") == 1
+    assert float(ctrl.last_cmd.abs().sum()) == 0.0
+
+
+def test_stale_or_missing_scan_and_odometry_stop_the_robot(tmp_path):
+    ctrl, clock = _controller(tmp_path, max_scan_age_s=0.5, max_odom_age_s=0.3)
+    ctrl.on_scan([3.0] * 360, *FULL)
+    assert ctrl.step() != (0.0, 0.0)
+    clock.t += 0.4  # odometry 0.4 s old, scan 0.4 s old
+    assert ctrl.step() == (0.0, 0.0) and ctrl.stop_reason.startswith("stale odometry")
+    ctrl.on_odom(0.0, 0.0, 0.0)
+    clock.t += 0.2  # scan 0.6 s old
+    assert ctrl.step() == (0.0, 0.0) and ctrl.stop_reason.startswith("stale scan")
+    ctrl.on_scan([3.0] * 360, *FULL, stamp=clock.t)
+    assert ctrl.step() != (0.0, 0.0)
+    from trl_nav.robot.controller import NavController
+
+    fresh = NavController(tmp_path / "p.ts", clock=clock)
+    fresh.on_goal(3.0, 0.0)
+    fresh.on_scan([3.0] * 360, *FULL)
+    assert fresh.step() == (0.0, 0.0) and fresh.stop_reason == "no odometry received"
+
+
+def test_uncovered_beams_are_refused_unless_a_fill_is_chosen(tmp_path):
+    from trl_nav.robot.controller import ScanLayoutError
+
+    half = (-math.pi / 2, math.pi / 180, 0.1, 10.0)  # a 180° lidar: 12 of the policy's 64 beams uncovered
+    ctrl, _ = _controller(tmp_path)
+    with pytest.raises(ScanLayoutError, match="covers 52 of the policy's 64 beams"):
+        ctrl.on_scan([3.0] * 181, *half)
+    backwards, _ = _controller(tmp_path)
+    backwards.mount_yaw = math.pi
+    with pytest.raises(ScanLayoutError):
+        backwards.on_scan([3.0] * 181, *half)
+    filled, _ = _controller(tmp_path, uncovered_fill_m=0.5)
+    filled.on_scan([3.0] * 181, *half)
+    assert int((filled.scan == 0.5).sum()) == 12 and int((filled.scan == 3.0).sum()) == 52
+    assert filled.step() != (0.0, 0.0)
+
+
+def test_non_finite_policy_output_publishes_zero(tmp_path):
+    ctrl, _ = _controller(tmp_path)
+    ctrl.on_scan([3.0] * 360, *FULL)
+
+    class NaNPolicy(torch.nn.Module):
+        def forward(self, *inputs):
+            return torch.full((1, 2), float("nan"))
+
+    ctrl.model = NaNPolicy()
+    assert ctrl.step() == (0.0, 0.0) and ctrl.stop_reason.startswith("non-finite policy output")
+
+
+def test_minus_inf_is_an_object_too_close_not_free_space():
+    from trl_nav.robot.scan import resample_scan
+
+    r = resample_scan([float("-inf")] * 360, *FULL)
+    assert r.returns.all() and float(r.ranges.max()) == pytest.approx(0.1)

@@ -38,9 +38,12 @@ def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model,
         while len(frames) < history:
             frames.insert(0, scan)
         if controller is not None:
+            stamp = t * 1e-9  # the bag's clock: ages are judged as they were on the robot
             controller.on_goal(*goal_xy)
-            controller.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
-            v, w = controller.step()
+            controller.on_odom(0.0, 0.0, 0.0, stamp=stamp)  # no odometry in the bag: standing at the origin
+            controller.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
+                               stamp=stamp)
+            v, w = controller.step(now=stamp)
         else:
             goal = torch.tensor([d, b] * history, dtype=torch.float32)
             obs = torch.cat((torch.cat(frames), goal))[None]

@@ -1,10 +1,13 @@
 """A real ``sensor_msgs/LaserScan`` → the policy's 64-beam, 220°, 5 m scan (SPEC §1.4).
 
-Any beam count, FOV and range; ``inf``, ``NaN``, ``0.0`` and values outside
-``[range_min, range_max]`` are "no return". Each policy beam takes the minimum valid return
-within half a beam spacing of its angle (robot frame: sensor angle + mounting yaw); a policy beam
-with no return reads the policy's ``range_max``. Beams the sensor does not cover at all are
-reported in ``covered`` so the caller can refuse or warn (they read ``range_max``, i.e. free).
+Any beam count, FOV and range. Readings follow REP-117: ``+inf`` (and values above the sensor's
+``range_max``) mean no return; ``-inf`` means an object too close to measure (a return at
+``range_min``); ``NaN``, ``0.0`` and other values below ``range_min`` are invalid. Each policy beam
+takes the minimum return within half a beam spacing of its angle (robot frame: sensor angle +
+mounting yaw); a policy beam with none reads the policy's ``range_max``. :func:`resample_scan` also
+reports which policy beams the sensor covers at all and which hold a return, so that a caller can
+refuse a layout that leaves beams uncovered and stop on a dead sensor (all NaN / inf / 0.0) instead of
+reading it as free space (:class:`~trl_nav.robot.controller.NavController` does both).
 """
 
 from __future__ import annotations
@@ -30,9 +33,26 @@ class ScanLayout:
 DEFAULT_LAYOUT = ScanLayout()
 
 
+@dataclass(frozen=True)
+class PolicyScan:
+    """One resampled scan: ``ranges`` (N,) [m], ``covered`` (N,) policy beams the sensor covers,
+    ``returns`` (N,) policy beams holding at least one return (the rest read ``range_max``)."""
+
+    ranges: torch.Tensor
+    covered: torch.Tensor
+    returns: torch.Tensor
+
+
 def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
                         layout: ScanLayout = DEFAULT_LAYOUT,
                         mount_yaw: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(scan, covered)`` of :func:`resample_scan`."""
+    r = resample_scan(ranges, angle_min, angle_increment, range_min, range_max, layout, mount_yaw)
+    return r.ranges, r.covered
+
+
+def resample_scan(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
+                  layout: ScanLayout = DEFAULT_LAYOUT, mount_yaw: float = 0.0) -> PolicyScan:
     """Resample one scan.
 
     Args:
@@ -43,7 +63,7 @@ def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_
         mount_yaw: sensor yaw in the robot frame [rad] (CCW positive).
 
     Returns:
-        ``(scan (num_beams,) [m] in [0, layout.range_max], covered (num_beams,) bool)``.
+        a :class:`PolicyScan`; ``ranges`` in ``[0, layout.range_max]``.
     """
     r = torch.as_tensor(ranges, dtype=torch.float64).reshape(-1)
     if r.numel() == 0:
@@ -51,7 +71,9 @@ def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_
     if not math.isfinite(angle_increment) or angle_increment == 0.0:
         raise ValueError(f"LaserScan angle_increment must be finite and non-zero, got {angle_increment}")
     ang = wrap_angle(angle_min + angle_increment * torch.arange(r.numel(), dtype=torch.float64) + mount_yaw)
-    valid = torch.isfinite(r) & (r > 0.0) & (r >= range_min) & (r <= range_max)
+    too_close = torch.isneginf(r)  # REP-117: an object nearer than range_min
+    r = torch.where(too_close, torch.full_like(r, max(float(range_min), 0.0)), r)
+    valid = too_close | (torch.isfinite(r) & (r > 0.0) & (r >= range_min) & (r <= range_max))
     policy = beam_angles(layout.num_beams, layout.fov_deg).double()
     step = (policy[1] - policy[0]) if layout.num_beams > 1 else torch.tensor(math.radians(layout.fov_deg))
     # Nearest policy beam of every sensor beam, kept when within half a spacing of it.
@@ -63,7 +85,8 @@ def laserscan_to_policy(ranges, angle_min: float, angle_increment: float, range_
     use = near & valid
     out = out.scatter_reduce(0, idx_c[use], r[use].clamp(max=layout.range_max), "amin", include_self=True)
     covered = torch.zeros(layout.num_beams, dtype=torch.bool).scatter(0, idx_c[near], True)
-    return out.float().clamp(0.0, layout.range_max), covered
+    returns = torch.zeros(layout.num_beams, dtype=torch.bool).scatter(0, idx_c[use], True)
+    return PolicyScan(out.float().clamp(0.0, layout.range_max), covered, returns)
 
 
 def goal_polar(goal_xy, pose_xyyaw) -> tuple[float, float]:
