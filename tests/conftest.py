@@ -7,11 +7,10 @@ import torch
 torch.set_num_threads(1)
 os.environ.setdefault("TQDM_DISABLE", "1")
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(__file__).resolve().parent / "data"  # real maps and a real scan, with origins: data/README.md
 
 
 @pytest.fixture
 def shared_data() -> Path:
-    if not SHARED.exists():
-        pytest.skip(f"shared data not found at {SHARED}")
-    return SHARED
+    """The real public files the tests read; they ship in ``tests/data`` (never skipped)."""
+    return DATA
