@@ -287,3 +287,9 @@ def test_resumed_runs_keep_progress_monotone_clean_temp_files_and_make_every_upd
     assert frames == sorted(frames) and len(frames) == len(set(frames))
     ckpt = load_checkpoint(run / "checkpoint.pt")
     assert ckpt["frames"] == 1536 and ckpt["updates"] == t.updates  # the refill's updates are made up
+
+
+def test_demo_without_a_policy_is_an_error_naming_where_to_get_one(tmp_path, capsys):
+    assert _cli("demo", "--checkpoint", str(tmp_path / "none.pt"), "--episodes", "1") == 2
+    err = capsys.readouterr().err
+    assert "checkpoint not found" in err and "checkpoints/op_ddpg.pt" in err and "TRL_NAV_CHECKPOINT" in err

@@ -11,8 +11,9 @@ from pathlib import Path
 import yaml
 
 from trl_nav.eval.metrics import sr_cr_tr
+from trl_nav.train.checkpoint import default_checkpoint
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "op_ddpg.pt"
+DEFAULT_CHECKPOINT = default_checkpoint()
 
 
 def _kv(items: list[str]) -> dict:
@@ -151,11 +152,11 @@ def cmd_demo(args) -> None:
     from trl_nav.envs.scenarios import make_env
 
     torch.set_num_threads(1)
-    if DEFAULT_CHECKPOINT.exists():
-        policy, cfg = _load_policy(DEFAULT_CHECKPOINT)
-        history, name = cfg.env.history, f"trained OP-DDPG ({DEFAULT_CHECKPOINT.name})"
-    else:
-        policy, history, name = GoalSeeker(), 1, "scripted goal-seeker (no trained checkpoint found)"
+    if args.scripted:
+        policy, history, name = GoalSeeker(), 1, "scripted goal-seeker (--scripted)"
+    else:  # a missing policy is an error naming where to get one, never a silent fallback
+        policy, cfg = _load_policy(args.checkpoint)
+        history, name = cfg.env.history, f"trained OP-DDPG ({Path(args.checkpoint).name})"
     env = make_env(args.scenario, batch_size=args.episodes, seed=args.seed, history=history)
     res = run_first_episodes(env, policy)
     r = res.rates()
@@ -253,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--episodes", type=int, default=20)
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--gif", default="outputs/demo.gif")
+    d.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT), help="policy weights (default: the shipped one)")
+    d.add_argument("--scripted", action="store_true", help="run the scripted goal-seeker instead of a policy")
     d.set_defaults(func=cmd_demo)
 
     m = sub.add_parser("map", help="map tools")

@@ -34,11 +34,11 @@ from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
-from trl_nav.train.checkpoint import file_sha256
+from trl_nav.train.checkpoint import default_checkpoint, file_sha256
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
 from trl_nav.typed_config import ConfigError, load_config
 
-DEFAULT_CHECKPOINT = str(Path(__file__).resolve().parents[2] / "checkpoints" / "op_ddpg.pt")
+DEFAULT_CHECKPOINT = str(default_checkpoint())
 
 log = logging.getLogger(__name__)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 from pathlib import Path
 
@@ -16,6 +17,30 @@ FORMAT = "trl_nav.op_ddpg/1"
 
 class CheckpointError(ValueError):
     """A checkpoint is missing, corrupt, or does not match this env/network."""
+
+
+#: The shipped policy in a clone of the repository (an editable install finds it there).
+SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "checkpoints" / "op_ddpg.pt"
+
+
+def default_checkpoint() -> Path:
+    """The policy used when none is named: ``$TRL_NAV_CHECKPOINT``, else the clone's ``checkpoints/op_ddpg.pt``.
+
+    The path may not exist (a non-editable install has no ``checkpoints/``); :func:`require_checkpoint`
+    then says how to get one.
+    """
+    env = os.environ.get("TRL_NAV_CHECKPOINT")
+    return Path(env) if env else SHIPPED_POLICY
+
+
+def require_checkpoint(path: str | Path) -> Path:
+    """``path`` if it exists, else a :class:`CheckpointError` naming where the shipped policy lives."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"checkpoint not found: {path}. The shipped policy is checkpoints/op_ddpg.pt of the "
+                              "trl_nav repository (a clone or an editable install, pip install -e ., finds it); "
+                              "otherwise pass --checkpoint PATH or set TRL_NAV_CHECKPOINT")
+    return path
 
 
 def git_commit() -> str:
@@ -39,9 +64,7 @@ def atomic_torch_save(obj, path: str | Path) -> Path:
 
 def load_checkpoint(path: str | Path, expect_env_version: str = ENV_VERSION) -> dict:
     """Load a checkpoint with ``weights_only=True`` and check its format and env version."""
-    path = Path(path)
-    if not path.exists():
-        raise CheckpointError(f"checkpoint not found: {path}")
+    path = require_checkpoint(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - torch raises many types for corrupt files
