@@ -293,3 +293,14 @@ def test_demo_without_a_policy_is_an_error_naming_where_to_get_one(tmp_path, cap
     assert _cli("demo", "--checkpoint", str(tmp_path / "none.pt"), "--episodes", "1") == 2
     err = capsys.readouterr().err
     assert "checkpoint not found" in err and "checkpoints/op_ddpg.pt" in err and "TRL_NAV_CHECKPOINT" in err
+
+
+def test_the_world_flushes_float32_subnormals_to_zero():
+    torch.set_flush_denormal(False)
+    try:
+        tiny = torch.tensor([1e-39], dtype=torch.float32)
+        assert float(tiny * 1.0) != 0.0  # a subnormal survives without flush-to-zero
+        NavEnv(NavEnvConfig(map="empty"), batch_size=1)
+        assert float(tiny * 1.0) == 0.0
+    finally:
+        torch.set_flush_denormal(True)

@@ -61,6 +61,7 @@ class NavEnvConfig:
     crossing_jitter: tuple[float, float] = (0.3, 0.5)  # ([m] lateral, [s] timing) uniform half-widths
     crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: all 12)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
+    flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
     def __post_init__(self) -> None:
         if isinstance(self.reward, dict):

@@ -53,6 +53,11 @@ class NavEnv(EnvBase):
                 "an integer >= 1 (robots)", batch_size)
         super().__init__(device=device, batch_size=torch.Size([batch_size]))
         self.cfg = cfg = config or NavEnvConfig()
+        if cfg.flush_denormal:
+            # exp(−d/B) of far pedestrian pairs and walls underflows to float32 subnormals, which this CPU
+            # handles ~100× slower; flushing them to zero changes no sum they enter (they lie far below
+            # one ulp of it). Process-wide, like every torch float mode.
+            torch.set_flush_denormal(True)
         self.version = ENV_VERSION
         self.world = load_map(cfg.map, unknown_is_free=cfg.unknown_is_free)
         self.beam_angles = beam_angles(cfg.num_beams, cfg.fov_deg).to(self.device)
