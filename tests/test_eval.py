@@ -6,6 +6,7 @@ import pytest
 import torch
 import yaml
 
+from trl_nav import make_env
 from trl_nav.eval.harness import Harness, load_recipe
 from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
 from trl_nav.train.config import TrainConfig
@@ -39,6 +40,43 @@ def test_summarize_sums_to_100_and_splits_collisions():
     assert s["SR"] + s["CR"] + s["TR"] == 100
     assert s["collisions_agent"] == 1 and s["collisions_wall"] == 1
     assert s["time_to_goal_s"] == pytest.approx(2.0) and s["intrusion_steps_0.45"] == 0.5
+
+
+def test_driving_quality_on_hand_built_episodes():
+    from trl_nav.eval.metrics import driving_quality
+
+    # Success on a 2x detour, success on a shortest path, a collision, a goal the raster cannot reach.
+    q = driving_quality([0, 0, 1, 0], [10, 20, 5, 5], [8.0, 5.0, 1.0, 3.0], [4.0, 5.0, 6.0, float("inf")],
+                        [0.0, 1.0, 0.5, 0.0], [4.0, 2.0, 0.0, 0.0])
+    assert q["SPL"] == pytest.approx((0.5 + 1.0 + 0.0 + 0.0) / 4)
+    assert q["path_ratio"] == pytest.approx((2.0 + 1.0) / 2)
+    assert q["dw_mean"] == pytest.approx(6.0 / 40) and q["dv_mean"] == pytest.approx(1.5 / 40)
+    assert driving_quality([1], [3], [1.0], [2.0], [0.0], [0.0])["path_ratio"] is None
+
+
+def test_smooth_straight_driving_scores_high_and_bang_bang_steering_low():
+    from trl_nav.envs.episodes import run_first_episodes
+    from trl_nav.envs.recording import GoalSeeker
+    from trl_nav.eval.difficulty import shortest_path_m
+    from trl_nav.eval.metrics import driving_quality
+
+    class BangBang(GoalSeeker):  # the seeker's speed, but full-rate turns toward the goal's side
+        def forward(self, td):
+            td = super().forward(td)
+            a = td["action"]
+            td["action"] = torch.stack((a[..., 0], torch.where(td["goal"][..., -1] >= 0, 1.0, -1.0)), -1)
+            return td
+
+    out = {}
+    for name, policy in (("smooth", GoalSeeker()), ("bang", BangBang())):
+        env = make_env("empty", batch_size=16, seed=3, lidar_noise_std=0.0)
+        r = run_first_episodes(env, policy)
+        best = shortest_path_m(env.base_env.world, r.start.numpy(), r.goal.numpy())
+        assert (best >= torch.linalg.vector_norm(r.goal - r.start, dim=-1).numpy() - 1e-6).all()
+        out[name] = driving_quality(r.outcome.tolist(), r.steps.tolist(), r.path_length.tolist(), best.tolist(),
+                                    r.dv_sum.tolist(), r.dw_sum.tolist())
+    assert out["smooth"]["SPL"] > 0.8 and out["smooth"]["path_ratio"] < 1.25
+    assert out["bang"]["dw_mean"] > 4 * out["smooth"]["dw_mean"]
 
 
 @pytest.fixture(scope="module")

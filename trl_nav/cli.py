@@ -114,6 +114,8 @@ def cmd_eval(args) -> None:
     from trl_nav.envs.episodes import run_first_episodes
     from trl_nav.envs.recording import record_episode_gif
     from trl_nav.envs.scenarios import make_env
+    from trl_nav.eval.difficulty import shortest_path_m
+    from trl_nav.eval.metrics import driving_quality
 
     torch.set_num_threads(1)
     actor, cfg = _load_policy(args.checkpoint)
@@ -127,9 +129,15 @@ def cmd_eval(args) -> None:
 
     env = build(args.episodes)
     res = run_first_episodes(env, actor)
-    rates = res.rates()
+    base = env.base_env
+    shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
+    quality = driving_quality(res.outcome.tolist(), res.steps.tolist(), res.path_length.tolist(), shortest.tolist(),
+                              res.dv_sum.tolist(), res.dw_sum.tolist())
+    rates = {**res.rates(), **quality}
+    ratio = "—" if quality["path_ratio"] is None else f"{quality['path_ratio']:.2f}"
     print(f"{args.scenario} [{args.strategy}, tracker {args.tracker}]: SR-CR-TR = "
-          f"{sr_cr_tr(rates)} ({args.episodes} episodes, seed {args.seed})")
+          f"{sr_cr_tr(rates)}, SPL {quality['SPL']:.2f}, path/shortest {ratio}, mean |dw| "
+          f"{quality['dw_mean']:.3f} rad/s per step ({args.episodes} episodes, seed {args.seed})")
     if args.json:
         from trl_nav.atomic import atomic_write_text
 

@@ -24,6 +24,9 @@ class EpisodeResults:
         min_agent_dist: ``(B,)`` minimum robot–agent centre distance [m] (inf without agents).
         path_length: ``(B,)`` distance driven [m].
         intrusions: ``{"0.45": (B,), "1.2": (B,)}`` steps with an agent closer than that (centre to centre) [m].
+        start: ``(B, 2)`` start position [m]; goal: ``(B, 2)`` goal position [m].
+        dv_sum, dw_sum: ``(B,)`` sums over the episode's steps of |Δv| [m/s] and |Δω| [rad/s] of the
+            executed command (the robot starts at rest), for smoothness per step.
     """
 
     outcome: torch.Tensor
@@ -33,6 +36,10 @@ class EpisodeResults:
     min_agent_dist: torch.Tensor
     path_length: torch.Tensor
     intrusions: dict
+    start: torch.Tensor | None = None
+    goal: torch.Tensor | None = None
+    dv_sum: torch.Tensor | None = None
+    dw_sum: torch.Tensor | None = None
 
     def rates(self) -> dict[str, float]:
         """SR, CR, TR in percent."""
@@ -61,7 +68,12 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     min_d = torch.full((b,), float("inf"), device=dev)
     path = torch.zeros(b, device=dev)
     intr = {"0.45": torch.zeros(b, dtype=torch.long, device=dev), "1.2": torch.zeros(b, dtype=torch.long, device=dev)}
+    dv = torch.zeros(b, device=dev)
+    dw = torch.zeros(b, device=dev)
     td: TensorDictBase = env.reset()
+    start = td["truth", "robot_pose"][:, :2].clone()
+    goal = td["truth", "goal_pos"].clone()
+    prev_cmd = td["robot_vel"].clone()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit + 1):
             live = outcome < 0
@@ -76,6 +88,11 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
             done = nxt["done"].reshape(b)
             ret += torch.where(live, nxt["reward"].reshape(b), 0.0)
             steps += live.long()
+            cmd = nxt["robot_vel"]  # the executed (v, ω) after transforms, saturation and actuator noise
+            change = (cmd - prev_cmd).abs()
+            dv += torch.where(live, change[:, 0], 0.0)
+            dw += torch.where(live, change[:, 1], 0.0)
+            prev_cmd = cmd
             path += torch.where(live, torch.linalg.vector_norm(nxt["truth", "robot_pose"][:, :2] - prev_xy, dim=-1),
                                 0.0)
             apos = nxt["truth", "agent_pos"]
@@ -94,4 +111,4 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
             td = step_mdp(td)
     outcome = torch.where(outcome < 0, 2, outcome)
     return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu(),
-                          {k: v.cpu() for k, v in intr.items()})
+                          {k: v.cpu() for k, v in intr.items()}, start.cpu(), goal.cpu(), dv.cpu(), dw.cpu())

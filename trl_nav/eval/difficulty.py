@@ -73,6 +73,18 @@ def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radi
     return out
 
 
+def shortest_path_m(world: WorldMap, start, goal, radius_m: float = 0.3) -> np.ndarray:
+    """``(B,)`` shortest collision-free path length [m] for SPL: the straight distance when the segment
+    keeps ``radius_m`` of clearance (exact), else the 8-connected raster geodesic (up to 8 % longer than
+    the true any-angle path, so SPL of detours reads slightly high); ∞ when not connected."""
+    start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
+    eu = np.linalg.norm(goal - start, axis=-1)
+    los = line_of_sight(world, start, goal, radius_m)
+    if los.all():
+        return eu
+    return np.where(los, eu, geodesic_distance(world, start, goal, radius_m))
+
+
 def episode_difficulty(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float = 0.3) -> Difficulty:
     """Line of sight, Euclidean and geodesic distance, detour ratio of each start/goal pair."""
     start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)

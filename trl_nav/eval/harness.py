@@ -23,6 +23,7 @@ import csv
 import io
 import json
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,6 +34,7 @@ from tqdm import tqdm
 from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env, scenario_config
+from trl_nav.eval.difficulty import shortest_path_m
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import default_checkpoint, file_sha256
 from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
@@ -73,6 +75,11 @@ class EvalRecipe:
     models: dict[str, ModelSpec] = field(default_factory=dict)
     baseline: str | None = None  # model the paired tests compare against (default: the first)
     x_label: str | None = None  # a sweep: every scenario has ``x``; writes sweep.png (SR against x)
+
+
+def _fmt(value, spec: str) -> str:
+    """A table entry: the number, or — where a cell has none (no successes, or an older results file)."""
+    return "—" if value is None else format(value, spec)
 
 
 def _strategy_names(spec: ModelSpec) -> list[str]:
@@ -183,14 +190,19 @@ class Harness:
             t0 = time.perf_counter()
             env, actor = self.env_for(r.scenarios[s], r.models[m], t)
             res = run_first_episodes(env, actor)
-            dt = env.base_env.cfg.dt
+            base = env.base_env
+            dt = base.cfg.dt
+            shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
             self.results["cells"]["/".join((s, m, t))] = {
                 "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
                 "seed": r.seed, "batch": r.episodes, "policy": self._policy_id(r.models[m].checkpoint),
                 **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                             res.path_length.tolist(), res.min_agent_dist.tolist(),
-                            {k: v.tolist() for k, v in res.intrusions.items()}, dt),
+                            {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
+                            res.dv_sum.tolist(), res.dw_sum.tolist()),
                 "outcomes": res.outcome.tolist(), "collision_agent": res.collision_agent.tolist(),
+                "path_m": [round(v, 3) for v in res.path_length.tolist()],
+                "shortest_m": [round(v, 3) if math.isfinite(v) else None for v in shortest.tolist()],
             }
             atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
         self.write_tables()
@@ -214,8 +226,9 @@ class Harness:
                     row.append(sr_cr_tr(c) if c else "—")
                 lines.append(f"| {s} | " + " | ".join(row) + " |")
             lines += ["", f"SR with Wilson 95 % interval; McNemar exact p against **{base}** on the same episodes:",
-                      "", "| scenario | model | SR [95 % CI] | p vs " + base + " | wall / agent collisions | wall s |",
-                      "|---|---|---|---|---|---|"]
+                      "", "| scenario | model | SR [95 % CI] | p vs " + base + " | wall / agent collisions | SPL | "
+                      "path / shortest | mean abs Δω per step [rad/s] | wall s |",
+                      "|---|---|---|---|---|---|---|---|---|"]
             for s in r.scenarios:
                 ref = cells.get(f"{s}/{base}/{t}")
                 for m in r.models:
@@ -227,14 +240,16 @@ class Harness:
                         test = mcnemar_exact([o == 0 for o in ref["outcomes"]], [o == 0 for o in c["outcomes"]])
                         p = f"{test['p_value']:.3g}"
                     lo, hi = c["SR_ci95"]
+                    q = [_fmt(c.get(k), f) for k, f in (("SPL", ".2f"), ("path_ratio", ".2f"), ("dw_mean", ".3f"))]
                     lines.append(f"| {s} | {m} | {c['SR']:.0f} [{lo:.0f}, {hi:.0f}] | {p} | "
-                                 f"{c['collisions_wall']} / {c['collisions_agent']} | {c['wall_s']} |")
+                                 f"{c['collisions_wall']} / {c['collisions_agent']} | {' | '.join(q)} | "
+                                 f"{c['wall_s']} |")
             lines.append("")
         atomic_write_text(self.out / "table.md", "\n".join(lines) + "\n")
         buf = io.StringIO()
         keys = ["scenario", "model", "tracker", "episodes", "SR", "CR", "TR", "collisions_wall", "collisions_agent",
-                "time_to_goal_s", "path_length_m", "min_agent_dist_m", "intrusion_steps_0.45", "intrusion_steps_1.2",
-                "wall_s"]
+                "time_to_goal_s", "path_length_m", "SPL", "path_ratio", "dv_mean", "dw_mean", "min_agent_dist_m",
+                "intrusion_steps_0.45", "intrusion_steps_1.2", "wall_s"]
         w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         for c in cells.values():

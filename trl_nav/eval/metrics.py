@@ -59,9 +59,37 @@ def outcome_rates(outcomes) -> dict[str, float]:
     return {k: 100 * sum(1 for o in outcomes if o == i) / n for i, k in enumerate(("SR", "CR", "TR"))}
 
 
+def driving_quality(outcomes: list[int], steps: list[int], path_m: list[float], shortest_m: list[float],
+                    dv_sum: list[float], dw_sum: list[float]) -> dict:
+    """How it drives, beside whether it arrives.
+
+    * ``SPL`` — success weighted by path length (Anderson et al. 2018): mean over all episodes of
+      S_i · l_i / max(p_i, l_i), l = shortest path, p = driven path (1 = every goal reached on a
+      shortest path; episodes whose shortest path is unknown count as 0).
+    * ``path_ratio`` — mean p / l over successes (1 = shortest; None without successes).
+    * ``dv_mean`` / ``dw_mean`` — mean |Δv| [m/s] and |Δω| [rad/s] of the executed command per step,
+      pooled over every step of every episode (bang-bang steering gives ``dw_mean`` near 1).
+
+    Example:
+        >>> q = driving_quality([0, 1], [10, 5], [5.0, 2.0], [4.0, 6.0], [1.0, 0.5], [2.0, 1.0])
+        >>> q["SPL"], q["path_ratio"], q["dw_mean"]
+        (0.4, 1.25, 0.2)
+    """
+    n = len(outcomes)
+    known = [o == 0 and math.isfinite(best) and best > 0 for o, best in zip(outcomes, shortest_m)]
+    spl = [best / max(p, best) if ok else 0.0 for ok, p, best in zip(known, path_m, shortest_m)]
+    ratios = [p / best for ok, p, best in zip(known, path_m, shortest_m) if ok]
+    total = max(1, sum(steps))
+    return {"SPL": sum(spl) / max(1, n), "path_ratio": (sum(ratios) / len(ratios)) if ratios else None,
+            "dv_mean": sum(dv_sum) / total, "dw_mean": sum(dw_sum) / total}
+
+
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],
-              min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float) -> dict:
-    """Per-cell metrics from per-episode records (outcome 0 success, 1 collision, 2 timeout)."""
+              min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float,
+              shortest_m: list[float] | None = None, dv_sum: list[float] | None = None,
+              dw_sum: list[float] | None = None) -> dict:
+    """Per-cell metrics from per-episode records (outcome 0 success, 1 collision, 2 timeout); with
+    ``shortest_m``, ``dv_sum`` and ``dw_sum`` also :func:`driving_quality`."""
     n = len(outcomes)
     cnt = [sum(1 for o in outcomes if o == k) for k in range(3)]
     succ = [i for i, o in enumerate(outcomes) if o == 0]
@@ -78,4 +106,6 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
     }
     for k, v in intrusions.items():
         out[f"intrusion_steps_{k}"] = sum(v) / max(1, n)
+    if shortest_m is not None and dv_sum is not None and dw_sum is not None:
+        out.update(driving_quality(outcomes, steps, path_m, shortest_m, dv_sum, dw_sum))
     return out
