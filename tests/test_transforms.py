@@ -304,3 +304,33 @@ def test_arp_compiled_casts_match_eager():
                 torch.rand(b, k, 4, generator=g) * 4 - 2,
                 torch.cat((torch.rand(b, m, 2, generator=g) * 4 - 2, torch.rand(b, m, 1, generator=g) * 0.3), -1))
         assert torch.allclose(arp._cast(*args), cast_rays(*args), atol=1e-4)
+
+
+def test_every_preset_leaves_the_env_generator_where_the_others_do():
+    """Common random numbers: stochastic transforms (AT's turns, the noisy tracker) draw from streams of
+    their own, so every model of a table sees the same lidar noise, pedestrian targets and resets."""
+    from tensordict.nn import TensorDictModule
+
+    from trl_nav.transforms.strategy import PRESETS, TRACKERS, with_strategy
+
+    class Seeker(torch.nn.Module):  # heads for the goal, fast enough to meet walls and people
+        def forward(self, lidar, goal):
+            return torch.stack((torch.full_like(goal[..., 0], 0.8), goal[..., -1].clamp(-1, 1)), -1)
+
+    policy = TensorDictModule(Seeker(), in_keys=["lidar", "goal"], out_keys=["action"])
+    states, turns = {}, {}
+    for preset in PRESETS:
+        for tracker in TRACKERS:
+            env = with_strategy(make_env("empty_ed_35", batch_size=4, seed=5, num_agents=10), preset,
+                                policy=policy, tracker=tracker)
+            td = env.reset()
+            for _ in range(15):
+                td = env.step(policy(td))["next"]
+            states[preset, tracker] = env.base_env.rng.get_state()
+            if preset == "at":
+                at = [t for t in env.transform if type(t).__name__ == "AnticipativeTurn"][0]
+                turns[tracker] = at.turn_rate.clone()
+    first = next(iter(states.values()))
+    assert all(torch.equal(first, s) for s in states.values()), [k for k, s in states.items()
+                                                                  if not torch.equal(first, s)]
+    assert (turns["gt"] != 0).any()  # AT drew its turns (from its own stream), the env did not notice

@@ -6,16 +6,37 @@ paper's inference-time strategies live in :mod:`trl_nav.transforms`.
 
 from __future__ import annotations
 
+import zlib
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import CatFrames, Transform
 
 
-def env_generator(transform: Transform, fallback: torch.Generator, device) -> torch.Generator:
-    """The generator of the NavEnv under ``transform`` (so the env seed fixes every draw), else ``fallback``.
+def derived_seed(env_seed: int, tag: str) -> int:
+    """A seed for the stream ``tag`` (e.g. a transform's class name) of an env seeded with ``env_seed``."""
+    return (int(env_seed) * 1_000_003 + zlib.crc32(tag.encode())) % (2**63 - 1)
 
-    A generator bound with ``transform.env_rng = env.rng`` wins (robust to TorchRL re-wrapping transforms
-    into new containers); otherwise the parent env's is looked up.
+
+def derived_generator(env_rng: torch.Generator, tag: str) -> torch.Generator:
+    """A generator of its own for one stochastic transform, seeded from the env's seed and ``tag``.
+
+    Common random numbers: a transform that draws from the env's generator shifts every later draw of
+    the env (lidar noise, pedestrian targets, resets), so models with and without it would not see the
+    same episodes. Its own stream, fixed by the env seed, keeps the env's draws the same under every
+    strategy and still makes the transform's draws reproducible.
+    """
+    return torch.Generator(device=env_rng.device).manual_seed(derived_seed(env_rng.initial_seed(), tag))
+
+
+def env_generator(transform: Transform, fallback: torch.Generator, device) -> torch.Generator:
+    """The generator ``transform`` draws from: a bound ``transform.env_rng`` when its device fits, else a
+    stream of its own derived (once) from the seed of the NavEnv it is attached to
+    (:func:`derived_generator`), else ``fallback`` (outside an env).
+
+    Binding: :func:`~trl_nav.envs.scenarios.make_env` binds the lidar noise to the env's generator (the
+    noise is part of the sensor, drawn the same way under every strategy); strategies bind their
+    transforms to derived streams (:func:`~trl_nav.transforms.strategy.with_strategy`).
     """
     bound = getattr(transform, "env_rng", None)
     if bound is not None and bound.device == torch.device(device):
@@ -26,7 +47,8 @@ def env_generator(transform: Transform, fallback: torch.Generator, device) -> to
     base = getattr(parent, "base_env", None) if parent is not None else None
     rng = getattr(base, "rng", None)
     if rng is not None and rng.device == torch.device(device):
-        return rng
+        transform.env_rng = derived_generator(rng, type(transform).__name__)
+        return transform.env_rng
     return fallback
 
 

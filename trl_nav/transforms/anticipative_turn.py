@@ -3,7 +3,8 @@
 Reads (at action time): the real scan (``lidar_real`` if APP runs, else ``lidar``), the tracked
 agents and the hybrid ``action``. Writes: the action the env receives (inverse path). State per row:
 ``phase`` (0 = idle, 1–4 turn steps, 5–6 linear steps), ``turn_rate`` [rad/s], ``lin_speed`` [m/s];
-reset on (partial) resets; the random turn rates come from the env's generator.
+reset on (partial) resets; the random turn rates come from a stream of its own seeded from the env's seed
+(:func:`~trl_nav.envs.observation.derived_generator`), so the env's own draws stay those of every other model.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from torchrl.envs import Compose, EnvBase, TransformedEnv
 
+from trl_nav.envs.observation import derived_generator
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
 from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
 from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
@@ -112,6 +113,6 @@ def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: st
     if names:
         parts.extend(list(build_strategy(list(names), env, policy=policy, **params)))
     base = env.base_env if hasattr(env, "base_env") else env
-    for p in parts:  # randomised transforms draw from the env's generator (seeded with the env)
-        p.env_rng = base.rng
+    for p in parts:  # each randomised transform draws from a stream of its own, fixed by the env seed (CRN)
+        p.env_rng = derived_generator(base.rng, type(p).__name__)
     return TransformedEnv(env, Compose(*parts)) if parts else env
