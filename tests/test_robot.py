@@ -61,8 +61,8 @@ def test_real_recording_reads_and_converts(shared_data):
 def test_broken_bags_fail_clearly(shared_data, tmp_path):
     data = (shared_data / BAG).read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: len(data) // 3])
-    with pytest.raises(BagError, match="truncated or corrupt"):
+    cut.write_bytes(data[: len(data) // 3])  # inside the first (compressed) chunk: nothing to recover
+    with pytest.raises(BagError, match="truncated or corrupt.*no message on topic 'right_scan' could be recovered"):
         list(iter_messages(cut, "right_scan"))
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
@@ -158,7 +158,13 @@ def test_cli_replay_runs_the_exported_pipeline(shared_data, tmp_path):
     main(["replay", str(shared_data / BAG), "--topic", "right_scan", "--goal", "3,1", "--model",
           str(tmp_path / "p.ts"), "--out", str(tmp_path / "c.csv")])
     lines = (tmp_path / "c.csv").read_text().splitlines()
-    assert len(lines) == 401 and lines[0].startswith("t_s,v_mps,omega_radps")
+    # Paced at the 0.2 s control period over the 53 s recording (400 scans at 7.5 Hz), not once per scan.
+    times = [float(x.split(",")[0]) for x in lines[1:]]
+    stamps = [t for t, _ in iter_messages(shared_data / BAG, "right_scan")]
+    assert len(times) == int((stamps[-1] - stamps[0]) * 1e-9 / 0.2 + 1e-6) + 1
+    assert all(abs(b - a - 0.2) < 1e-3 for a, b in zip(times, times[1:]))
+    assert lines[0].startswith("t_s,v_mps,omega_radps") and lines[0].endswith("stop_reason")
+    assert all(x.endswith(",") for x in lines[1:])  # a live sensor: no stop reasons
 
 
 def test_controller_with_external_people_tracks(tmp_path):
@@ -275,3 +281,35 @@ def test_minus_inf_is_an_object_too_close_not_free_space():
 
     r = resample_scan([float("-inf")] * 360, *FULL)
     assert r.returns.all() and float(r.ranges.max()) == pytest.approx(0.1)
+
+
+def test_a_truncated_bag_yields_the_messages_before_the_cut(shared_data, tmp_path, caplog):
+    import logging
+
+    data = (shared_data / BAG).read_bytes()
+    full = list(iter_messages(shared_data / BAG, "right_scan"))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.9)])  # a recording killed before its summary was written
+    with caplog.at_level(logging.WARNING, logger="trl_nav.io.mcap"):
+        got = list(iter_messages(cut, "right_scan"))
+    assert 0 < len(got) < len(full)
+    assert [t for t, _ in got] == [t for t, _ in full[: len(got)]]
+    assert list(got[-1][1].ranges) == list(full[len(got) - 1][1].ranges)
+    assert f"recovered the {len(got)} message(s) of right_scan before the cut" in caplog.text
+
+
+def test_a_topic_of_the_wrong_type_is_a_named_error(tmp_path):
+    from mcap_ros2.writer import Writer
+
+    from trl_nav.robot.replay import replay_bag
+
+    path = tmp_path / "s.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        schema = w.register_msgdef("std_msgs/msg/String", "string data")
+        for i in range(3):
+            w.write_message("/scan", schema, {"data": f"hello {i}"}, log_time=i * 10**8, publish_time=i * 10**8)
+        w.finish()
+    assert [m.data for _, m in iter_messages(path, "/scan")] == ["hello 0", "hello 1", "hello 2"]
+    with pytest.raises(BagError, match="topic '/scan' carries std_msgs/msg/String, expected sensor_msgs/msg/LaserScan"):
+        replay_bag(path, "/scan", (1.0, 0.0), model=None)

@@ -90,7 +90,8 @@ class NavController:
         self.layout = ScanLayout(inp.get("beams", 64), inp.get("fov_deg", 220.0), inp.get("range_max_m", 5.0))
         self.model = torch.jit.load(str(pipeline))
         self.mount_yaw, self.k, self.goal_tolerance = mount_yaw, max_tracked, goal_tolerance
-        self.tracker = TrackerCore(capacity=max_tracked, dt=meta.get("dt_s", 0.2), range_max=self.layout.range_max,
+        self.period_s = float(meta.get("dt_s", 0.2))  # the control period the policy was trained at
+        self.tracker = TrackerCore(capacity=max_tracked, dt=self.period_s, range_max=self.layout.range_max,
                                     num_beams=self.layout.num_beams, fov_deg=self.layout.fov_deg)
         self.limits = limits or SafetyLimits()
         self.clock = clock
