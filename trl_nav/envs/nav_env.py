@@ -93,7 +93,7 @@ class NavEnv(EnvBase):
         cfg, b, dev = self.cfg, self.batch_size, self.device
         n, k, p = cfg.num_beams, cfg.max_tracked, cfg.num_agents
         diag = math.hypot(*self.world.size_m)
-        vec = lambda *s: Unbounded(shape=(*b, *s), device=dev)  # noqa: E731
+        vec = lambda *s: Unbounded(shape=(*b, *s), device=dev)
         self.observation_spec = Composite(
             lidar=Bounded(0.0, cfg.range_max, shape=(*b, n), device=dev),
             goal=Bounded(torch.tensor([0.0, -math.pi], device=dev).expand(*b, 2),
@@ -116,7 +116,7 @@ class NavEnv(EnvBase):
         high = torch.tensor([cfg.v_max, cfg.w_max], device=dev)
         self.action_spec = Bounded(low.expand(*b, 2), high.expand(*b, 2), shape=(*b, 2), device=dev)
         self.reward_spec = Unbounded(shape=(*b, 1), device=dev)
-        flag = lambda: Binary(n=1, shape=(*b, 1), device=dev, dtype=torch.bool)  # noqa: E731
+        flag = lambda: Binary(n=1, shape=(*b, 1), device=dev, dtype=torch.bool)
         self.done_spec = Composite(done=flag(), terminated=flag(), truncated=flag(), shape=b, device=dev)
 
     def _set_seed(self, seed: int | None) -> None:

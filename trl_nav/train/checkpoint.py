@@ -67,7 +67,7 @@ def load_checkpoint(path: str | Path, expect_env_version: str = ENV_VERSION) -> 
     path = require_checkpoint(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for corrupt files
+    except Exception as err:
         raise CheckpointError(f"{path}: cannot be read as a weights-only checkpoint ({err})") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         found = ckpt.get("format") if isinstance(ckpt, dict) else None

@@ -245,7 +245,7 @@ class Trainer:
         csv_path = self.run_dir / "progress.csv"
         self._truncate_progress(csv_path)
         new_csv = not csv_path.exists()
-        csv_file = open(csv_path, "a", newline="")  # noqa: SIM115 - closed in finally
+        csv_file = open(csv_path, "a", newline="")
         writer = csv.DictWriter(csv_file, fieldnames=["frames", "updates", "fps", "train_success", "train_return",
                                                       "loss_actor", "loss_value", "eval_SR", "eval_CR", "eval_TR",
                                                       "eval_return", "wall_s"])

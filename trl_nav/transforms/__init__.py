@@ -5,6 +5,6 @@ from trl_nav.transforms.social_force_delta import SocialForceDelta, collision_pr
 
 __all__ = ["PedestrianPropagation", "SocialForceDelta", "collision_prediction_force"]
 
-from trl_nav.transforms.anticipative_turn import AnticipativeTurn  # noqa: E402
+from trl_nav.transforms.anticipative_turn import AnticipativeTurn
 
 __all__ += ["AnticipativeTurn"]
