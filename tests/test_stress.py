@@ -11,7 +11,6 @@ from torchrl.envs.utils import check_env_specs
 from trl_nav import make_env
 from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
-from trl_nav.sim.geometry import point_segment_distance
 from trl_nav.sim.lidar import cast_rays
 from trl_nav.sim.replay import load_tracks
 from trl_nav.typed_config import ConfigError
@@ -42,38 +41,14 @@ def test_terminal_observations_describe_the_state_they_report(scenario, agents):
     assert float(err.max()) < 1e-4
 
 
-def _cvm_env(batch, seed=3):
-    return make_env("empty_cvm_3", batch_size=batch, seed=seed, lidar_noise_std=0.0)
-
-
 def test_cvm_respawns_are_not_swept_through_the_robot_and_keep_clear_of_it():
-    env = _cvm_env(128)
-    base = env.base_env
-    cfg = base.cfg
-    reach = cfg.robot_radius + cfg.agent_radius
-    td = env.reset()
-    flags = phantom = respawns = 0
-    for _ in range(150):
-        q0, p = base.crowd.pos.clone(), base.pose[:, :2].clone()
-        td["action"] = torch.zeros(128, 2)  # a standing robot: its true distance to a path is exact
-        td = env.step(td)
-        col = td["next", "events", "collision_agent"]
-        q1, tele, active = base.crowd.pos, base.crowd.teleported, base.crowd.active
-        d_walk = point_segment_distance(p[:, None].expand_as(q0), torch.cat((q0, q1), -1))[0]
-        d_new = torch.linalg.vector_norm(q1 - p[:, None], dim=-1)
-        real = (torch.where(tele, d_new, d_walk) < reach) & active
-        flags += int(col.sum())
-        phantom += int((col & ~real.any(-1)).sum())
-        jumped = torch.linalg.vector_norm(q1 - q0, dim=-1) > cfg.agent_max_speed * cfg.dt + 1e-4
-        assert not (jumped & active & ~tele).any(), "an agent jumped without being flagged as respawned"
-        respawns += int(tele.sum())
-        assert (d_new[tele] >= cfg.agent_respawn_clearance - 1e-5).all(), "a respawn landed next to the robot"
-        td = td["next"].clone()
-        if td["done"].any():
-            td.set("_reset", td["done"].clone())
-            td = env.reset(td)
-    assert respawns > 100 and flags > 0
-    assert phantom == 0, f"{phantom} of {flags} agent collisions had no physical contact"
+    from trl_nav.envs.audit import audit_agent_collisions
+
+    # Before the fix: 454 of 823 flags were phantoms and 40 respawns landed on the robot (B = 256, 300 steps).
+    r = audit_agent_collisions("empty_cvm_3", batch=128, steps=150, seed=3)
+    assert r["respawns"] > 100 and r["collision_flags"] > 0
+    assert r["phantom"] == 0, f"{r['phantom']} of {r['collision_flags']} agent collisions had no physical contact"
+    assert r["respawns_near_robot"] == 0 and r["jumps_unflagged"] == 0
 
 
 def _write_tracks(path, tracks):
