@@ -4,8 +4,9 @@ Usage: python scripts/bench_env.py [--quick] [--threads N] [--batches 1 64 1024 
                                    [--compile] [--geodesic]
 
 ``--compile`` also times the torch.compile'd kernels, ``--geodesic`` the env with the geodesic progress
-reward (a path-distance field per reset goal, a lookup per step), each in the same run as the plain env,
-with the ratio.
+reward (a path-distance field per reset goal, a lookup per step), ``--sfm-neighbours K`` the SFM with a
+neighbour list (the K nearest within 4.5 m) instead of the exact pair sum, each in the same run as the
+plain env, with the ratio.
 
 Random actions (drawn outside the timed region), auto-reset of finished rows included, as in a
 collector. Prints a markdown table; run it alone on the machine for stable figures.
@@ -26,14 +27,14 @@ from trl_nav.sim.reward import RewardWeights
 
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
-          geodesic: bool = False):
+          geodesic: bool = False, sfm_neighbours: int = 0):
     if compile:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
         torch._dynamo.reset()
     reward = RewardWeights(distg=8.0, distg_mode="geodesic") if geodesic else RewardWeights()
-    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile, reward=reward),
-                 batch_size=batch, device=device, seed=0)
+    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile, reward=reward,
+                              sfm_neighbours=sfm_neighbours), batch_size=batch, device=device, seed=0)
     td = env.reset()
     gen = torch.Generator(device=device).manual_seed(0)
     low, high = env.action_spec.space.low, env.action_spec.space.high
@@ -60,13 +61,15 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer steps per configuration")
     ap.add_argument("--compile", action="store_true", help="also time the torch.compile'd kernels (same run)")
     ap.add_argument("--geodesic", action="store_true", help="also time the geodesic progress reward (same run)")
+    ap.add_argument("--sfm-neighbours", type=int, default=0, help="also time the SFM neighbour list (same run)")
     args = ap.parse_args()
-    if args.compile and args.geodesic:
-        ap.error("--compile and --geodesic: one comparison per run")
+    if sum((args.compile, args.geodesic, args.sfm_neighbours > 0)) > 1:
+        ap.error("--compile, --geodesic, --sfm-neighbours: one comparison per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)
-    other = "compiled" if args.compile else "geodesic reward" if args.geodesic else None
+    other = "compiled" if args.compile else "geodesic reward" if args.geodesic else \
+        f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else None
     if other:
         print(f"| map | agents | B | plain env-steps/s | plain ms/step | {other} env-steps/s | {other} ms/step | "
               "ratio |")
@@ -83,7 +86,8 @@ def main() -> None:
                 if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue
-                csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic)
+                csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic,
+                                  sfm_neighbours=args.sfm_neighbours)
                 print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
                       flush=True)
 

@@ -133,3 +133,24 @@ def test_replay_file_errors(tmp_path):
         load_tracks(bad, 2.5, 0.2)
     with pytest.raises(ValueError, match="not found"):
         load_tracks(tmp_path / "none.txt", 2.5, 0.2)
+
+
+def test_neighbour_list_sfm_against_the_exact_pair_sum():
+    """The cut-off kernel (k nearest within 4.5 m) against the exact O(P²) sum on a dense crowd state."""
+    from trl_nav import make_env
+    from trl_nav.sim.pedestrians import _ped_ped_forces
+
+    env = make_env("empty_ed_70", batch_size=8, seed=0)  # 70 people on 20 x 20 m: the densest table
+    td = env.reset()
+    for _ in range(40):
+        td["action"] = torch.zeros(8, 2)
+        td = env.step(td)["next"].clone()
+    c = env.base_env.crowd
+    exact = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams()).sum(2)
+    near = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=16)).sum(2)
+    err = (near - exact).norm(dim=-1)
+    assert float(err.max()) < 0.05 and float(err.median()) < 1e-3  # m/s²; median |F| is ~0.6 m/s²
+    every = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=69, cutoff_m=1e3)).sum(2)
+    assert torch.equal(every, exact)  # k >= P - 1 is the exact kernel
+    crude = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=2)).sum(2)
+    assert float((crude - exact).norm(dim=-1).max()) > 0.05  # the tolerance above can fail

@@ -48,6 +48,8 @@ class NavEnvConfig:
     agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
     agents_see_robot: bool = False  # SPEC §3.3
+    sfm_neighbours: int = 0  # [PROP] 0 = exact pair sum; k > 0 = the k nearest others within sfm_cutoff_m
+    sfm_cutoff_m: float = 4.5  # [m] pair cut-off of the neighbour list
     replay_file: str | None = None  # 4-column text (frame id x y), 2.5 Hz
     replay_offset: tuple[float, float] = (0.0, 0.0)  # [m] added to the recorded positions
     replay_fps: float = 2.5  # [Hz]
@@ -79,7 +81,10 @@ class NavEnvConfig:
                 self.goal_noise_std)
         require(self.fov_deg <= 360, "fov_deg", "in (0, 360] degrees", self.fov_deg)
         require(finite(self.v_min) and self.v_min <= self.v_max, "v_min", f"<= v_max = {self.v_max}", self.v_min)
-        for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1)):
+        require(finite(self.sfm_cutoff_m) and self.sfm_cutoff_m > 0, "sfm_cutoff_m", "a finite number > 0 [m]",
+                self.sfm_cutoff_m)
+        for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1),
+                         ("sfm_neighbours", 0)):
             v = getattr(self, key)
             require(v >= low, key, f"an integer >= {low}", v)
         lo, hi = self.agent_speed_range

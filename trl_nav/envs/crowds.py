@@ -154,7 +154,8 @@ class SocialForceCrowd(Crowd):
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
-        self.params = SocialForceParams(max_speed=cfg.agent_max_speed, radius=cfg.agent_radius)
+        self.params = SocialForceParams(max_speed=cfg.agent_max_speed, radius=cfg.agent_radius,
+                                        neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m)
         self.v0 = torch.zeros(batch, self.num_agents, device=device)
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
         if self.num_agents:

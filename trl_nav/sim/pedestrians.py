@@ -36,31 +36,51 @@ class SocialForceParams:
     max_speed: float = 1.2  # [m/s]
     radius: float = 0.3  # [m]
     max_force: float = 100.0  # [m/s²] numerical guard, far above any physical value
+    # [PROP] pair cut-off: 0 = every pair (exact); k > 0 = each agent feels only its k nearest others
+    # within ``cutoff_m`` (the force at 4.5 m is ~1e-6 of its value at 1 m).
+    neighbours: int = 0
+    cutoff_m: float = 4.5  # [m] used when neighbours > 0
 
 
-def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
-    """Sum over β of w·f_αβ, ``(B, P, 2)``; ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller."""
-    src_pos, src_vel, src_on = pos, vel, active
-    if extra is not None:
-        src_pos = torch.cat((pos, extra[0][:, None]), 1)
-        src_vel = torch.cat((vel, extra[1][:, None]), 1)
-        src_on = torch.cat((active, torch.ones_like(active[:, :1])), 1)
-    r = pos[:, :, None, :] - src_pos[:, None, :, :]  # (B, P, Q, 2) r_αβ
-    speed = torch.linalg.vector_norm(src_vel, dim=-1)  # (B, Q)
+def _pair_force(r: torch.Tensor, src_vel: torch.Tensor, on: torch.Tensor, p: SocialForceParams) -> torch.Tensor:
+    """HM elliptic repulsion ``(..., 2)`` on α from β for separations ``r`` = r_αβ ``(..., 2)``, β's velocity
+    ``src_vel`` (broadcastable to ``r``) and the pair mask ``on``."""
+    speed = torch.linalg.vector_norm(src_vel, dim=-1)
     e_b = src_vel / speed.clamp_min(1e-6)[..., None]
-    s = (speed * p.ellipse_dt)[:, None, :, None]  # (B, 1, Q, 1)
-    r2 = r - s * e_b[:, None]
+    s = (speed * p.ellipse_dt)[..., None]
+    r2 = r - s * e_b
     nr = torch.linalg.vector_norm(r, dim=-1).clamp_min(1e-6)
     nr2 = torch.linalg.vector_norm(r2, dim=-1).clamp_min(1e-6)
     ssum = nr + nr2
     b = 0.5 * torch.sqrt((ssum * ssum - s[..., 0] ** 2).clamp_min(1e-8))
     grad_b = (ssum / (4.0 * b.clamp_min(1e-3)))[..., None] * (r / nr[..., None] + r2 / nr2[..., None])
     f = (p.v0_ped / p.sigma_ped) * torch.exp(-b / p.sigma_ped)[..., None] * grad_b
+    return f * on[..., None]
+
+
+def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
+    """Pair forces f_αβ ``(B, P, Q, 2)`` (Q sources: every agent, or the ``p.neighbours`` nearest within
+    ``p.cutoff_m``); ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller (the robot)."""
+    src_pos, src_vel, src_on = pos, vel, active
+    if extra is not None:
+        src_pos = torch.cat((pos, extra[0][:, None]), 1)
+        src_vel = torch.cat((vel, extra[1][:, None]), 1)
+        src_on = torch.cat((active, torch.ones_like(active[:, :1])), 1)
     q = src_pos.shape[1]
     eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
-    on = src_on[:, None, :] & active[:, :, None] & ~eye
-    f = f * on[..., None]
-    return f
+    on = src_on[:, None, :] & active[:, :, None] & ~eye  # (B, P, Q)
+    r = pos[:, :, None, :] - src_pos[:, None, :, :]  # (B, P, Q, 2) r_αβ
+    k = p.neighbours
+    if k <= 0 or k >= q - 1:
+        return _pair_force(r, src_vel[:, None], on, p)
+    # Neighbour list: the k nearest live sources within the cut-off (distances are cheap; the force
+    # terms, ~30 ops per pair, are then evaluated on k pairs instead of Q).
+    d = torch.linalg.vector_norm(r, dim=-1)
+    near = on & (d <= p.cutoff_m)
+    idx = torch.where(near, d, torch.full_like(d, float("inf"))).topk(k, dim=-1, largest=False).indices
+    r_k = r.gather(2, idx[..., None].expand(-1, -1, -1, 2))
+    vel_k = src_vel[:, None].expand(-1, pos.shape[1], -1, -1).gather(2, idx[..., None].expand(-1, -1, -1, 2))
+    return _pair_force(r_k, vel_k, near.gather(2, idx), p)
 
 
 def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Tensor, v0: torch.Tensor,
@@ -82,7 +102,7 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
         ``(pos, vel)`` after the step; inactive agents are unchanged.
     """
     f_des = (v0[..., None] * direction - vel) / p.tau
-    f_pair = _ped_ped_forces(pos, vel, active, p, robot)  # (B, P, Q, 2)
+    f_pair = _ped_ped_forces(pos, vel, active, p, robot)  # (B, P, Q or k, 2)
     # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
     fn = torch.linalg.vector_norm(f_pair, dim=-1)
     in_sight = (direction[:, :, None, :] * -f_pair).sum(-1) >= fn * math.cos(math.radians(p.fov_deg) / 2)
