@@ -21,7 +21,7 @@ def test_recorded_bag_decodes_with_rosbags(tmp_path):
     env = with_strategy(make_env("empty_ed_35", batch_size=1, seed=1, num_agents=6), "app", policy=actor)
     path = record_episodes(env, actor, tmp_path / "ep.mcap", "empty_ed_35", 1)
     store = rosbags.get_typestore(rosbags.Stores.ROS2_HUMBLE)
-    counts, meta, scans = {}, None, []
+    counts, meta, scans, vels = {}, None, [], {}
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
             msg = store.deserialize_cdr(message.data, schema.name)
@@ -30,10 +30,20 @@ def test_recorded_bag_decodes_with_rosbags(tmp_path):
                 meta = json.loads(msg.data)
             if channel.topic == "/scan":
                 scans.append(msg.ranges)
+            if channel.topic == "/odom":
+                assert (msg.header.frame_id, msg.child_frame_id) == ("odom", "base_link")  # REP-105
+            if channel.topic == "/tf":
+                chain = [(tf.header.frame_id, tf.child_frame_id) for tf in msg.transforms]
+                assert chain == [("map", "odom"), ("odom", "base_link")]
+            if channel.topic in ("/cmd_vel", "/trl_nav/executed_vel"):
+                vels.setdefault(channel.topic, []).append((msg.linear.x, msg.angular.z))
     steps = meta["steps"]
     assert meta["scenario"] == "empty_ed_35" and meta["outcome"] in ("success", "collision", "timeout")
-    for topic in ("/scan", "/scan_app", "/odom", "/cmd_vel", "/tf", "/agents", "/app_circles", "/goal"):
+    for topic in ("/scan", "/scan_app", "/odom", "/cmd_vel", "/trl_nav/executed_vel", "/tf", "/agents",
+                  "/app_circles", "/goal"):
         assert counts[topic] == steps, topic
+    # The policy's command and the executed velocity are two streams; executed ones respect the limits.
+    assert all(-0.2 - 1e-6 <= v <= 1.0 + 1e-6 and abs(w) <= 1.0 + 1e-6 for v, w in vels["/trl_nav/executed_vel"])
     assert counts["/map_walls"] == 1
     assert len(scans[0]) == 64 and max(scans[0]) <= 5.0
     # Our own reader agrees.

@@ -70,6 +70,7 @@ class NavEnv(EnvBase):
         self.pose = torch.zeros(b, 3, device=self.device)
         self.goal_pos = torch.zeros(b, 2, device=self.device)
         self.vel = torch.zeros(b, 2, device=self.device)
+        self.commanded = torch.zeros(b, 2, device=self.device)  # last action received (see _step)
         self.steps = torch.zeros(b, dtype=torch.long, device=self.device)
         self.goal_dist = torch.zeros(b, device=self.device)
         # Path distance to the goal, only for the ``geodesic`` progress reward (never observed).
@@ -179,6 +180,7 @@ class NavEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.cfg
         action = tensordict["action"].detach().to(self.device)
+        self.commanded = action  # the command as sent (after any strategy), before actuator noise and limits
         if cfg.actuator_noise_std > 0:
             action = action + cfg.actuator_noise_std * torch.randn(action.shape, generator=self.rng,
                                                                    device=self.device)

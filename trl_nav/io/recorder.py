@@ -30,6 +30,10 @@ def _quat(yaw: float) -> dict:
     return {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)}
 
 
+def _twist(v: float, w: float) -> dict:
+    return {"linear": {"x": v, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": w}}
+
+
 def _marker(t_ns, frame, ns, mid, mtype, x=0.0, y=0.0, scale=(0.6, 0.6, 0.1), color=(0.2, 0.7, 0.2, 0.9),
             points=(), yaw=0.0, text=""):
     return {"header": _stamp(t_ns, frame), "ns": ns, "id": mid, "type": mtype, "action": 0,
@@ -56,7 +60,8 @@ def record_episodes(env, policy, out: str | Path, scenario: str, seed: int) -> P
         steps.append({"pose": n["truth", "robot_pose"][0].tolist(), "goal": n["truth", "goal_pos"][0].tolist(),
                       "scan": n.get("lidar_real", n["lidar"])[0, -cfg.num_beams:].tolist(),
                       "scan_app": n["lidar"][0, -cfg.num_beams:].tolist() if "lidar_real" in n.keys() else None,
-                      "cmd": n["robot_vel"][0].tolist(), "agents": n["truth", "agent_pos"][0].tolist(),
+                      "cmd": base.commanded[0].tolist(), "executed": n["robot_vel"][0].tolist(),
+                      "agents": n["truth", "agent_pos"][0].tolist(),
                       "circles": n["app_circles"][0].tolist() if "app_circles" in n.keys() else []})
 
     res = run_first_episodes(env, policy, on_step=grab)
@@ -80,17 +85,23 @@ def record_episodes(env, policy, out: str | Path, scenario: str, seed: int) -> P
                 if s["scan_app"] is not None:
                     w.write_message("/scan_app", schemas["sensor_msgs/msg/LaserScan"],
                                     {"header": _stamp(t, "base_link"), **scan_kw, "ranges": s["scan_app"]}, t, t)
-                v, om = s["cmd"]
-                twist = {"linear": {"x": v, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": om}}
+                # REP-105: map -> odom (identity: the simulator's odometry does not drift) -> base_link;
+                # /cmd_vel is the policy's command, /trl_nav/executed_vel what the robot did (saturated,
+                # actuator noise), which is also the odometry's twist.
+                twist = _twist(*s["cmd"])
+                executed = _twist(*s["executed"])
                 w.write_message("/cmd_vel", schemas["geometry_msgs/msg/Twist"], twist, t, t)
+                w.write_message("/trl_nav/executed_vel", schemas["geometry_msgs/msg/Twist"], executed, t, t)
                 w.write_message("/odom", schemas["nav_msgs/msg/Odometry"], {
-                    "header": _stamp(t, "map"), "child_frame_id": "base_link",
+                    "header": _stamp(t, "odom"), "child_frame_id": "base_link",
                     "pose": {"pose": {"position": {"x": x, "y": y, "z": 0.0}, "orientation": _quat(yaw)},
                              "covariance": [0.0] * 36},
-                    "twist": {"twist": twist, "covariance": [0.0] * 36}}, t, t)
-                w.write_message("/tf", schemas["tf2_msgs/msg/TFMessage"], {"transforms": [{
-                    "header": _stamp(t, "map"), "child_frame_id": "base_link",
-                    "transform": {"translation": {"x": x, "y": y, "z": 0.0}, "rotation": _quat(yaw)}}]}, t, t)
+                    "twist": {"twist": executed, "covariance": [0.0] * 36}}, t, t)
+                w.write_message("/tf", schemas["tf2_msgs/msg/TFMessage"], {"transforms": [
+                    {"header": _stamp(t, "map"), "child_frame_id": "odom",
+                     "transform": {"translation": {"x": 0.0, "y": 0.0, "z": 0.0}, "rotation": _quat(0.0)}},
+                    {"header": _stamp(t, "odom"), "child_frame_id": "base_link",
+                     "transform": {"translation": {"x": x, "y": y, "z": 0.0}, "rotation": _quat(yaw)}}]}, t, t)
                 agents = [_marker(t, "map", "agents", j, 3, ax, ay, (2 * cfg.agent_radius,) * 2 + (1.7,))
                           for j, (ax, ay) in enumerate(s["agents"])]
                 w.write_message("/agents", schemas["visualization_msgs/msg/MarkerArray"], {"markers": agents}, t, t)
