@@ -334,3 +334,63 @@ def test_every_preset_leaves_the_env_generator_where_the_others_do():
     assert all(torch.equal(first, s) for s in states.values()), [k for k, s in states.items()
                                                                   if not torch.equal(first, s)]
     assert (turns["gt"] != 0).any()  # AT drew its turns (from its own stream), the env did not notice
+
+
+def _contract_policy():
+    from tensordict.nn import TensorDictModule
+
+    class Seeker(torch.nn.Module):
+        def forward(self, lidar, goal):
+            return torch.stack((torch.full_like(goal[..., 0], 0.8), goal[..., -1].clamp(-1, 1)), -1)
+
+    return TensorDictModule(Seeker(), in_keys=["lidar", "goal"], out_keys=["action"])
+
+
+def _contract_factories():
+    from trl_nav.transforms.anticipative_turn import AnticipativeTurn
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
+
+    return {"sfm_delta": SocialForceDelta, "app": PedestrianPropagation, "at": AnticipativeTurn,
+            "arp": lambda: RobotPedestrianPropagation(_contract_policy()), "noisy": NoisyTracker,
+            "lidar_tracker": LidarTracker}
+
+
+@pytest.mark.parametrize("name", ["sfm_delta", "app", "at", "arp", "noisy", "lidar_tracker"])
+class TestTransformContract:
+    """Every strategy / tracker transform under the contract TorchRL holds its own transforms to."""
+
+    def _env(self, name, seed=0, compose=True):
+        t = _contract_factories()[name]()
+        base = make_env("empty_ed_35", batch_size=3, seed=seed, num_agents=8)
+        return TransformedEnv(base, Compose(t) if compose else t), t
+
+    def test_specs_alone_and_in_compose(self, name):
+        for compose in (False, True):
+            check_env_specs(self._env(name, compose=compose)[0], seed=0)
+
+    def test_partial_reset_leaves_other_rows_untouched(self, name):
+        env, _ = self._env(name)
+        policy = _contract_policy()
+        td = env.reset()
+        for _ in range(3):
+            td = env.step(policy(td))["next"]
+        before = td.clone()
+        td["_reset"] = torch.tensor([[True], [False], [False]])
+        out = env.reset(td)
+        for key in ("lidar", "goal", "robot_vel", ("agents", "rel_pos"), ("agents", "mask")):
+            assert torch.equal(out[key][1:], before[key][1:]), key
+
+    def test_same_seed_same_rollout_and_state_dict_round_trip(self, name):
+        policy = _contract_policy()
+        rolls, made = [], []
+        for _ in range(2):
+            env, t = self._env(name, seed=4)
+            rolls.append(env.rollout(10, policy, break_when_any_done=False))
+            made.append(t)
+        for key in ("action", ("next", "lidar"), ("next", "agents", "rel_pos")):
+            assert torch.equal(rolls[0][key], rolls[1][key]), key
+        sd = made[0].state_dict()
+        fresh = _contract_factories()[name]()
+        fresh.load_state_dict(sd)
+        assert all(torch.equal(v, fresh.state_dict()[k]) for k, v in sd.items())
