@@ -394,3 +394,41 @@ class TestTransformContract:
         fresh = _contract_factories()[name]()
         fresh.load_state_dict(sd)
         assert all(torch.equal(v, fresh.state_dict()[k]) for k, v in sd.items())
+
+
+def test_the_obstacle_term_slows_and_turns_a_robot_driving_at_a_wall():
+    """SPEC §4.4: the hybrid delta from the scan's returns; zero without returns near, off by default."""
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.transforms.social_force_delta import obstacle_force
+
+    angles = beam_angles(64, 220.0)
+    wall = torch.full((1, 64), 5.0)
+    wall[0, 28:36] = 0.6  # a wall 0.6 m straight ahead
+    left = torch.full((1, 64), 5.0)
+    left[0, 36:44] = 0.6  # the same wall off to the left
+    no_agents = {"rel_pos": torch.zeros(1, 4, 2), "rel_vel": torch.zeros(1, 4, 2),
+                 "mask": torch.zeros(1, 4, dtype=torch.bool)}
+    straight = torch.tensor([[0.8, 0.0]])
+
+    def corrected(scan, **kw):
+        t = SocialForceDelta(**kw)
+        td = TensorDict({"lidar": scan, "robot_vel": straight.clone(), "action": straight.clone(),
+                         "agents": TensorDict(no_agents, batch_size=[1])}, batch_size=[1])
+        return t(td)["action"][0]
+
+    assert torch.equal(corrected(wall), straight[0])  # the pedestrian-only model (SPEC §4.1) by default
+    ahead = corrected(wall, obstacle_a=3.0)
+    assert ahead[0] < 0.8 and abs(float(ahead[1])) < 1e-6  # slows, no turn when the wall is symmetric
+    turned = corrected(left, obstacle_a=3.0)
+    assert turned[1] < 0  # a wall on the left turns the robot right
+    free = torch.full((1, 64), 5.0)
+    assert torch.equal(corrected(free, obstacle_a=3.0), straight[0])
+    assert torch.equal(obstacle_force(free, angles, a=3.0), torch.zeros(1, 2))
+    # The exported pipeline runs the same term (SPEC §4.4: "also in the exported whole pipeline").
+    torch.manual_seed(0)
+    actor = ActorNet()
+    pipe = torch.jit.script(PlannerPipeline(actor, app=False, obstacle={"a": 3.0}))
+    plain = torch.jit.script(PlannerPipeline(actor, app=False))
+    args = (wall, torch.tensor([[5.0, 0.0]]), no_agents["rel_pos"], no_agents["rel_vel"], no_agents["mask"], straight)
+    assert float(pipe(*args)[0, 0]) < float(plain(*args)[0, 0])

@@ -19,7 +19,7 @@ from trl_nav.io.results import atomic_write_text
 from trl_nav.models.networks import ActorNet
 from trl_nav.sim.lidar import beam_angles, cast_rays
 from trl_nav.transforms.pedestrian_propagation import app_circles
-from trl_nav.transforms.social_force_delta import collision_prediction_force, force_to_delta
+from trl_nav.transforms.social_force_delta import collision_prediction_force, force_to_delta, obstacle_force
 
 FORMATS = ("torchscript", "export", "onnx")
 SUFFIX = {"torchscript": ".ts", "export": ".pt2", "onnx": ".onnx"}
@@ -100,10 +100,16 @@ class PlannerPipeline(nn.Module):
 
     def __init__(self, actor: ActorNet, app: bool = True, sfm: bool = True, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, dt: float = 0.2, low=(-0.2, -1.0),
-                 high=(1.0, 1.0)) -> None:
+                 high=(1.0, 1.0), obstacle: dict | None = None) -> None:
         super().__init__()
         self.actor = actor.eval()
         self.use_app, self.use_sfm = app, sfm
+        # The static-obstacle term of the hybrid model (SPEC §4.4; SocialForceDelta's obstacle_* values).
+        o = {"a": 0.0, "b": 0.2, "d_max": 1.0, "aggregation": "beams", "nearest": 3, "theta_ref": 1.0,
+             "robot_radius": 0.3, **(obstacle or {})}
+        self.obs_a, self.obs_b, self.obs_d_max = float(o["a"]), float(o["b"]), float(o["d_max"])
+        self.obs_aggregation, self.obs_nearest = str(o["aggregation"]), int(o["nearest"])
+        self.obs_theta_ref, self.robot_radius = float(o["theta_ref"]), float(o["robot_radius"])
         self.range_max, self.dt = float(range_max), float(dt)
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
@@ -124,13 +130,19 @@ class PlannerPipeline(nn.Module):
         action = self.actor(lidar, goal)
         if self.use_sfm:
             force = collision_prediction_force(rel_pos, rel_vel, mask, robot_vel[:, 0])
+            if self.obs_a > 0:  # from the real scan, not APP's circles
+                force = force + obstacle_force(scan, self.angles, self.robot_radius, self.obs_a, self.obs_b,
+                                               self.obs_d_max, self.obs_aggregation, self.obs_nearest,
+                                               self.obs_theta_ref)
             action = action + force_to_delta(force, action, self.dt)
             action = torch.maximum(torch.minimum(action, self.high), self.low)
         return action
 
 
-def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, sfm: bool = True) -> tuple[Path, Path]:
-    """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar."""
+def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, sfm: bool = True,
+                    obstacle: dict | None = None) -> tuple[Path, Path]:
+    """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar;
+    ``obstacle``: the hybrid model's static-obstacle term (keys of :func:`obstacle_force`; default off)."""
     from trl_nav.envs.scenarios import scenario_config
     from trl_nav.train.ddpg import load_actor
 
@@ -141,14 +153,15 @@ def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, s
     env_cfg, _ = scenario_config(cfg.env.scenario, **cfg.env.overrides)
     model = PlannerPipeline(actor_mod.module, app=app, sfm=sfm, range_max=env_cfg.range_max,
                             num_beams=env_cfg.num_beams, fov_deg=env_cfg.fov_deg, dt=env_cfg.dt,
-                            low=(env_cfg.v_min, -env_cfg.w_max), high=(env_cfg.v_max, env_cfg.w_max))
+                            low=(env_cfg.v_min, -env_cfg.w_max), high=(env_cfg.v_max, env_cfg.w_max),
+                            obstacle={"robot_radius": env_cfg.robot_radius, **(obstacle or {})})
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     torch.jit.save(torch.jit.script(model), str(tmp))
     tmp.replace(out)
     meta = {**sidecar(cfg, env_cfg), "format": "torchscript-pipeline", "stages": (["app"] if app else []) +
-            ["actor"] + (["sfm_delta"] if sfm else []),
+            ["actor"] + (["sfm_delta"] if sfm else []), "obstacle": obstacle or {},
             "inputs": ["scan (B, beams) [m]", "goal (B, 2) [m, rad]", "rel_pos (B, K, 2) [m] robot frame",
                        "rel_vel (B, K, 2) [m/s] agent minus robot velocity", "mask (B, K) bool",
                        "robot_vel (B, 2) last executed (v, omega)"], "checkpoint": str(checkpoint)}

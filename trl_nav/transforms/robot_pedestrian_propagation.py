@@ -119,7 +119,7 @@ class RobotPedestrianPropagation(Transform):
             rel = torch.stack((c * rp[..., 0] + s * rp[..., 1], -s * rp[..., 0] + c * rp[..., 1]), -1)
             va = torch.stack((c * v_abs[..., 0] + s * v_abs[..., 1], -s * v_abs[..., 0] + c * v_abs[..., 1]), -1)
             own = torch.stack((vel[:, 0], torch.zeros_like(vel[:, 0])), -1)[:, None]
-            hyb = TensorDict({"action": a, "robot_vel": vel,
+            hyb = TensorDict({"action": a, "robot_vel": vel, "lidar": lidar,  # the virtual scan (obstacle term)
                               "agents": TensorDict({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
                                                    batch_size=[b])}, batch_size=[b])
             a = self.sfm(hyb)["action"]

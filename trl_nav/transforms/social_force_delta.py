@@ -1,7 +1,9 @@
-"""Hybrid model (SPEC §4): Zanlungo collision-prediction force → (Δv_l, Δv_φ) added to the policy action.
+"""Hybrid model (SPEC §4): Zanlungo collision-prediction force (+ the static-obstacle force of §4.4 from the
+lidar returns, when ``obstacle_a > 0``) → (Δv_l, Δv_φ) added to the policy action.
 
 Reads (at the time the action is chosen): ``("agents", "rel_pos" | "rel_vel" | "mask")`` (robot frame;
-``rel_vel`` = agent velocity − robot velocity) and ``robot_vel`` (the last executed (v, ω)).
+``rel_vel`` = agent velocity − robot velocity), ``robot_vel`` (the last executed (v, ω)) and, for the
+obstacle term, the real scan (``lidar_real`` when APP runs, else ``lidar``).
 Writes: the action the env receives (inverse path; the policy's raw ``action`` stays in the outer
 tensordict, and the executed command comes back as ``("next", "robot_vel")``). Stateless.
 """
@@ -12,7 +14,43 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
+from trl_nav.sim.lidar import beam_angles
+
 CONVERSIONS = ("iri_projection", "geometric", "no_dt")
+AGGREGATIONS = ("beams", "nearest")
+
+
+def obstacle_force(ranges: torch.Tensor, angles: torch.Tensor, robot_radius: float = 0.3, a: float = 0.0,
+                   b: float = 0.2, d_max: float = 1.0, aggregation: str = "beams", nearest: int = 3,
+                   theta_ref: float = 1.0) -> torch.Tensor:
+    """Repulsion ``(B, 2)`` [m/s²] of the scan's returns on the robot, SPEC §4.4, robot frame.
+
+    Every beam k with a return at d_k < d_max pushes along n̂_k (from the return point to the robot) with
+    F_k = a · exp((R_r − d_k) / b). ``beams``: F = Σ_k F_k · Δθ / θ_ref (Δθ the beam spacing, so F does not
+    depend on the beam count); ``nearest``: the sum over the ``nearest`` closest returns.
+
+    Args:
+        ranges: ``(B, N)`` the real scan [m] (returns at ``range_max`` or beyond ``d_max`` exert nothing).
+        angles: ``(N,)`` beam angles in the robot frame [rad].
+
+    Example:
+        >>> f = obstacle_force(torch.tensor([[5.0, 0.5, 5.0]]), torch.tensor([-0.1, 0.0, 0.1]), a=2.0)
+        >>> [round(float(v), 3) for v in f[0]]  # a wall 0.5 m ahead pushes straight back
+        [-0.074, 0.0]
+    """
+    if aggregation not in ["beams", "nearest"]:  # a literal list: TorchScript (the exported pipeline)
+        raise ValueError("obstacle aggregation must be 'beams' or 'nearest', got " + aggregation)
+    near = ranges < d_max
+    mag = a * torch.exp((robot_radius - ranges) / b) * near
+    if aggregation == "beams":
+        spacing = (angles[1] - angles[0]).abs() if angles.shape[0] > 1 else torch.ones_like(angles[0])
+        mag = mag * (spacing / theta_ref)
+    else:
+        k = min(int(nearest), ranges.shape[-1])
+        keep = torch.zeros_like(near).scatter(-1, ranges.topk(k, dim=-1, largest=False).indices, True)
+        mag = mag * keep
+    push = -torch.stack((torch.cos(angles), torch.sin(angles)), -1)  # (N, 2) from each return toward the robot
+    return (mag[..., None] * push).sum(-2)
 
 
 def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
@@ -98,6 +136,10 @@ class SocialForceDelta(Transform):
     Args:
         a, b, lam, t_floor, d_floor, cp_time, speed_source: see :func:`collision_prediction_force`.
         conversion: force → (Δv_l, Δv_φ) mapping, SPEC §4.2.
+        obstacle_a, obstacle_b, obstacle_d_max, obstacle_aggregation, obstacle_nearest, obstacle_theta_ref:
+            the static-obstacle term of SPEC §4.4 (:func:`obstacle_force`); ``obstacle_a = 0`` (default) leaves
+            the pedestrian-only model of SPEC §4.1.
+        robot_radius [m], num_beams, fov_deg: the robot and its lidar layout (for the obstacle term).
         dt: env step [s].
         low, high: action bounds; the corrected action is clipped to them (SPEC eq. 2 + §4.2).
         agents_key: where the tracked agents are read.
@@ -106,10 +148,22 @@ class SocialForceDelta(Transform):
     def __init__(self, a: float = 0.7, b: float = 10.0 / 17.0, lam: float = 0.29, t_floor: float = 0.2,
                  d_floor: float = 0.6, cp_time: str = "common", speed_source: str = "robot",
                  conversion: str = "iri_projection", dt: float = 0.2, low=(-0.2, -1.0), high=(1.0, 1.0),
-                 agents_key: str = "agents") -> None:
+                 agents_key: str = "agents", obstacle_a: float = 0.0, obstacle_b: float = 0.2,
+                 obstacle_d_max: float = 1.0, obstacle_aggregation: str = "beams", obstacle_nearest: int = 3,
+                 obstacle_theta_ref: float = 1.0, robot_radius: float = 0.3, num_beams: int = 64,
+                 fov_deg: float = 220.0) -> None:
         super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
         if conversion not in CONVERSIONS:
             raise ValueError(f"conversion must be one of {CONVERSIONS}, got {conversion!r}")
+        if obstacle_aggregation not in AGGREGATIONS:
+            raise ValueError(f"obstacle_aggregation must be one of {AGGREGATIONS}, got {obstacle_aggregation!r}")
+        if not (obstacle_a >= 0 and obstacle_b > 0 and obstacle_d_max > 0 and obstacle_theta_ref > 0):
+            raise ValueError("obstacle_a must be >= 0 and obstacle_b, obstacle_d_max, obstacle_theta_ref > 0, got "
+                             f"{obstacle_a}, {obstacle_b}, {obstacle_d_max}, {obstacle_theta_ref}")
+        self.obstacle = dict(robot_radius=float(robot_radius), a=float(obstacle_a), b=float(obstacle_b),
+                             d_max=float(obstacle_d_max), aggregation=obstacle_aggregation,
+                             nearest=int(obstacle_nearest), theta_ref=float(obstacle_theta_ref))
+        self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("a", torch.tensor(float(a)))
         self.register_buffer("b", torch.tensor(float(b)))
         self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
@@ -124,6 +178,10 @@ class SocialForceDelta(Transform):
         force = collision_prediction_force(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"][..., 0],
                                            float(self.a), float(self.b), self.lam, self.t_floor, self.d_floor,
                                            self.cp_time, self.speed_source)
+        if self.obstacle["a"] > 0:
+            scan = td.get("lidar_real", None)
+            scan = td["lidar"] if scan is None else scan
+            force = force + obstacle_force(scan[..., -self.angles.shape[0]:], self.angles, **self.obstacle)
         return force_to_delta(force, action, self.dt, self.conversion)
 
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:

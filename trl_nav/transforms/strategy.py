@@ -61,7 +61,8 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, **
         c = base.cfg
         geo = {"app": dict(dt=c.dt, agent_radius=c.agent_radius, robot_radius=c.robot_radius, range_max=c.range_max,
                            num_beams=c.num_beams, fov_deg=c.fov_deg),
-               "sfm_delta": dict(dt=c.dt, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max)),
+               "sfm_delta": dict(dt=c.dt, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max),
+                                 robot_radius=c.robot_radius, num_beams=c.num_beams, fov_deg=c.fov_deg),
                "at": dict(dt=c.dt, robot_radius=c.robot_radius, agent_radius=c.agent_radius, range_max=c.range_max,
                           num_beams=c.num_beams, fov_deg=c.fov_deg)}
         geo["arp"] = {**geo["at"], "goal_tolerance": c.goal_tolerance}
