@@ -101,3 +101,17 @@ def test_swept_wall_collision_catches_a_crossing_step():
     assert float(swept_wall_distance(p0, p1, wall)) == 0.0
     p1 = torch.tensor([[0.6, 0.0]])
     assert math.isclose(float(swept_wall_distance(p0, p1, wall)), 0.4, rel_tol=1e-6)
+
+
+def test_chunked_ray_casting_is_bit_identical_to_one_call():
+    from trl_nav.sim.lidar import cast_rays, cast_rays_chunked
+
+    g = torch.Generator().manual_seed(0)
+    b, k, m = 150, 12, 5  # 150 rows: two full blocks of 64 and a remainder
+    args = (torch.rand(b, 2, generator=g) * 4 - 2, torch.rand(b, generator=g) * 6, beam_angles(64, 220.0), 5.0,
+            torch.rand(b, k, 4, generator=g) * 8 - 4,
+            torch.cat((torch.rand(b, m, 2, generator=g) * 4 - 2, torch.rand(b, m, 1, generator=g) * 0.4), -1))
+    one = cast_rays(*args)
+    assert torch.equal(cast_rays_chunked(cast_rays, *args, chunk=64), one)
+    assert torch.equal(cast_rays_chunked(cast_rays, *args[:5], None, chunk=7), cast_rays(*args[:5]))
+    assert torch.equal(cast_rays_chunked(cast_rays, *args, chunk=0), one)

@@ -21,7 +21,7 @@ from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
-from trl_nav.sim.lidar import beam_angles, cast_rays, make_ray_caster
+from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_chunked, make_ray_caster
 from trl_nav.sim.reward import TERMS, p2p_reward
 from trl_nav.sim.sampling import SamplingError
 from trl_nav.typed_config import require
@@ -241,7 +241,8 @@ class NavEnv(EnvBase):
             circles = torch.cat((pos, r[..., None]), -1)
         segs = self.far_index.candidates(pose[:, :2])
         cast = self._cast if rows is None else cast_rays
-        return cast(pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs, circles)
+        return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs, circles,
+                                 cfg.lidar_chunk)
 
     def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Up to K active agents inside range and FOV, nearest first, in the robot frame."""

@@ -74,6 +74,18 @@ def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tenso
     return torch.stack((torch.cos(theta), torch.sin(theta)), -1)
 
 
+def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
+                      segments: torch.Tensor, circles: torch.Tensor | None = None, chunk: int = 64) -> torch.Tensor:
+    """``cast(...)`` over blocks of ``chunk`` rows, concatenated: the (B, N, K) intermediates of a large
+    batch fall out of the CPU caches, a block's stay in them. Rows are independent, so the result is
+    bit-identical to one call; ``chunk <= 0`` or ``B <= chunk`` is one call."""
+    b = origins.shape[0]
+    if chunk <= 0 or b <= chunk:
+        return cast(origins, headings, angles, range_max, segments, circles)
+    return torch.cat([cast(origins[i:i + chunk], headings[i:i + chunk], angles, range_max, segments[i:i + chunk],
+                           None if circles is None else circles[i:i + chunk]) for i in range(0, b, chunk)])
+
+
 def make_ray_caster(compile: bool = False):
     """:func:`cast_rays`, optionally fused by ``torch.compile`` (CPU: inductor C++; ~15× at B = 1024).
 
