@@ -8,7 +8,8 @@ reward (a path-distance field per reset goal, a lookup per step), ``--sfm-neighb
 neighbour list (the K nearest within 4.5 m) instead of the exact pair sum, ``--denormal`` the env with
 float32 subnormals kept (``flush_denormal=False``, "plain") against flushed to zero (the default),
 ``--lidar-chunk N`` one ray-casting call over the batch ("plain", ``lidar_chunk=0``) against blocks of N
-rows, each in the same run as the plain env, with the ratio.
+rows, ``--sfm-chunk N`` the same for the pedestrian step, each in the same run as the plain env, with the
+ratio.
 
 Random actions (drawn outside the timed region), auto-reset of finished rows included, as in a
 collector. Prints a markdown table; run it alone on the machine for stable figures.
@@ -29,7 +30,8 @@ from trl_nav.sim.reward import RewardWeights
 
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
-          geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64):
+          geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64,
+          sfm_chunk: int = 256):
     if compile:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
@@ -38,7 +40,7 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
     torch.set_flush_denormal(flush_denormal)
     env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile, reward=reward,
                               sfm_neighbours=sfm_neighbours, flush_denormal=flush_denormal,
-                              lidar_chunk=lidar_chunk),
+                              lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk),
                  batch_size=batch, device=device, seed=0)
     td = env.reset()
     gen = torch.Generator(device=device).manual_seed(0)
@@ -69,15 +71,19 @@ def main() -> None:
     ap.add_argument("--sfm-neighbours", type=int, default=0, help="also time the SFM neighbour list (same run)")
     ap.add_argument("--denormal", action="store_true", help="time subnormals kept (plain) vs flushed (same run)")
     ap.add_argument("--lidar-chunk", type=int, default=0, help="time one ray cast (plain) vs blocks of N rows")
+    ap.add_argument("--sfm-chunk", type=int, default=0, help="time one pedestrian step (plain) vs blocks of N rows")
     args = ap.parse_args()
-    if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0)) > 1:
-        ap.error("--compile, --geodesic, --sfm-neighbours, --denormal, --lidar-chunk: one comparison per run")
+    if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0,
+            args.sfm_chunk > 0)) > 1:
+        ap.error("--compile, --geodesic, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: one comparison "
+                 "per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)
     other = "compiled" if args.compile else "geodesic reward" if args.geodesic else \
         f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else "flush-to-zero" if args.denormal else \
-        f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else None
+        f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else \
+        f"SFM blocks of {args.sfm_chunk}" if args.sfm_chunk else None
     if other:
         print(f"| map | agents | B | plain env-steps/s | plain ms/step | {other} env-steps/s | {other} ms/step | "
               "ratio |")
@@ -91,13 +97,13 @@ def main() -> None:
                 work = b * max(1, a) ** 1.3
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
                 sps, ms = bench(m, b, a, steps, args.device, flush_denormal=not args.denormal,
-                                lidar_chunk=0 if args.lidar_chunk else 64)
+                                lidar_chunk=0 if args.lidar_chunk else 64, sfm_chunk=0 if args.sfm_chunk else 256)
                 if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue
                 csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic,
                                   sfm_neighbours=args.sfm_neighbours,  # flush-to-zero: the default
-                                  lidar_chunk=args.lidar_chunk or 64)
+                                  lidar_chunk=args.lidar_chunk or 64, sfm_chunk=args.sfm_chunk or 256)
                 print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
                       flush=True)
 

@@ -154,3 +154,15 @@ def test_neighbour_list_sfm_against_the_exact_pair_sum():
     assert torch.equal(every, exact)  # k >= P - 1 is the exact kernel
     crude = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=2)).sum(2)
     assert float((crude - exact).norm(dim=-1).max()) > 0.05  # the tolerance above can fail
+
+
+def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():
+    runs = []
+    for chunk in (0, 5):  # 12 rows: blocks of 5, 5 and 2
+        env = NavEnv(NavEnvConfig(map="empty", num_agents=15, sfm_chunk=chunk, lidar_chunk=chunk), batch_size=12,
+                     seed=3)
+        td = env.reset()
+        for _ in range(10):
+            td = env.step(td.set("action", torch.full((12, 2), 0.3)))["next"].clone()
+        runs.append((env.crowd.pos.clone(), env.crowd.vel.clone(), td["lidar"].clone()))
+    assert all(torch.equal(a, b) for a, b in zip(*runs))

@@ -64,6 +64,7 @@ class NavEnvConfig:
     crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: all 12)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call)
+    sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call)
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
     def __post_init__(self) -> None:
@@ -85,7 +86,8 @@ class NavEnvConfig:
         require(finite(self.sfm_cutoff_m) and self.sfm_cutoff_m > 0, "sfm_cutoff_m", "a finite number > 0 [m]",
                 self.sfm_cutoff_m)
         for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1),
-                         ("sfm_neighbours", 0), ("lidar_chunk", 0)):
+                         ("sfm_neighbours", 0), ("lidar_chunk", 0),
+                         ("sfm_chunk", 0)):
             v = getattr(self, key)
             require(v >= low, key, f"an integer >= {low}", v)
         lo, hi = self.agent_speed_range

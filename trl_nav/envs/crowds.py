@@ -20,6 +20,7 @@ import math
 import torch
 
 from trl_nav.sim.crossings import CROSSING_CASES, crossing_states
+from trl_nav.sim.lidar import in_row_blocks
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
@@ -186,8 +187,13 @@ class SocialForceCrowd(Crowd):
         direction, arrived = self.field.direction(self.pos, self.target)
         # Agents at their target draw a new one (drawn for all rows: fixed shapes, no host sync).
         self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
-        self.pos, self.vel = self._sfm(self.pos, self.vel, direction, self.v0, self.active,
-                                               self.walls.candidates(self.pos), self.params, self.cfg.dt, robot)
+        pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
+
+        def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
+            return self._sfm(pos[r], vel[r], direction[r], v0[r], active[r], self.walls.candidates(pos[r]),
+                             self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]))
+
+        self.pos, self.vel = in_row_blocks(block, pos.shape[0], self.cfg.sfm_chunk)
 
 
 class ReplayCrowd(Crowd):

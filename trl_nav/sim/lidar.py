@@ -74,16 +74,24 @@ def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tenso
     return torch.stack((torch.cos(theta), torch.sin(theta)), -1)
 
 
+def in_row_blocks(fn, rows: int, chunk: int):
+    """``fn(rows_slice)`` over consecutive blocks of ``chunk`` rows, outputs (a tensor or a tuple of tensors)
+    concatenated along dim 0. For batched kernels whose rows are independent: the intermediates of a
+    large batch fall out of the CPU caches, a block's stay in them, and the result is bit-identical to
+    one call. ``chunk <= 0`` or ``rows <= chunk`` is one call."""
+    if chunk <= 0 or rows <= chunk:
+        return fn(slice(None))
+    outs = [fn(slice(i, i + chunk)) for i in range(0, rows, chunk)]
+    if isinstance(outs[0], tuple):
+        return tuple(torch.cat(parts) for parts in zip(*outs))
+    return torch.cat(outs)
+
+
 def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
                       segments: torch.Tensor, circles: torch.Tensor | None = None, chunk: int = 64) -> torch.Tensor:
-    """``cast(...)`` over blocks of ``chunk`` rows, concatenated: the (B, N, K) intermediates of a large
-    batch fall out of the CPU caches, a block's stay in them. Rows are independent, so the result is
-    bit-identical to one call; ``chunk <= 0`` or ``B <= chunk`` is one call."""
-    b = origins.shape[0]
-    if chunk <= 0 or b <= chunk:
-        return cast(origins, headings, angles, range_max, segments, circles)
-    return torch.cat([cast(origins[i:i + chunk], headings[i:i + chunk], angles, range_max, segments[i:i + chunk],
-                           None if circles is None else circles[i:i + chunk]) for i in range(0, b, chunk)])
+    """``cast(...)`` (e.g. :func:`cast_rays`) over blocks of ``chunk`` rows (:func:`in_row_blocks`)."""
+    return in_row_blocks(lambda r: cast(origins[r], headings[r], angles, range_max, segments[r],
+                                        None if circles is None else circles[r]), origins.shape[0], chunk)
 
 
 def make_ray_caster(compile: bool = False):
