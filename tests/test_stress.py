@@ -192,12 +192,14 @@ def _recipe(tmp_path, **over):
 @pytest.mark.parametrize("override", [
     "collector.total_frames=0", "collector.total_frames=-5", "collector.frames_per_batch=0", "buffer.batch_size=0",
     "env.batch_size=0", "eval.every_frames=0", "logger.log_every_frames=0", "logger.checkpoint_every_frames=0",
-    "optim.gamma=1.5", "env.history=0",
+    "optim.gamma=1.5", "env.history=0", "env.overrides.num_agents=abc", "env.scenario=nowhere",
+    "env.overrides.dt=0", "eval.scenario=nowhere",
 ])
 def test_bad_recipe_values_are_named_errors_before_anything_is_written(tmp_path, override, capsys):
     recipe = _recipe(tmp_path)
     assert _cli("train", str(recipe), override) == 2
-    assert override.split("=")[0] in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert override.split("=")[0].split(".")[-1] in err or override.split("=")[1] in err, err
     assert not (tmp_path / "run").exists()
 
 

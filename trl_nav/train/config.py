@@ -169,3 +169,18 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         _at_least("", self, 1, "threads")
+        # The env the recipe describes, checked by the env's own typed config before anything runs or is
+        # written: an unknown scenario or a bad env.overrides value is a named error here.
+        from trl_nav.envs.scenarios import scenario_config
+        from trl_nav.typed_config import ConfigError
+
+        e = self.env
+        for key, scenario in (("env.scenario", e.scenario), ("eval.scenario", self.eval.scenario)):
+            if scenario is None:
+                continue
+            try:
+                scenario_config(scenario, lidar_noise_std=e.lidar_noise_std, history=e.history,
+                                actuator_noise_std=e.actuator_noise_std, goal_noise_std=tuple(e.goal_noise_std),
+                                reward=self.reward, **e.overrides)
+            except ValueError as err:
+                raise ConfigError(f"{key} / env.overrides: {err}") from None
