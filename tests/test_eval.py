@@ -267,3 +267,31 @@ def test_sweep_plot_accepts_a_rounded_wilson_bound_at_100_percent(tmp_path):
              "v2/APP/gt": {"scenario": "v2", "model": "APP", "tracker": "gt", "SR": 50.0, "SR_ci95": [40.0, 60.0]}}
     plot_sweep(cells, {"v1": 1.0, "v2": 2.0}, ["APP"], ["gt"], "speed", tmp_path / "s.png", title="t")
     assert (tmp_path / "s.png").stat().st_size > 0
+
+
+def test_collision_forensics_tell_who_closed_in_and_whether_the_lidar_saw_it():
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.episodes import run_first_episodes
+    from trl_nav.envs.nav_env import NavEnv
+    from trl_nav.eval.metrics import collision_forensics
+
+    def episode(agent, speed):
+        cfg = NavEnvConfig(map="empty", num_agents=1, agent_model="cvm", cvm_agents=(agent,),
+                           fixed_start=(10.0, 10.0, 0.0), fixed_goal=(16.0, 10.0))
+
+        def drive(td):
+            td["action"] = torch.tensor([[speed, 0.0]])
+            return td
+
+        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), drive)
+        assert r.outcome.tolist() == [1] and r.collision_agent.tolist() == [True]
+        return collision_forensics({k: v.tolist() for k, v in r.contact.items()}), r.contact
+
+    # A person walking into a standing robot from behind: the 220° lidar never saw them.
+    behind, c = episode((7.0, 10.0, 1.0, 0.0), 0.0)
+    assert behind["robot_closed_in_share"] == 0.0 and behind["unseen_last_1s_share"] == 1.0
+    assert abs(float(c["bearing"][0])) > 2.5 and float(c["agent_closing"][0]) == pytest.approx(1.0, abs=1e-4)
+    # The robot driving into a person standing ahead: it closed in, and saw them.
+    ahead, c = episode((12.0, 10.0, 0.0, 0.0), 0.8)
+    assert ahead["robot_closed_in_share"] == 1.0 and ahead["unseen_last_1s_share"] == 0.0
+    assert abs(float(c["bearing"][0])) < 0.1 and ahead["abs_bearing_mean_deg"] < 6

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from trl_nav.sim.geometry import wrap_angle
 
 OUTCOMES = ("success", "collision", "timeout")
 
@@ -27,6 +30,11 @@ class EpisodeResults:
         start: ``(B, 2)`` start position [m]; goal: ``(B, 2)`` goal position [m].
         dv_sum, dw_sum: ``(B,)`` sums over the episode's steps of |Δv| [m/s] and |Δω| [rad/s] of the
             executed command (the robot starts at rest), for smoothness per step.
+        contact: collision forensics of episodes that ended in an agent collision (NaN / False elsewhere),
+            about the agent nearest the robot at contact, each ``(B,)``: ``bearing`` [rad] in the robot
+            frame, ``robot_closing`` / ``agent_closing`` [m/s] each one's speed toward the other, and
+            ``seen_last_s`` whether it was inside the lidar's range and field of view at any step of the
+            last second before contact.
     """
 
     outcome: torch.Tensor
@@ -40,6 +48,7 @@ class EpisodeResults:
     goal: torch.Tensor | None = None
     dv_sum: torch.Tensor | None = None
     dw_sum: torch.Tensor | None = None
+    contact: dict | None = None
 
     def rates(self) -> dict[str, float]:
         """SR, CR, TR in percent."""
@@ -74,6 +83,13 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     start = td["truth", "robot_pose"][:, :2].clone()
     goal = td["truth", "goal_pos"].clone()
     prev_cmd = td["robot_vel"].clone()
+    cfg = base.cfg
+    p = td["truth", "agent_pos"].shape[1]
+    window = max(1, int(round(1.0 / cfg.dt)))  # steps in the last second
+    seen = torch.zeros(b, p, window, dtype=torch.bool, device=dev)  # ring of per-agent visibility
+    nan = torch.full((b,), float("nan"), device=dev)
+    contact = {"bearing": nan.clone(), "robot_closing": nan.clone(), "agent_closing": nan.clone(),
+               "seen_last_s": torch.zeros(b, dtype=torch.bool, device=dev)}
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit + 1):
             live = outcome < 0
@@ -97,7 +113,14 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
                                 0.0)
             apos = nxt["truth", "agent_pos"]
             if apos.shape[1]:
-                d = torch.linalg.vector_norm(apos - nxt["truth", "robot_pose"][:, None, :2], dim=-1).amin(-1)
+                pose = nxt["truth", "robot_pose"]
+                rel = apos - pose[:, None, :2]
+                dist = torch.linalg.vector_norm(rel, dim=-1)
+                bearing = wrap_angle(torch.atan2(rel[..., 1], rel[..., 0]) - pose[:, None, 2])
+                visible = (dist <= cfg.range_max + cfg.agent_radius) & \
+                    (bearing.abs() <= math.radians(cfg.fov_deg) / 2)
+                seen = torch.cat((seen[..., 1:], visible[..., None]), -1)
+                d = dist.amin(-1)
                 min_d = torch.where(live, torch.minimum(min_d, d), min_d)
                 for k, v in intr.items():
                     v += (live & (d < float(k))).long()
@@ -106,9 +129,24 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
             finish = live & done
             outcome = torch.where(finish, this, outcome)
             col_agent = torch.where(finish, ev["collision_agent"], col_agent)
+            if apos.shape[1]:
+                hit = finish & ev["collision_agent"]
+                j = dist.argmin(-1, keepdim=True)  # the agent nearest at contact
+                unit = rel.gather(1, j[..., None].expand(-1, -1, 2))[:, 0] / \
+                    dist.gather(1, j).clamp_min(1e-6)
+                heading = torch.stack((torch.cos(pose[:, 2]), torch.sin(pose[:, 2])), -1)
+                v_robot = nxt["robot_vel"][:, :1] * heading
+                v_agent = nxt["truth", "agent_vel"].gather(1, j[..., None].expand(-1, -1, 2))[:, 0]
+                for key, value in (("bearing", bearing.gather(1, j)[:, 0]),
+                                   ("robot_closing", (v_robot * unit).sum(-1)),
+                                   ("agent_closing", -(v_agent * unit).sum(-1)),
+                                   ("seen_last_s", seen.gather(1, j[..., None].expand(-1, -1, window))[:, 0]
+                                    .any(-1))):
+                    contact[key] = torch.where(hit, value, contact[key])
             if bool((outcome >= 0).all()):
                 break
             td = step_mdp(td)
     outcome = torch.where(outcome < 0, 2, outcome)
     return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu(),
-                          {k: v.cpu() for k, v in intr.items()}, start.cpu(), goal.cpu(), dv.cpu(), dw.cpu())
+                          {k: v.cpu() for k, v in intr.items()}, start.cpu(), goal.cpu(), dv.cpu(), dw.cpu(),
+                          {k: v.cpu() for k, v in contact.items()})

@@ -84,10 +84,36 @@ def driving_quality(outcomes: list[int], steps: list[int], path_m: list[float], 
             "dv_mean": sum(dv_sum) / total, "dw_mean": sum(dw_sum) / total}
 
 
+def collision_forensics(contact: dict[str, list]) -> dict:
+    """Who closed in at the agent collisions of a cell, from where, and whether the lidar saw it coming.
+
+    ``contact``: per-episode lists of :class:`~trl_nav.envs.episodes.EpisodeResults` ``contact`` (NaN /
+    False where the episode did not end in an agent collision). Returns the count, the share where the
+    robot's closing speed exceeded the agent's, the mean |bearing| of the agent at contact [deg], and the
+    share the lidar did not see in the last second (outside its range and field of view throughout).
+
+    Example:
+        >>> nan = float("nan")
+        >>> f = collision_forensics({"bearing": [0.0, 3.0, nan], "robot_closing": [1.0, 0.0, nan],
+        ...                          "agent_closing": [0.5, 1.2, nan], "seen_last_s": [True, False, False]})
+        >>> f["agent_collisions"], f["robot_closed_in_share"], f["unseen_last_1s_share"]
+        (2, 0.5, 0.5)
+    """
+    idx = [i for i, b in enumerate(contact["bearing"]) if b == b]  # not NaN
+    n = len(idx)
+    if n == 0:
+        return {"agent_collisions": 0, "robot_closed_in_share": None, "abs_bearing_mean_deg": None,
+                "unseen_last_1s_share": None}
+    return {"agent_collisions": n,
+            "robot_closed_in_share": sum(contact["robot_closing"][i] > contact["agent_closing"][i] for i in idx) / n,
+            "abs_bearing_mean_deg": sum(abs(math.degrees(contact["bearing"][i])) for i in idx) / n,
+            "unseen_last_1s_share": sum(not contact["seen_last_s"][i] for i in idx) / n}
+
+
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],
               min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float,
               shortest_m: list[float] | None = None, dv_sum: list[float] | None = None,
-              dw_sum: list[float] | None = None) -> dict:
+              dw_sum: list[float] | None = None, contact: dict[str, list] | None = None) -> dict:
     """Per-cell metrics from per-episode records (outcome 0 success, 1 collision, 2 timeout); with
     ``shortest_m``, ``dv_sum`` and ``dw_sum`` also :func:`driving_quality`."""
     n = len(outcomes)
@@ -108,4 +134,6 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
         out[f"intrusion_steps_{k}"] = sum(v) / max(1, n)
     if shortest_m is not None and dv_sum is not None and dw_sum is not None:
         out.update(driving_quality(outcomes, steps, path_m, shortest_m, dv_sum, dw_sum))
+    if contact is not None:
+        out["forensics"] = collision_forensics(contact)
     return out
