@@ -11,6 +11,6 @@ DATA = Path(__file__).resolve().parent / "data"  # real maps and a real scan, wi
 
 
 @pytest.fixture
-def shared_data() -> Path:
+def real_data() -> Path:
     """The real public files the tests read; they ship in ``tests/data`` (never skipped)."""
     return DATA

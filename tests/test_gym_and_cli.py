@@ -61,9 +61,9 @@ def test_lidar_noise_alone_on_a_synthetic_tensordict():
     assert torch.equal(LidarNoise(0.1, seed=1)(td.clone())["lidar"], out["lidar"])
 
 
-def test_cli_map_show_and_demo(tmp_path, shared_data):
+def test_cli_map_show_and_demo(tmp_path, real_data):
     cli = [sys.executable, "-m", "trl_nav.cli"]
-    out = subprocess.run([*cli, "map", "show", str(shared_data / "maps" / "nav2_depot.yaml"), "--out",
+    out = subprocess.run([*cli, "map", "show", str(real_data / "maps" / "nav2_depot.yaml"), "--out",
                           str(tmp_path / "depot.png")], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "depot.png").stat().st_size > 1000

@@ -1,4 +1,4 @@
-"""Map loading: built-in plans, the real ROS maps in ../shared/data/maps and broken files."""
+"""Map loading: built-in plans, the real ROS maps in tests/data/maps and broken files."""
 
 import json
 
@@ -24,8 +24,8 @@ def test_builtin_maps_load_and_are_connected(name):
 
 
 @pytest.mark.parametrize("stem", ["tb3_world", "aws_bookstore", "aws_small_house", "nav2_depot"])
-def test_real_ros_maps(shared_data, stem):
-    m = load_map(shared_data / "maps" / f"{stem}.yaml")
+def test_real_ros_maps(real_data, stem):
+    m = load_map(real_data / "maps" / f"{stem}.yaml")
     assert m.free.any() and (~m.free).any()
     assert m.raster_res_m == pytest.approx(0.05)
     # Walls are exactly the boundary between free and blocked cells: every segment is axis-aligned.
@@ -35,9 +35,9 @@ def test_real_ros_maps(shared_data, stem):
     assert idx.cells.shape[0] == idx.shape[0] * idx.shape[1]
 
 
-def test_unknown_is_obstacle_by_default(shared_data):
-    strict = load_map(shared_data / "maps" / "tb3_world.yaml")
-    loose = load_map(shared_data / "maps" / "tb3_world.yaml", unknown_is_free=True)
+def test_unknown_is_obstacle_by_default(real_data):
+    strict = load_map(real_data / "maps" / "tb3_world.yaml")
+    loose = load_map(real_data / "maps" / "tb3_world.yaml", unknown_is_free=True)
     assert strict.free.mean() < 0.1 < loose.free.mean()  # 94 % of tb3_world is unknown
 
 

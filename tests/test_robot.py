@@ -48,8 +48,8 @@ def test_goal_polar():
     assert d == pytest.approx(math.sqrt(2)) and b == pytest.approx(-math.pi / 4)
 
 
-def test_real_recording_reads_and_converts(shared_data):
-    msgs = list(iter_messages(shared_data / BAG, "/right_scan"))
+def test_real_recording_reads_and_converts(real_data):
+    msgs = list(iter_messages(real_data / BAG, "/right_scan"))
     assert len(msgs) == 400
     _, m = msgs[0]
     assert len(m.ranges) == 768
@@ -58,8 +58,8 @@ def test_real_recording_reads_and_converts(shared_data):
     assert covered.all() and (scan > 0).all() and (scan <= 5.0).all()
 
 
-def test_broken_bags_fail_clearly(shared_data, tmp_path):
-    data = (shared_data / BAG).read_bytes()
+def test_broken_bags_fail_clearly(real_data, tmp_path):
+    data = (real_data / BAG).read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) // 3])  # inside the first (compressed) chunk: nothing to recover
     with pytest.raises(BagError, match="truncated or corrupt.*no message on topic 'right_scan' could be recovered"):
@@ -69,26 +69,26 @@ def test_broken_bags_fail_clearly(shared_data, tmp_path):
     with pytest.raises(BagError):
         list(iter_messages(junk, "right_scan"))
     with pytest.raises(BagError, match="no topic '/scan'; topics: right_scan"):
-        list(iter_messages(shared_data / BAG, "/scan"))
+        list(iter_messages(real_data / BAG, "/scan"))
     with pytest.raises(BagError, match="not found"):
         list(iter_messages(tmp_path / "none.mcap", "/scan"))
 
 
-def test_replay_over_the_real_recording(shared_data, tmp_path):
+def test_replay_over_the_real_recording(real_data, tmp_path):
     from trl_nav.io.export import DeployableActor
     from trl_nav.models.networks import ActorNet
     from trl_nav.robot.replay import replay_bag
 
     torch.manual_seed(0)
     model = DeployableActor(ActorNet(), 64, 1)
-    rows = replay_bag(shared_data / BAG, "right_scan", (4.0, 0.0), model, out_csv=tmp_path / "c.csv",
+    rows = replay_bag(real_data / BAG, "right_scan", (4.0, 0.0), model, out_csv=tmp_path / "c.csv",
                       gif=tmp_path / "r.gif", max_frames=10)
     assert len(rows) == 400
     assert all(-0.2 <= r["v_mps"] <= 1.0 and -1.0 <= r["omega_radps"] <= 1.0 for r in rows)
     assert (tmp_path / "c.csv").read_text().count("\n") == 401 and (tmp_path / "r.gif").exists()
 
 
-def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_path):
+def test_controller_runs_the_exported_pipeline_on_real_scans(real_data, tmp_path):
     from trl_nav.io.export import PlannerPipeline
     from trl_nav.models.networks import ActorNet
     from trl_nav.robot.controller import NavController
@@ -99,7 +99,7 @@ def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_pa
     assert ctrl.step() == (0.0, 0.0)  # nothing received yet
     ctrl.on_goal(3.0, 1.0)
     cmds = []
-    for i, (t, m) in enumerate(iter_messages(shared_data / BAG, "right_scan")):
+    for i, (t, m) in enumerate(iter_messages(real_data / BAG, "right_scan")):
         ctrl.on_odom(0.0, 0.0, 0.0, v=0.0, w=0.0, stamp=t * 1e-9)
         ctrl.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max, stamp=t * 1e-9)
         cmds.append(ctrl.step(now=t * 1e-9))
@@ -111,7 +111,7 @@ def test_controller_runs_the_exported_pipeline_on_real_scans(shared_data, tmp_pa
     assert ctrl.step(now=t * 1e-9) == (0.0, 0.0) and ctrl.stop_reason == "at the goal"
 
 
-def test_robot_side_runs_without_torchrl(shared_data, tmp_path):
+def test_robot_side_runs_without_torchrl(real_data, tmp_path):
     """The controller, scan conversion and replay import and run with TorchRL and TensorDict blocked."""
     import subprocess
     import sys
@@ -131,7 +131,7 @@ from trl_nav.io.mcap import iter_messages
 from trl_nav.robot.controller import NavController
 c = NavController({str(tmp_path / "p.ts")!r})
 c.on_goal(3.0, 0.0)
-for i, (t, m) in enumerate(iter_messages({str(shared_data / BAG)!r}, 'right_scan')):
+for i, (t, m) in enumerate(iter_messages({str(real_data / BAG)!r}, 'right_scan')):
     c.on_odom(0.0, 0.0, 0.0, stamp=t * 1e-9)
     c.on_scan(m.ranges, m.angle_min, m.angle_increment, m.range_min, m.range_max, stamp=t * 1e-9)
     v, w = c.step(now=t * 1e-9)
@@ -144,7 +144,7 @@ print('ok', v, w)
     assert res.returncode == 0 and res.stdout.startswith("ok"), res.stderr[-2000:]
 
 
-def test_cli_replay_runs_the_exported_pipeline(shared_data, tmp_path):
+def test_cli_replay_runs_the_exported_pipeline(real_data, tmp_path):
     import json
 
     from trl_nav.cli import main
@@ -155,12 +155,12 @@ def test_cli_replay_runs_the_exported_pipeline(shared_data, tmp_path):
     torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
     (tmp_path / "p.ts.json").write_text(json.dumps({"format": "torchscript-pipeline", "dt_s": 0.2,
                                                    "input": {"beams": 64, "fov_deg": 220.0, "range_max_m": 5.0}}))
-    main(["replay", str(shared_data / BAG), "--topic", "right_scan", "--goal", "3,1", "--model",
+    main(["replay", str(real_data / BAG), "--topic", "right_scan", "--goal", "3,1", "--model",
           str(tmp_path / "p.ts"), "--out", str(tmp_path / "c.csv")])
     lines = (tmp_path / "c.csv").read_text().splitlines()
     # Paced at the 0.2 s control period over the 53 s recording (400 scans at 7.5 Hz), not once per scan.
     times = [float(x.split(",")[0]) for x in lines[1:]]
-    stamps = [t for t, _ in iter_messages(shared_data / BAG, "right_scan")]
+    stamps = [t for t, _ in iter_messages(real_data / BAG, "right_scan")]
     assert len(times) == int((stamps[-1] - stamps[0]) * 1e-9 / 0.2 + 1e-6) + 1
     assert all(abs(b - a - 0.2) < 1e-3 for a, b in zip(times, times[1:]))
     assert lines[0].startswith("t_s,v_mps,omega_radps") and lines[0].endswith("stop_reason")
@@ -283,11 +283,11 @@ def test_minus_inf_is_an_object_too_close_not_free_space():
     assert r.returns.all() and float(r.ranges.max()) == pytest.approx(0.1)
 
 
-def test_a_truncated_bag_yields_the_messages_before_the_cut(shared_data, tmp_path, caplog):
+def test_a_truncated_bag_yields_the_messages_before_the_cut(real_data, tmp_path, caplog):
     import logging
 
-    data = (shared_data / BAG).read_bytes()
-    full = list(iter_messages(shared_data / BAG, "right_scan"))
+    data = (real_data / BAG).read_bytes()
+    full = list(iter_messages(real_data / BAG, "right_scan"))
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.9)])  # a recording killed before its summary was written
     with caplog.at_level(logging.WARNING, logger="trl_nav.io.mcap"):

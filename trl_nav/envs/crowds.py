@@ -19,12 +19,21 @@ import math
 
 import torch
 
+from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.crossings import CROSSING_CASES, crossing_states
-from trl_nav.sim.lidar import in_row_blocks
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
 from trl_nav.sim.world_map import WorldMap
+
+
+def _crowds(pos: torch.Tensor, active: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+            clearance: float) -> torch.Tensor:
+    """Whether any active agent of ``pos`` ``(..., P, 2)`` is within ``clearance`` of ``start`` or ``goal``
+    ``(..., 2)``; ``(...)`` bool."""
+    near = (torch.linalg.vector_norm(pos - start[..., None, :], dim=-1) < clearance) | \
+        (torch.linalg.vector_norm(pos - goal[..., None, :], dim=-1) < clearance)
+    return (near & active).any(-1)
 
 
 class Crowd:
@@ -52,11 +61,7 @@ class Crowd:
 
     def _crowding(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         """Rows whose start or goal is closer than ``agent_start_clearance`` to an active agent."""
-        pos, act = self.pos[rows], self.active[rows]
-        c = self.cfg.agent_start_clearance
-        near = (torch.linalg.vector_norm(pos - start[:, None], dim=-1) < c) | \
-            (torch.linalg.vector_norm(pos - goal[:, None], dim=-1) < c)
-        return (near & act).any(-1)
+        return _crowds(self.pos[rows], self.active[rows], start, goal, self.cfg.agent_start_clearance)
 
     def step(self, robot_pos: torch.Tensor, robot_cmd: torch.Tensor, robot_heading: torch.Tensor,
              gen: torch.Generator) -> None:
@@ -217,10 +222,7 @@ class ReplayCrowd(Crowd):
         cand = torch.randint(0, span, (n, c), generator=gen, device=self.device)
         pos, _, on = self.tracks.at(cand.reshape(-1))
         pos, on = pos.reshape(n, c, -1, 2), on.reshape(n, c, -1)
-        clr = self.cfg.agent_start_clearance
-        near = (torch.linalg.vector_norm(pos - start[:, None, None], dim=-1) < clr) | \
-            (torch.linalg.vector_norm(pos - goal[:, None, None], dim=-1) < clr)
-        ok = ~(near & on).any(-1)  # (n, c)
+        ok = ~_crowds(pos, on, start[:, None], goal[:, None], self.cfg.agent_start_clearance)  # (n, c)
         first = ok.float().argmax(-1)  # the first clear candidate (0 when none: reported below)
         self.t0[rows] = cand.gather(1, first[:, None]).squeeze(1)
         self.t[rows] = 0

@@ -6,6 +6,7 @@ import math
 
 import torch
 
+from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.geometry import cross2
 
 
@@ -72,19 +73,6 @@ def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tenso
     """Unit beam directions ``(B, N, 2)`` in the world frame."""
     theta = headings[:, None] + angles[None, :]
     return torch.stack((torch.cos(theta), torch.sin(theta)), -1)
-
-
-def in_row_blocks(fn, rows: int, chunk: int):
-    """``fn(rows_slice)`` over consecutive blocks of ``chunk`` rows, outputs (a tensor or a tuple of tensors)
-    concatenated along dim 0. For batched kernels whose rows are independent: the intermediates of a
-    large batch fall out of the CPU caches, a block's stay in them, and the result is bit-identical to
-    one call. ``chunk <= 0`` or ``rows <= chunk`` is one call."""
-    if chunk <= 0 or rows <= chunk:
-        return fn(slice(None))
-    outs = [fn(slice(i, i + chunk)) for i in range(0, rows, chunk)]
-    if isinstance(outs[0], tuple):
-        return tuple(torch.cat(parts) for parts in zip(*outs))
-    return torch.cat(outs)
 
 
 def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
