@@ -1,28 +1,47 @@
-# OP-DDPG training recipe (SPEC §2). Every key is checked against trl_nav/train/config.py.
-# Retrain with other weights:  trl-nav train recipes/train_ddpg.yaml reward.col=-80 logger.dir=runs/col80
+# OP-DDPG from random weights in one run: the recipe of the shipped policy (issue 12). Every key is checked
+# against trl_nav/train/config.py; retrain with other weights from one command:
+#   trl-nav train recipes/train_ddpg.yaml reward.smooth=0 logger.dir=runs/no_smooth
+# What the four-stage lineage of docs/training.md learnt, as scheduled parts of one recipe:
+#   - 10-step TD targets from the start (stages 2-3: the one-step run plateaued at 15-32 % held-out SR);
+#   - progress along the shortest free-space path with an inflated path cost (stage 4: leaving a room through
+#     its door pays; the inflation keeps the shaped path off walls), 8 per metre, r_clear capped at 0.5 m;
+#   - a goal-distance curriculum 1.5-3 -> 3-6 -> 5-10 m (stage 1);
+# and what it lacked (issue 12): episodes on a pool of maps (`mixed`: the training map, two real SLAM maps and
+# 30 procedural floor plans: offices, corridors, halls, open areas, clutter, with SLAM speckle and ragged walls;
+# the buildings, the empty map, aws_bookstore and nav2_depot stay out: they are evaluation maps), domain
+# randomisation of the lidar (max-range dropouts, spurious short returns, per-episode extra noise) and of the
+# speed limit, and a price on switching the turn rate (reward.smooth; the paper's r_turn prices turning only).
+# The policy's inputs stay the paper's: 64 beams + the polar goal.
 env:
-  scenario: train            # 24x20 m training map, static, ED goals 5-10 m
+  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together
   lidar_noise_std: 0.1       # [m]  SPEC §1.9
   history: 1                 # θ_n
   actuator_noise_std: 0.1    # [m/s, rad/s]
   goal_noise_std: [0.1, 0.1] # [m, rad]
-  overrides: {}              # any NavEnvConfig field, e.g. {goal_tolerance: 0.5}
+  overrides:                 # any NavEnvConfig field or make_env option
+    v_max_scale_range: [0.6, 1.0]       # per-episode speed limit, x v_max (the policy does not observe it)
+    lidar_max_range_p: 0.01             # per beam and step: reads range_max (no return)
+    lidar_short_p: 0.005                # per beam and step: a spurious short return
+    lidar_extra_std_range: [0.0, 0.1]   # [m] per-episode extra lidar noise σ
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]
     - [300000, 5.0, 10.0]     # the paper's ED range from here on (evaluation always uses it)
-reward:                      # θ of SPEC §1.8 [SEED §4.5]
+reward:                      # θ of SPEC §1.8 [SEED §4.5], progress in the geodesic form
   step: -0.43
-  distg: 0.38
+  distg: 8.0                 # per metre of path progress; the paper's 0.38 is for the absolute form
   col: -57.90
   turn: 0.415
   clear: 0.67
   goal: 62.0
-  distg_mode: absolute       # absolute (faithful) | delta
-  clear_cap_m: null
+  distg_mode: geodesic       # progress along the shortest free-space path (the policy still sees only the goal)
+  clear_cap_m: 0.5           # cap r_clear so that standing in open space does not pay (SPEC §1.8 mitigation)
+  path_inflation_m: 0.8      # path cost x(1 + 3 (1 - clearance / 0.8)) near walls: the shaped path keeps off them
+  path_inflation_cost: 3.0
+  smooth: 0.5                # r_smooth = -0.5 |ω_t - ω_{t-1}|: a hard-left-to-hard-right flip costs 1.0
 collector:
-  total_frames: 1500000      # env steps (SPEC §2.2 has 2e6; 1.5e6 fits this session's budget)
+  total_frames: 2000000      # env steps
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:
@@ -36,6 +55,7 @@ optim:
   tau: 0.005
   updates_per_batch: 256     # 1 gradient step per 4 env steps
   max_grad_norm: 10.0
+  n_steps: 10                # TD(0) on 10-step windows
 network:
   actor_hidden: [241, 12, 20]
   critic_obs: 84
@@ -46,12 +66,12 @@ exploration:
   theta: 0.15
   ou_dt: 1.0
   eps_init: 1.0
-  eps_end: 0.2
-  annealing_frames: 1500000
+  eps_end: 0.1
+  annealing_frames: 1200000  # OU scale 1.0 -> 0.1 (stage 3 trained at 0.1)
 eval:
   every_frames: 100000
   episodes: 100
-  seed: 1000003
+  seed: 1000003              # held-out episodes of the training pool (evaluation maps play no part in selection)
   scenario: null
 logger:
   dir: runs/op_ddpg

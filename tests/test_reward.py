@@ -22,7 +22,7 @@ def test_terms_are_reported_separately():
     assert float(t["turn"]) == pytest.approx(-0.415 * 0.5)
     assert float(t["col"]) == pytest.approx(-57.9)
     assert float(t["goal"]) == 0.0
-    assert set(t) == {"step", "distg", "col", "turn", "clear", "goal"}
+    assert set(t) == {"step", "distg", "col", "turn", "clear", "goal", "smooth"}
     t, _ = _r(w, 0.2, 1.0, goal=True)
     assert float(t["goal"]) == pytest.approx(62.0)
 

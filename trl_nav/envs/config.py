@@ -23,7 +23,12 @@ class NavEnvConfig:
     Attributes mirror SPEC §1 (robot, lidar, episode), §3 (pedestrians) and §7.2 (goals).
     """
 
-    map: str = "train"  # built-in name or a .yaml / .geojson path
+    map: str = "train"  # built-in name, a .yaml / .geojson path or "procedural:KIND:SEED"
+    map_pool: tuple[str, ...] = ()  # more maps tiled with `map` into one atlas: episodes on every map [PROP]
+    procedural_maps: int = 0  # procedurally generated floor plans added to the pool (trl_nav.maps.procedural)
+    procedural_seed: int = 0  # seed of the first generated plan (the i-th has procedural_seed + i)
+    procedural_kinds: tuple[str, ...] = ("office", "corridors", "hall", "open", "clutter")
+    v_max_scale_range: tuple[float, float] = (1.0, 1.0)  # per-episode speed limit × v_max (domain randomisation)
     unknown_is_free: bool = False  # ROS maps: unknown cells are obstacles by default
     dt: float = 0.2  # [s] SPEC §1.1
     max_steps: int = 500  # SPEC §1.7
@@ -67,6 +72,14 @@ class NavEnvConfig:
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call)
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        """Every map of the episode pool: ``map``, ``map_pool`` and the procedural plans."""
+        from trl_nav.maps import procedural_names
+
+        return (self.map, *self.map_pool, *procedural_names(self.procedural_maps, self.procedural_seed,
+                                                            tuple(self.procedural_kinds)))
+
     def __post_init__(self) -> None:
         if isinstance(self.reward, dict):
             self.reward = RewardWeights(**self.reward)
@@ -101,6 +114,14 @@ class NavEnvConfig:
             raise ValueError(f"num_agents must be >= 0, got {self.num_agents}")
         if self.agent_model == "replay" and self.num_agents and not self.replay_file:
             raise ValueError("agent_model='replay' needs replay_file (4-column text: frame id x y)")
+        lo, hi = self.v_max_scale_range
+        require(finite(lo) and finite(hi) and 0 < lo <= hi <= 1, "v_max_scale_range",
+                "(low, high) with 0 < low <= high <= 1 (fractions of v_max)", self.v_max_scale_range)
+        require(self.procedural_maps >= 0, "procedural_maps", "an integer >= 0", self.procedural_maps)
+        from trl_nav.maps.procedural import KINDS
+
+        require(len(self.procedural_kinds) > 0 and all(k in KINDS for k in self.procedural_kinds),
+                "procedural_kinds", f"a non-empty list of {KINDS}", self.procedural_kinds)
         lo, hi = self.goal_dist_range
         if not 0 < lo <= hi:
             raise ValueError(f"goal_dist_range must satisfy 0 < low <= high, got {self.goal_dist_range}")

@@ -15,13 +15,13 @@ from torchrl.envs import EnvBase
 
 from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
 from trl_nav.envs.crowds import make_crowd
-from trl_nav.maps import load_map
+from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
 from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
-from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_chunked, make_ray_caster
+from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_chunked, cast_rays_sorted, make_ray_caster
 from trl_nav.sim.reward import TERMS, p2p_reward
 from trl_nav.sim.sampling import SamplingError
 from trl_nav.typed_config import require
@@ -59,7 +59,7 @@ class NavEnv(EnvBase):
             # one ulp of it). Process-wide, like every torch float mode.
             torch.set_flush_denormal(True)
         self.version = ENV_VERSION
-        self.world = load_map(cfg.map, unknown_is_free=cfg.unknown_is_free)
+        self.world = load_pool(cfg.map_names, unknown_is_free=cfg.unknown_is_free)
         self.beam_angles = beam_angles(cfg.num_beams, cfg.fov_deg).to(self.device)
         step_reach = max(abs(cfg.v_min), cfg.v_max) * cfg.dt
         self.far_index = self.world.segment_index(cfg.range_max).to(self.device)
@@ -70,6 +70,7 @@ class NavEnv(EnvBase):
         self.pose = torch.zeros(b, 3, device=self.device)
         self.goal_pos = torch.zeros(b, 2, device=self.device)
         self.vel = torch.zeros(b, 2, device=self.device)
+        self.v_cap = torch.full((b,), cfg.v_max, device=self.device)  # this episode's speed limit (randomised)
         self.commanded = torch.zeros(b, 2, device=self.device)  # last action received (see _step)
         self.steps = torch.zeros(b, dtype=torch.long, device=self.device)
         self.goal_dist = torch.zeros(b, device=self.device)
@@ -125,7 +126,7 @@ class NavEnv(EnvBase):
 
     # ----------------------------------------------------------------- core
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        b = self.batch_size[0]
+        b, cfg = self.batch_size[0], self.cfg
         if tensordict is not None and "_reset" in tensordict.keys():
             rows = tensordict["_reset"].reshape(b).nonzero().squeeze(-1)
         else:
@@ -137,6 +138,10 @@ class NavEnv(EnvBase):
             self.goal_pos[rows] = goal
             self.vel[rows] = 0.0
             self.steps[rows] = 0
+            lo, hi = cfg.v_max_scale_range
+            if (lo, hi) != (1.0, 1.0):  # domain randomisation of the speed limit (no draw when off)
+                u = torch.rand(rows.numel(), generator=self.rng, device=self.device)
+                self.v_cap[rows] = cfg.v_max * (lo + (hi - lo) * u)
             self.goal_dist[rows] = torch.linalg.vector_norm(goal - start, dim=-1)
             if self.geodesic is not None:
                 self.geodesic.set_goals(rows, goal)
@@ -186,6 +191,8 @@ class NavEnv(EnvBase):
                                                                    device=self.device)
         low, high = self.action_spec.space.low, self.action_spec.space.high
         action = torch.maximum(torch.minimum(action, high), low)  # the actuators saturate
+        if cfg.v_max_scale_range != (1.0, 1.0):  # this episode's (randomised) speed limit
+            action = torch.stack((torch.minimum(action[:, 0], self.v_cap), action[:, 1]), -1)
 
         p0 = self.pose[:, :2]
         q0 = self.crowd.pos.clone()
@@ -207,6 +214,7 @@ class NavEnv(EnvBase):
         reached = (point_segment_distance(self.goal_pos, path)[0] <= cfg.goal_tolerance) & ~collided
 
         self.pose = new_pose
+        prev_omega = self.vel[:, 1]
         self.vel = action
         self.steps += 1
         prev = self.goal_dist
@@ -218,7 +226,8 @@ class NavEnv(EnvBase):
             prev_dist = self.path_dist
             d = self.geodesic(p1)
             self.path_dist = dist = torch.where(torch.isfinite(d), d, prev_dist)
-        terms = p2p_reward(cfg.reward, dist, prev_dist, ranges.amin(-1), action[:, 1], collided, reached)
+        terms = p2p_reward(cfg.reward, dist, prev_dist, ranges.amin(-1), action[:, 1], collided, reached,
+                           prev_omega)
         terminated = collided | reached
         truncated = (self.steps >= cfg.max_steps) & ~terminated
         out = self._observation(ranges, terms, reached, col_wall, col_agent)
@@ -239,10 +248,13 @@ class NavEnv(EnvBase):
                 (self.crowd.pos[rows], self.crowd.active[rows])
             r = torch.where(active, cfg.agent_radius, 0.0)
             circles = torch.cat((pos, r[..., None]), -1)
-        segs = self.far_index.candidates(pose[:, :2])
-        cast = self._cast if rows is None else cast_rays
-        return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs, circles,
-                                 cfg.lidar_chunk)
+        if cfg.compile:  # the fused kernel specialises on shapes: every cell's full (padded) list
+            segs = self.far_index.candidates(pose[:, :2])
+            cast = self._cast if rows is None else cast_rays
+            return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs,
+                                     circles, cfg.lidar_chunk)
+        return cast_rays_sorted(pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, self.far_index, circles,
+                                cfg.lidar_chunk)
 
     def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Up to K active agents inside range and FOV, nearest first, in the robot frame."""

@@ -106,6 +106,90 @@ class LidarNoise(Transform):
         return observation_spec
 
 
+class LidarArtifacts(Transform):
+    """Domain randomisation of the lidar beyond Gaussian noise: what real scanners get wrong.
+
+    Per beam and step, with probability ``max_range_p`` a beam reads ``range_max`` (no return: glass,
+    black or grazing surfaces), with ``short_p`` a spurious short return uniform in [0, true range] (dust,
+    rain, a person's leg passing); per episode (drawn at reset, per robot) an extra Gaussian noise σ
+    uniform in ``extra_std_range`` [m]. Applied after :class:`LidarNoise`, clipped to ``[0, range_max]``.
+    Draws from the env's generator like the lidar noise (part of the sensor model, the same under every
+    strategy). Training-time only (:func:`~trl_nav.envs.scenarios.make_env` options ``lidar_max_range_p``,
+    ``lidar_short_p``, ``lidar_extra_std_range``).
+
+    Args:
+        max_range_p: per-beam probability of a max-range reading.
+        short_p: per-beam probability of a spurious short return.
+        extra_std_range: ``(low, high)`` [m] of the per-episode extra noise σ.
+        range_max: clip bound [m].
+        seed: seed of the fallback generator (outside an env).
+    """
+
+    def __init__(self, max_range_p: float = 0.0, short_p: float = 0.0,
+                 extra_std_range: tuple[float, float] = (0.0, 0.0), range_max: float = 5.0,
+                 in_keys=("lidar",), seed: int = 0) -> None:
+        lo, hi = (float(v) for v in extra_std_range)
+        for name, p in (("lidar_max_range_p", max_range_p), ("lidar_short_p", short_p)):
+            if not 0.0 <= p <= 1.0:
+                raise ValueError(f"{name} must be a probability in [0, 1], got {p}")
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f"lidar_extra_std_range must be (low, high) with 0 <= low <= high [m], got "
+                             f"{extra_std_range}")
+        super().__init__(in_keys=list(in_keys), out_keys=list(in_keys))
+        self.max_range_p, self.short_p, self.extra_std_range = float(max_range_p), float(short_p), (lo, hi)
+        self.range_max = float(range_max)
+        self._gen = torch.Generator().manual_seed(seed)
+        self.episode_std: torch.Tensor | None = None  # (B,) this episode's extra σ per robot
+
+    def _generator(self, device: torch.device) -> torch.Generator:
+        if self._gen.device != device:
+            self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
+        return env_generator(self, self._gen, device)
+
+    def _draw_std(self, batch: int, device, rows: torch.Tensor | None) -> None:
+        lo, hi = self.extra_std_range
+        if hi <= 0:
+            return
+        if self.episode_std is None or self.episode_std.numel() != batch or self.episode_std.device != device:
+            self.episode_std = torch.full((batch,), lo, device=device)
+            rows = None
+        n = batch if rows is None else int(rows.numel())
+        std = lo + (hi - lo) * torch.rand(n, generator=self._generator(device), device=device)
+        if rows is None:
+            self.episode_std = std
+        else:
+            self.episode_std = self.episode_std.index_put((rows,), std)
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        for key in self.in_keys:
+            r = td.get(key)
+            gen = self._generator(r.device)
+            if self.extra_std_range[1] > 0:
+                if self.episode_std is None:
+                    self._draw_std(r.shape[0], r.device, None)
+                std = self.episode_std.reshape(-1, *([1] * (r.dim() - 1)))
+                r = r + std * torch.randn(r.shape, generator=gen, device=r.device)
+            if self.short_p > 0:
+                u = torch.rand(r.shape, generator=gen, device=r.device)
+                r = torch.where(u < self.short_p, r * torch.rand(r.shape, generator=gen, device=r.device), r)
+            if self.max_range_p > 0:
+                u = torch.rand(r.shape, generator=gen, device=r.device)
+                r = torch.where(u < self.max_range_p, torch.full_like(r, self.range_max), r)
+            td.set(key, r.clamp(0.0, self.range_max))
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        r = tensordict_reset.get(self.in_keys[0])
+        mask = tensordict.get("_reset", None) if tensordict is not None else None
+        rows = None if mask is None else mask.reshape(-1).nonzero().squeeze(-1)
+        self._draw_std(r.shape[0], r.device, rows)
+        return self._call(tensordict_reset)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Apply to a standalone TensorDict (outside an env)."""
+        return self._call(tensordict)
+
+
 def observation_history(frames: int, keys=("lidar", "goal")) -> CatFrames:
     """θ_n history over ``keys`` (newest last along the last dim); partial resets refill per row."""
     if frames < 1:

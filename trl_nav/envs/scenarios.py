@@ -10,12 +10,13 @@ from torchrl.envs import Compose, TransformedEnv
 
 from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
-from trl_nav.envs.observation import LidarNoise, observation_history
+from trl_nav.envs.observation import LidarArtifacts, LidarNoise, observation_history
 from trl_nav.maps import BUILTIN_MAPS
 from trl_nav.typed_config import require
 
 #: Extra (non-NavEnvConfig) options a scenario or override may set.
-WRAPPER_OPTIONS = {"lidar_noise_std": 0.1, "history": 1}
+WRAPPER_OPTIONS = {"lidar_noise_std": 0.1, "history": 1, "lidar_max_range_p": 0.0, "lidar_short_p": 0.0,
+                   "lidar_extra_std_range": (0.0, 0.0)}
 
 
 def _scenarios() -> dict[str, dict]:
@@ -34,6 +35,11 @@ def _scenarios() -> dict[str, dict]:
     # E5 speed sweep: robot at the left of the empty map facing +x, goal 9 m ahead, forced crossings.
     s["empty_crossing"] = {"map": "empty", "goal_mode": "ed", "num_agents": 3, "agent_model": "crossing",
                            "fixed_start": (5.5, 10.0, 0.0), "fixed_goal": (14.5, 10.0)}
+    # Training pool (issue 12): the training map, two real SLAM maps and 30 procedural floor plans as one
+    # atlas, an episode on any of them; evaluation maps (the buildings, empty, aws_bookstore, nav2_depot)
+    # stay out.
+    s["mixed"] = {"map": "train", "map_pool": ("tb3_world", "aws_small_house"), "procedural_maps": 30,
+                  "procedural_seed": 1000, "goal_mode": "ed", "num_agents": 0}
     return s
 
 
@@ -55,6 +61,15 @@ def scenario_config(scenario: str, **overrides) -> tuple[NavEnvConfig, dict]:
     require(isinstance(h, int) and not isinstance(h, bool) and h >= 1, "history", "an integer >= 1 (θ_n)", h)
     require(isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and math.isfinite(sigma) and sigma >= 0,
             "lidar_noise_std", "a finite number >= 0 [m]", sigma)
+    for key in ("lidar_max_range_p", "lidar_short_p"):
+        p = wrapper[key]
+        require(isinstance(p, (int, float)) and not isinstance(p, bool) and 0 <= p <= 1, key,
+                "a probability in [0, 1]", p)
+    ex = wrapper["lidar_extra_std_range"]
+    require(isinstance(ex, (list, tuple)) and len(ex) == 2 and all(isinstance(v, (int, float)) for v in ex)
+            and 0 <= ex[0] <= ex[1] and math.isfinite(ex[1]), "lidar_extra_std_range",
+            "(low, high) with 0 <= low <= high [m]", ex)
+    wrapper["lidar_extra_std_range"] = tuple(float(v) for v in ex)
     return NavEnvConfig(**merged), wrapper
 
 
@@ -80,6 +95,11 @@ def make_env(scenario: str = "train", batch_size: int = 1, seed: int | None = 0,
     noise = LidarNoise(wrapper["lidar_noise_std"], cfg.range_max)
     noise.env_rng = base.rng  # the env seed fixes the noise draws, whatever wraps the env later
     transforms = [noise]
+    if wrapper["lidar_max_range_p"] > 0 or wrapper["lidar_short_p"] > 0 or wrapper["lidar_extra_std_range"][1] > 0:
+        art = LidarArtifacts(wrapper["lidar_max_range_p"], wrapper["lidar_short_p"],
+                             wrapper["lidar_extra_std_range"], cfg.range_max)
+        art.env_rng = base.rng
+        transforms.append(art)
     if wrapper["history"] > 1:
         transforms.append(observation_history(int(wrapper["history"])))
     return TransformedEnv(base, Compose(*transforms))

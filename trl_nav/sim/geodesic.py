@@ -83,15 +83,21 @@ def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflat
     return out
 
 
-def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float], res_m: float) -> torch.Tensor:
-    """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``.
+def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] | torch.Tensor,
+           res_m: float) -> torch.Tensor:
+    """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``;
+    ``origin`` is the fields' lower-left corner, one for all rows or ``(B, 2)``, one per row.
 
     Blocked (∞) corners are left out and the weights of the others renormalised; ``∞`` when all four
     corners are blocked (a point deep inside an obstacle).
     """
     b, nx, ny = fields.shape
-    u = (xy[:, 0] - origin[0]) / res_m - 0.5
-    v = (xy[:, 1] - origin[1]) / res_m - 0.5
+    if isinstance(origin, torch.Tensor):
+        ox, oy = origin[:, 0], origin[:, 1]
+    else:
+        ox, oy = origin
+    u = (xy[:, 0] - ox) / res_m - 0.5
+    v = (xy[:, 1] - oy) / res_m - 0.5
     i0 = u.floor().clamp(0, nx - 2)
     j0 = v.floor().clamp(0, ny - 2)
     fu = (u - i0).clamp(0, 1)
@@ -126,14 +132,48 @@ class GeodesicDistance:
                  inflation_m: float = 0.0, inflation_cost: float = 0.0) -> None:
         self.world, self.radius_m = world, float(radius_m)
         self.inflation = (float(inflation_m), float(inflation_cost))
-        grid_graph(world, self.radius_m, *self.inflation)  # build (and cache) the graph now, not at the first reset
-        self.fields = torch.full((batch_size, *world.free.shape), float("inf"), device=device)
+        # A pool of maps (an atlas): each row's field covers only its goal's tile (an episode never leaves
+        # it), so a reset plans on one map, not on the pool.
+        self.tiles = _tile_worlds(world) if getattr(world, "tiles", None) else [world]
+        for t in self.tiles:  # build (and cache) the graphs now, not at the first reset
+            grid_graph(t, self.radius_m, *self.inflation)
+        shape = (max(t.free.shape[0] for t in self.tiles), max(t.free.shape[1] for t in self.tiles))
+        self.fields = torch.full((batch_size, *shape), float("inf"), device=device)
+        self.origins = torch.tensor(world.raster_origin, device=device, dtype=torch.float32).repeat(batch_size, 1)
 
     def set_goals(self, rows: torch.Tensor, goals: torch.Tensor) -> None:
         """New goals ``(R, 2)`` for ``rows`` ``(R,)``: recompute their distance fields."""
-        f = distances_from(self.world, goals.detach().cpu().double().numpy(), self.radius_m, *self.inflation)
-        self.fields[rows] = torch.as_tensor(f, dtype=self.fields.dtype, device=self.fields.device)
+        g = goals.detach().cpu().double()
+        if len(self.tiles) == 1:
+            which = torch.zeros(g.shape[0], dtype=torch.long)
+        else:
+            from trl_nav.maps.atlas import tile_of
+
+            which = tile_of(self.world, g)
+        for k in which.unique().tolist():  # a loop over the maps present, not over robots
+            sel = (which == k).nonzero().squeeze(-1)
+            t = self.tiles[k]
+            f = distances_from(t, g[sel].numpy(), self.radius_m, *self.inflation)
+            field = torch.full((sel.numel(), *self.fields.shape[1:]), float("inf"))
+            field[:, : f.shape[1], : f.shape[2]] = torch.as_tensor(f, dtype=field.dtype)
+            r = rows[sel.to(rows.device)]
+            self.fields[r] = field.to(self.fields.device)
+            self.origins[r] = torch.tensor(t.raster_origin, dtype=self.origins.dtype, device=self.origins.device)
 
     def __call__(self, xy: torch.Tensor) -> torch.Tensor:
         """``(B,)`` path distance [m] from the points ``(B, 2)`` to each row's goal (∞ inside obstacles)."""
-        return lookup(self.fields, xy, self.world.raster_origin, self.world.raster_res_m)
+        return lookup(self.fields, xy, self.origins, self.world.raster_res_m)
+
+
+def _tile_worlds(atlas) -> list[WorldMap]:
+    """One :class:`WorldMap` view per tile of an atlas: its raster block, in atlas coordinates (cached)."""
+    key = "tile_worlds"
+    if key not in atlas._cache:
+        res = atlas.raster_res_m
+        views = []
+        for t in atlas.tiles:
+            i0, j0, nx, ny = t.block
+            origin = (atlas.raster_origin[0] + i0 * res, atlas.raster_origin[1] + j0 * res)
+            views.append(WorldMap(t.name, np.zeros((0, 4)), t.bounds, atlas.free[i0:i0 + nx, j0:j0 + ny], origin, res))
+        atlas._cache[key] = views
+    return atlas._cache[key]

@@ -82,6 +82,33 @@ def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angle
                                         None if circles is None else circles[r]), origins.shape[0], chunk)
 
 
+def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
+                     index, circles: torch.Tensor | None = None, chunk: int = 64, block: int = 4) -> torch.Tensor:
+    """:func:`cast_rays` against a segment index's candidates, each block of rows only over the longest
+    candidate list among its rows.
+
+    A map with dense walls in places (SLAM speckle, a pool of maps) pads every list to the densest
+    cell's length; here the rows are ordered by their cell's list length and cast in blocks of
+    ``block`` rows (``chunk`` when ``block`` is larger), each cut to its own longest list
+    (:meth:`~trl_nav.sim.world_map.SegmentIndex.trimmed_candidates`), so the cost follows the rows'
+    typical list, not the map's longest. Bit-identical to one call over the full lists (the padding
+    segment is never hit). A Python loop over blocks of rows, not over robots.
+    """
+    b = origins.shape[0]
+    size = max(1, min(block, chunk) if chunk > 0 else block)
+    if b <= size:
+        segs = index.trimmed_candidates(origins)
+        return cast_rays(origins, headings, angles, range_max, segs, circles)
+    order = index.counts[index.cell_of(origins)].argsort(stable=True)
+    out = torch.empty(b, angles.shape[0], dtype=origins.dtype, device=origins.device)
+    for i in range(0, b, size):
+        r = order[i:i + size]
+        o = origins[r]
+        out[r] = cast_rays(o, headings[r], angles, range_max, index.trimmed_candidates(o),
+                           None if circles is None else circles[r])
+    return out
+
+
 def make_ray_caster(compile: bool = False):
     """:func:`cast_rays`, optionally fused by ``torch.compile`` (CPU: inductor C++; ~15× at B = 1024).
 

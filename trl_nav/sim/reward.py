@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import torch
 
-#: Term order of the paper's θ vector.
-TERMS = ("step", "distg", "col", "turn", "clear", "goal")
+#: Term order of the paper's θ vector, then our smoothness term (weight 0 = the paper's reward).
+TERMS = ("step", "distg", "col", "turn", "clear", "goal", "smooth")
 #: How r_distg is formed (SPEC §1.8: ``absolute`` faithful; ``delta`` and ``geodesic`` variants [PROP]).
 DISTG_MODES = ("absolute", "delta", "geodesic")
 
@@ -24,6 +24,8 @@ class RewardWeights:
     ``path_inflation_m``, ``path_inflation_cost``: ``geodesic`` mode only: the path cost grows near walls
     (×(1 + cost · (1 − clearance / inflation_m)) within ``inflation_m``), so that the shaped path keeps
     away from walls and corners; 0 (default): plain path length.
+    ``smooth`` [PROP]: r_smooth = −smooth · |ω_t − ω_{t−1}|, a price on changing the turn rate (the paper's
+    r_turn prices turning, not switching between hard left and hard right); 0 (default): the paper's reward.
     """
 
     step: float = -0.43
@@ -36,6 +38,7 @@ class RewardWeights:
     clear_cap_m: float | None = None
     path_inflation_m: float = 0.0
     path_inflation_cost: float = 0.0
+    smooth: float = 0.0
 
     def __post_init__(self) -> None:
         if self.path_inflation_m < 0 or self.path_inflation_cost < 0:
@@ -47,7 +50,7 @@ class RewardWeights:
 
 def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: torch.Tensor,
                clearance_m: torch.Tensor, omega_rad_s: torch.Tensor, collided: torch.Tensor,
-               reached: torch.Tensor) -> dict[str, torch.Tensor]:
+               reached: torch.Tensor, prev_omega_rad_s: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Weighted reward terms ``{name: (B,)}``; their sum is the reward.
 
     Args:
@@ -57,6 +60,7 @@ def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: to
         clearance_m: r_clear, distance to the closest obstacle (min noise-free lidar range) [m].
         omega_rad_s: executed angular speed [rad/s].
         collided, reached: terminal events this step (bool).
+        prev_omega_rad_s: executed angular speed of the step before [rad/s] (``smooth``; default: ω, no change).
 
     Example:
         >>> t = p2p_reward(RewardWeights(), torch.tensor([7.0]), torch.tensor([7.0]), torch.tensor([1.0]),
@@ -64,6 +68,7 @@ def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: to
         >>> round(float(sum(t.values())), 4)
         -2.42
     """
+    dw = torch.zeros_like(omega_rad_s) if prev_omega_rad_s is None else omega_rad_s - prev_omega_rad_s
     distg = -goal_dist_m if w.distg_mode == "absolute" else prev_goal_dist_m - goal_dist_m
     clear = clearance_m if w.clear_cap_m is None else clearance_m.clamp(max=w.clear_cap_m)
     return {
@@ -73,4 +78,5 @@ def p2p_reward(w: RewardWeights, goal_dist_m: torch.Tensor, prev_goal_dist_m: to
         "turn": w.turn * -omega_rad_s.abs(),
         "clear": w.clear * clear,
         "goal": w.goal * reached.to(goal_dist_m.dtype),
+        "smooth": -w.smooth * dw.abs(),
     }

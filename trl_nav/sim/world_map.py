@@ -59,6 +59,21 @@ class SegmentIndex:
         """Candidate segments ``(..., K, 4)`` for query points ``(..., 2)``."""
         return self.segments[self.cells[self.cell_of(xy)]]
 
+    @property
+    def counts(self) -> torch.Tensor:
+        """``(cells,)`` number of real (non-padding) segments in each cell's list (padding comes last)."""
+        if getattr(self, "_counts", None) is None or self._counts.device != self.cells.device:
+            self._counts = (self.cells != self.segments.shape[0] - 1).sum(-1)
+        return self._counts
+
+    def trimmed_candidates(self, xy: torch.Tensor, multiple: int = 32) -> torch.Tensor:
+        """:meth:`candidates` of points ``(B, 2)`` cut to the longest list among them (rounded up to
+        ``multiple``): the padding left out is never hit, so a kernel over them gives the same result."""
+        cells = self.cell_of(xy)
+        k = int(self.counts[cells].max()) if cells.numel() else 1
+        k = min(self.cells.shape[1], max(multiple, -(-k // multiple) * multiple))
+        return self.segments[self.cells[cells, :k]]
+
 
 def _segment_distances_np(points: np.ndarray, segs: np.ndarray) -> np.ndarray:
     """Exact point-to-segment distances ``(P, S)`` in float64."""
