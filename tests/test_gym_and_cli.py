@@ -22,7 +22,8 @@ def test_gymnasium_single_and_vector():
     obs2, _ = gym.make("trl_nav/Nav-v0", scenario="empty").reset(seed=3)
     assert np.array_equal(obs["lidar"], obs2["lidar"])
     obs, r, term, trunc, info = env.step(np.array([0.5, 0.0], np.float32))
-    assert isinstance(r, float) and set(info["reward_terms"]) == {"step", "distg", "col", "turn", "clear", "goal", "smooth"}
+    assert isinstance(r, float)
+    assert set(info["reward_terms"]) == {"step", "distg", "col", "turn", "clear", "goal", "smooth"}
     venv = gym.make_vec("trl_nav/Nav-v0", num_envs=3, vectorization_mode="vector_entry_point", scenario="empty")
     obs, _ = venv.reset(seed=0)
     assert obs["lidar"].shape == (3, 64)
