@@ -98,10 +98,10 @@ def test_unknown_scenario_and_override_list_valid_names():
 def test_forced_crossings_hit_a_robot_driving_straight_at_nominal_speed():
     """E5 geometry: without jitter, every one of the 12 cases hits a robot driving straight at 0.8 m/s,
     at the first agent's crossing time s_c / 0.8 (minus the contact distance), whatever the agent speed."""
-    from trl_nav.sim.crossings import CROSSING_CASES
+    from trl_nav.sim.crossings import CROSSING_CASES, E5_CASES
 
-    n = len(CROSSING_CASES)
-    first = [min(case, key=lambda a: a[1]) for case in CROSSING_CASES]  # (θ, s_c) of the first crossing
+    n = E5_CASES
+    first = [min(case, key=lambda a: a[1]) for case in CROSSING_CASES[:E5_CASES]]  # (θ, s_c) of the first crossing
     first_sc = torch.tensor([s for _, s in first])
     th = torch.deg2rad(torch.tensor([t for t, _ in first]))
     for v in (1.0, 6.0):

@@ -146,7 +146,7 @@ def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     ({"trackers": ["radar"]}, "unknown tracker"),
     ({"scenarios": {"x": {"scenario": "train", "overrides": {"num_agent": 3}}}}, "unknown override"),
     ({"x_label": "speed"}, r"x_label is set .* no x value"),
-    ({"scenarios": {"x": {"scenario": "empty_crossing", "overrides": {"crossing_cases": [12]}}}}, "crossing_cases"),
+    ({"scenarios": {"x": {"scenario": "empty_crossing", "overrides": {"crossing_cases": [99]}}}}, "crossing_cases"),
 ])
 def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):
     _, _, base = tiny_recipe

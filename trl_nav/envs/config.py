@@ -66,7 +66,8 @@ class NavEnvConfig:
     cvm_agents: tuple[tuple[float, float, float, float], ...] | None = None  # CVM initial (x, y, vx, vy)
     crossing_speed: float = 1.0  # [m/s] agent speed of the "crossing" model (E5, SPEC §7.4)
     crossing_jitter: tuple[float, float] = (0.3, 0.5)  # ([m] lateral, [s] timing) uniform half-widths
-    crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: all 12)
+    crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: the 12 of E5)
+    crossing_nominal_speed: float = 0.8  # [m/s] robot speed the crossings are timed for (E5 0.8; E6 0.5)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call)
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call)
@@ -133,6 +134,8 @@ class NavEnvConfig:
                                  f"{MAX_CROSSING_AGENTS} (got num_agents={self.num_agents})")
             if self.crossing_speed <= 0:
                 raise ValueError(f"crossing_speed must be > 0 m/s, got {self.crossing_speed}")
+            require(finite(self.crossing_nominal_speed) and self.crossing_nominal_speed > 0, "crossing_nominal_speed",
+                    "a finite number > 0 [m/s]", self.crossing_nominal_speed)
             bad = [c for c in (self.crossing_cases or ()) if not 0 <= c < len(CROSSING_CASES)]
             if bad or self.crossing_cases == ():
                 raise ValueError(f"crossing_cases must be a non-empty list of indices in [0, {len(CROSSING_CASES)}),"

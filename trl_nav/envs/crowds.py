@@ -20,7 +20,7 @@ import math
 import torch
 
 from trl_nav.sim.blocks import in_row_blocks
-from trl_nav.sim.crossings import CROSSING_CASES, crossing_states
+from trl_nav.sim.crossings import E5_CASES, crossing_states
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
@@ -141,13 +141,13 @@ class CrossingCrowd(Crowd):
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
-        cases = torch.tensor(cfg.crossing_cases or range(len(CROSSING_CASES)), dtype=torch.long, device=device)
+        cases = torch.tensor(cfg.crossing_cases or range(E5_CASES), dtype=torch.long, device=device)
         self.case = cases[torch.arange(batch, device=device) % cases.numel()]
 
     def reset(self, rows, start, goal, gen):
         heading = torch.atan2(goal[:, 1] - start[:, 1], goal[:, 0] - start[:, 0])
         pos, vel, active = crossing_states(self.case[rows], start, heading, self.cfg.crossing_speed, gen,
-                                           self.cfg.crossing_jitter)
+                                           self.cfg.crossing_jitter, self.cfg.crossing_nominal_speed)
         self.pos[rows], self.vel[rows], self.active[rows] = pos, vel, active
         return None  # the cases start outside the map by design (forced crossings)
 

@@ -19,6 +19,8 @@ written after every cell (atomic JSON); an interrupted run continues with the ce
 
 from __future__ import annotations
 
+import dataclasses
+
 import csv
 import io
 import json
@@ -37,7 +39,7 @@ from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.difficulty import shortest_path_m
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import default_checkpoint, file_sha256
-from trl_nav.transforms.strategy import PRESETS, TRACKERS, validate_strategy, with_strategy
+from trl_nav.transforms.strategy import PLANNER_PRESETS, PRESETS, TRACKERS, validate_strategy, with_strategy
 from trl_nav.typed_config import ConfigError, load_config
 
 DEFAULT_CHECKPOINT = str(default_checkpoint())
@@ -84,10 +86,18 @@ def _fmt(value, spec: str) -> str:
 
 def _strategy_names(spec: ModelSpec) -> list[str]:
     if isinstance(spec.strategy, str):
+        if spec.strategy in PLANNER_PRESETS:
+            return PLANNER_PRESETS[spec.strategy]
         if spec.strategy not in PRESETS:
-            raise ConfigError(f"unknown strategy {spec.strategy!r}; presets: {', '.join(PRESETS)}")
+            raise ConfigError(f"unknown strategy {spec.strategy!r}; presets: "
+                              f"{', '.join((*PRESETS, *PLANNER_PRESETS))}")
         return PRESETS[spec.strategy]
     return list(spec.strategy)
+
+
+def _is_planner(spec: ModelSpec) -> bool:
+    """The model is a map-based planner (``strategy: dwa`` / ``dwa_app``), not a checkpoint."""
+    return isinstance(spec.strategy, str) and spec.strategy in PLANNER_PRESETS
 
 
 def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
@@ -103,9 +113,21 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
             raise ConfigError(f"{path}: scenarios.{key}: {err}") from None
     for key, m in recipe.models.items():
         try:
-            validate_strategy(_strategy_names(m))
-        except ValueError as err:
+            validate_strategy(_strategy_names(m), planner=_is_planner(m))
+            if _is_planner(m):
+                from trl_nav.planners import DWAConfig
+
+                if m.checkpoint is not None:
+                    raise ValueError(f"strategy {m.strategy} is a map-based planner: it takes no checkpoint")
+                DWAConfig(**m.params.get("dwa", {}))
+                extra = sorted(set(m.params) - {"dwa", "app"})
+                if extra:
+                    raise ValueError(f"params {extra}: a planner model takes params.dwa (DWAConfig fields) and "
+                                     "params.app")
+        except (ValueError, TypeError) as err:
             raise ConfigError(f"{path}: models.{key}: {err}") from None
+        if _is_planner(m):
+            continue
         ckpt = Path(m.checkpoint or DEFAULT_CHECKPOINT)
         if not ckpt.exists():
             raise ConfigError(f"{path}: models.{key}: checkpoint not found: {ckpt}")
@@ -158,6 +180,19 @@ class Harness:
             self._actors[key] = load_actor(key)
         return self._actors[key]
 
+    def _model_id(self, model: ModelSpec) -> dict:
+        """Which weights (or which planner configuration) produced a cell."""
+        if _is_planner(model):
+            import hashlib
+
+            from trl_nav.planners import DWAConfig
+
+            conf = json.dumps({"planner": "dwa", **dataclasses.asdict(DWAConfig(**model.params.get("dwa", {})))},
+                              sort_keys=True)
+            return {"file": "dwa (map-based planner)", "sha256": hashlib.sha256(conf.encode()).hexdigest()[:12],
+                    "frames": None}
+        return self._policy_id(model.checkpoint)
+
     def _policy_id(self, ckpt: str | None) -> dict:
         """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
         key = ckpt or self.default_checkpoint
@@ -169,8 +204,15 @@ class Harness:
 
     def env_for(self, scen: ScenarioSpec, model: ModelSpec, tracker: str, batch: int | None = None):
         """The env of one cell (same seed and batch for every model of the scenario)."""
-        actor, cfg, _ = self._actor(model.checkpoint)
         ov = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
+        if _is_planner(model):
+            from trl_nav.planners import DWAPlanner
+
+            env = make_env(scen.scenario, batch_size=batch or self.recipe.episodes, seed=self.recipe.seed, **ov)
+            params = {k: v for k, v in model.params.items() if k == "app"}
+            env = with_strategy(env, _strategy_names(model), tracker=tracker, planner=True, **params)
+            return env, DWAPlanner(env, model.params.get("dwa", {}))
+        actor, cfg, _ = self._actor(model.checkpoint)
         env = make_env(scen.scenario, batch_size=batch or self.recipe.episodes, seed=self.recipe.seed,
                        history=cfg.env.history, **ov)
         return with_strategy(env, _strategy_names(model), policy=actor, tracker=tracker, **model.params), actor
@@ -182,7 +224,7 @@ class Harness:
         done = self.results["cells"]
         # A stored cell counts only if the same weights produced it (a retrained policy recomputes it).
         todo = [c for c in cells if "/".join(c) not in done or done["/".join(c)].get("policy", {}).get("sha256")
-                != self._policy_id(r.models[c[1]].checkpoint)["sha256"]]
+                != self._model_id(r.models[c[1]])["sha256"]]
         stale = sum("/".join(c) in done for c in todo)
         if stale:
             log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
@@ -195,7 +237,7 @@ class Harness:
             shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
             self.results["cells"]["/".join((s, m, t))] = {
                 "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
-                "seed": r.seed, "batch": r.episodes, "policy": self._policy_id(r.models[m].checkpoint),
+                "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
                 **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                             res.path_length.tolist(), res.min_agent_dist.tolist(),
                             {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
@@ -213,7 +255,8 @@ class Harness:
         """``table.md`` (paper layout + statistics) and ``cells.csv``."""
         r, cells = self.recipe, self.results["cells"]
         base = r.baseline or next(iter(r.models))
-        policies = sorted({f"{c['policy']['file']} (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
+        policies = sorted({f"{c['policy']['file']} (sha256 {c['policy']['sha256']}"
+                           + (f", {c['policy']['frames']} frames)" if c["policy"].get("frames") is not None else ")")
                            for c in cells.values() if "policy" in c})
         lines = [f"# {r.name}", "", f"{r.episodes} episodes per cell, seed {r.seed}; SR-CR-TR in %. "
                  f"Policy: {', '.join(policies) or '—'}.", ""]

@@ -110,6 +110,13 @@ def collision_forensics(contact: dict[str, list]) -> dict:
             "unseen_last_1s_share": sum(not contact["seen_last_s"][i] for i in idx) / n}
 
 
+def _std(values: list[float]) -> float | None:
+    if not values:
+        return None
+    m = sum(values) / len(values)
+    return math.sqrt(sum((v - m) ** 2 for v in values) / len(values))
+
+
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],
               min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float,
               shortest_m: list[float] | None = None, dv_sum: list[float] | None = None,
@@ -129,6 +136,9 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
         "time_to_goal_s": (sum(steps[i] for i in succ) * dt / len(succ)) if succ else None,
         "path_length_m": (sum(path_m[i] for i in succ) / len(succ)) if succ else None,
         "min_agent_dist_m": (sum(finite) / len(finite)) if finite else None,
+        # Spreads for tables that report mean ± std (Table 4): population std over successes / episodes with agents.
+        "time_to_goal_std_s": _std([steps[i] * dt for i in succ]),
+        "min_agent_dist_std_m": _std(finite),
     }
     for k, v in intrusions.items():
         out[f"intrusion_steps_{k}"] = sum(v) / max(1, n)

@@ -17,13 +17,19 @@ import math
 
 import torch
 
-#: The 12 cases of SPEC §7.4 (E5 proposal): tuples of (θ [deg], s_c [m]) per agent.
+#: The 12 cases of SPEC §7.4 (E5 proposal), then the two E6 encounters: tuples of (θ [deg], s_c [m]) per agent.
 CROSSING_CASES: tuple[tuple[tuple[float, float], ...], ...] = (
     ((-60.0, 5.0),), ((-30.0, 5.0),), ((0.0, 5.0),), ((30.0, 5.0),), ((60.0, 5.0),),
     ((-60.0, 4.0), (60.0, 6.0)), ((-30.0, 4.0), (30.0, 6.0)), ((0.0, 4.0), (-60.0, 6.0)), ((0.0, 4.0), (60.0, 6.0)),
     ((-60.0, 3.0), (0.0, 5.0), (60.0, 7.0)), ((-30.0, 3.0), (0.0, 5.0), (30.0, 7.0)),
     ((-60.0, 3.0), (-30.0, 5.0), (30.0, 7.0)),
+    # E6 encounters (SPEC §7.4; Table 4): 12 = frontal (FE, head-on), 13 = perpendicular (PE, from the left),
+    # crossing the robot's path half-way to its 6.5 m goal.
+    ((0.0, 3.25),), ((-90.0, 3.25),),
 )
+#: The speed sweep's cases are the first 12 (the default of ``crossing_cases``); FE and PE follow.
+E5_CASES = 12
+ENCOUNTER_CASES = {"frontal": 12, "perpendicular": 13}
 #: Agents of the largest case (a crossing crowd always has this many slots; unused ones are inactive).
 MAX_CROSSING_AGENTS = max(len(c) for c in CROSSING_CASES)
 

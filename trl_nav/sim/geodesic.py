@@ -85,25 +85,29 @@ def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflat
 
 def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] | torch.Tensor,
            res_m: float) -> torch.Tensor:
-    """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``;
+    """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``
+    (or ``(B, M, 2)``, M points per row);
     ``origin`` is the fields' lower-left corner, one for all rows or ``(B, 2)``, one per row.
 
     Blocked (∞) corners are left out and the weights of the others renormalised; ``∞`` when all four
     corners are blocked (a point deep inside an obstacle).
     """
     b, nx, ny = fields.shape
+    many = xy.dim() == 3  # (B, M, 2): M points per row
     if isinstance(origin, torch.Tensor):
-        ox, oy = origin[:, 0], origin[:, 1]
+        ox, oy = (origin[:, None, 0], origin[:, None, 1]) if many else (origin[:, 0], origin[:, 1])
     else:
         ox, oy = origin
-    u = (xy[:, 0] - ox) / res_m - 0.5
-    v = (xy[:, 1] - oy) / res_m - 0.5
+    u = (xy[..., 0] - ox) / res_m - 0.5
+    v = (xy[..., 1] - oy) / res_m - 0.5
     i0 = u.floor().clamp(0, nx - 2)
     j0 = v.floor().clamp(0, ny - 2)
     fu = (u - i0).clamp(0, 1)
     fv = (v - j0).clamp(0, 1)
     i0, j0 = i0.long(), j0.long()
     rows = torch.arange(b, device=fields.device)
+    if many:
+        rows = rows[:, None]
     corners = torch.stack((fields[rows, i0, j0], fields[rows, i0 + 1, j0],
                            fields[rows, i0, j0 + 1], fields[rows, i0 + 1, j0 + 1]), -1)
     w = torch.stack(((1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv), -1)

@@ -30,10 +30,20 @@ WHY = {
 
 PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "arp": ["sfm_delta", "arp"],
            "app": ["app", "sfm_delta"], "app_at": ["app", "sfm_delta", "at"]}
+#: Map-based planners that replace the learned policy (:mod:`trl_nav.planners`), with the transforms
+#: around them: DWA alone, and DWA with APP's circles in its scan (its local costmap; SPEC §6.4).
+PLANNER_PRESETS = {"dwa": [], "dwa_app": ["app"]}
 
 
-def validate_strategy(names: list[str]) -> list[str]:
-    """Check a transform list; raise ``ValueError`` saying what is wrong and why."""
+def validate_strategy(names: list[str], planner: bool = False) -> list[str]:
+    """Check a transform list; raise ``ValueError`` saying what is wrong and why. With ``planner``, the
+    list wraps a map-based planner (only ``app`` may: its circles enter the planner's costmap)."""
+    if planner:
+        bad = [n for n in names if n != "app"]
+        if bad:
+            raise ValueError(f"transform(s) {bad} act on the learned policy's action; around a planner only "
+                             "app (circles in its costmap) applies")
+        return list(names)
     unknown = [n for n in names if n not in FACTORIES]
     if unknown:
         raise ValueError(f"unknown transform(s) {unknown}; valid: {', '.join(PIPELINE_ORDER)}")
@@ -50,11 +60,13 @@ def validate_strategy(names: list[str]) -> list[str]:
     return list(names)
 
 
-def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, **params) -> Compose:
+def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, planner: bool = False,
+                   **params) -> Compose:
     """The transforms of ``names`` as one ``Compose`` in TorchRL order (observations first; actions so
     that the inverse path runs sfm_delta before at). ``params`` = ``{name: {kwarg: value}}``; the env's
-    geometry (dt, radii, lidar) fills what is not given."""
-    validate_strategy(names)
+    geometry (dt, radii, lidar) fills what is not given. ``planner``: the list wraps a planner
+    (:func:`validate_strategy`)."""
+    validate_strategy(names, planner)
     geo = {}
     if env is not None:
         base = env.base_env if hasattr(env, "base_env") else env
@@ -101,18 +113,21 @@ def make_tracker(kind: str, env: EnvBase | None = None):
                         fov_deg=c.fov_deg)
 
 
-def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", **params) -> EnvBase:
-    """``env`` wrapped with a tracker and a strategy (a preset name or a list of transform names)."""
+def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", planner: bool = False,
+                  **params) -> EnvBase:
+    """``env`` wrapped with a tracker and a strategy (a preset name or a list of transform names);
+    ``planner``: the transforms wrap a map-based planner (``PLANNER_PRESETS``)."""
     if isinstance(names, str):
-        if names not in PRESETS:
-            raise ValueError(f"unknown strategy {names!r}; presets: {', '.join(PRESETS)}")
-        names = PRESETS[names]
+        presets = PLANNER_PRESETS if planner else PRESETS
+        if names not in presets:
+            raise ValueError(f"unknown strategy {names!r}; presets: {', '.join(presets)}")
+        names = presets[names]
     parts = []
     t = make_tracker(tracker, env)
     if t is not None:
         parts.append(t)
     if names:
-        parts.extend(list(build_strategy(list(names), env, policy=policy, **params)))
+        parts.extend(list(build_strategy(list(names), env, policy=policy, planner=planner, **params)))
     base = env.base_env if hasattr(env, "base_env") else env
     for p in parts:  # each randomised transform draws from a stream of its own, fixed by the env seed (CRN)
         p.env_rng = derived_generator(base.rng, type(p).__name__)

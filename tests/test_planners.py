@@ -1,0 +1,97 @@
+"""The DWA baseline (issue 14): reaches goals, stops before an unmapped wall, respects its limits, refuses
+impossible configurations, and runs as a model of the harness (with APP's circles in its costmap)."""
+
+import json
+
+import pytest
+import torch
+import yaml
+
+from trl_nav.envs.episodes import run_first_episodes
+from trl_nav.envs.scenarios import make_env
+from trl_nav.eval.harness import Harness, load_recipe
+from trl_nav.planners import DWAConfig, DWAPlanner, inflation_cost
+from trl_nav.typed_config import ConfigError
+
+
+def test_dwa_reaches_goals_on_the_empty_map():
+    env = make_env("empty", batch_size=12, seed=3)
+    res = run_first_episodes(env, DWAPlanner(env))
+    assert res.rates()["SR"] >= 90
+    # It drives the global path, not a detour.
+    assert float(res.path_length[res.outcome == 0].mean()) < 1.2 * float(
+        torch.linalg.vector_norm(res.goal - res.start, dim=-1)[res.outcome == 0].mean())
+
+
+def test_dwa_stops_before_a_wall_its_map_does_not_have(tmp_path):
+    wall = {"type": "FeatureCollection", "name": "blocked", "bbox": [0, 0, 20, 20],
+            "features": [{"type": "Feature", "properties": {},
+                          "geometry": {"type": "Polygon",
+                                       "coordinates": [[[9, 0], [9.3, 0], [9.3, 20], [9, 20], [9, 0]]]}}]}
+    path = tmp_path / "blocked.geojson"
+    path.write_text(json.dumps(wall))
+    kw = dict(batch_size=4, seed=0, lidar_noise_std=0.0, fixed_start=(5.0, 10.0, 0.0), fixed_goal=(15.0, 10.0))
+    planned_on = make_env("empty", **kw)  # the planner's map: no wall, the global path runs straight through
+    env = make_env("empty", map=str(path), **kw)
+    dwa = DWAPlanner(planned_on)
+    td = env.reset()
+    speeds = []
+    for _ in range(60):
+        td = dwa(td)
+        td = env.step(td)
+        assert not bool(td["next", "events", "collision_wall"].any())
+        td = td["next"]
+        speeds.append(td["robot_vel"][:, 0].clone())
+    x = td["truth", "robot_pose"][:, 0]
+    assert bool((x < 9.0 - 0.3).all()) and bool((x > 7.0).all())  # drove up to the wall, not through it
+    assert float(torch.stack(speeds[-10:]).abs().max()) < 0.11  # and stands (or creeps) in front of it
+
+
+def test_dwa_respects_its_acceleration_limits():
+    env = make_env("train", batch_size=8, seed=1, lidar_noise_std=0.0)
+    cfg = DWAConfig(acc_lim_x=0.5, acc_lim_theta=1.0)
+    dwa = DWAPlanner(env, cfg)
+    td = env.reset()
+    prev = td["robot_vel"].clone()
+    dt = env.base_env.cfg.dt
+    for _ in range(40):
+        td = dwa(td)
+        a = td["action"]
+        assert bool(((a[:, 0] - prev[:, 0]).abs() <= 0.5 * dt + 1e-5).all())
+        assert bool(((a[:, 1] - prev[:, 1]).abs() <= 1.0 * dt + 1e-5).all())
+        assert bool((a[:, 0] >= 0).all()) and bool((a[:, 0] <= env.base_env.cfg.v_max + 1e-6).all())
+        td = env.step(td)["next"]
+        prev = td["robot_vel"].clone()
+
+
+def test_impossible_configurations_are_named():
+    env = make_env("empty", batch_size=1)
+    with pytest.raises(ConfigError, match="acc_lim_x"):
+        DWAConfig(acc_lim_x=0.0)
+    with pytest.raises(ValueError, match="finer than the map"):
+        DWAPlanner(env, {"costmap_resolution": 0.05})  # the built-in plans are rasterised at 0.1 m
+    with pytest.raises(ValueError, match="window is empty"):
+        DWAPlanner(env, {"min_vel_x": 0.8, "max_vel_x": 0.5})
+    assert inflation_cost(torch.tensor([0.4]), 0.3, 0.55, 10.0).item() == 92.0  # floor(252 e^-1)
+
+
+def test_dwa_and_dwa_app_run_as_harness_models(tmp_path):
+    recipe = {"name": "dwa", "episodes": 4, "seed": 5, "trackers": ["gt"],
+              "scenarios": {"PE": {"scenario": "encounter_perpendicular"}},
+              "models": {"DWA": {"strategy": "dwa"}, "DWA+APP": {"strategy": "dwa_app"}}}
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    results = Harness(load_recipe(path), tmp_path / "out").run()
+    cells = results["cells"]
+    assert set(cells) == {"PE/DWA/gt", "PE/DWA+APP/gt"}
+    for c in cells.values():
+        assert c["policy"]["file"].startswith("dwa") and c["episodes"] == 4
+    # The circles change what DWA does (its costmap holds them): not the same episode outcomes and paths.
+    assert cells["PE/DWA/gt"]["path_m"] != cells["PE/DWA+APP/gt"]["path_m"]
+    for bad, match in (({"strategy": "dwa", "checkpoint": "checkpoints/op_ddpg.pt"}, "no checkpoint"),
+                       ({"strategy": "dwa", "params": {"dwa": {"acc_lim_x": -1}}}, "acc_lim_x"),
+                       ({"strategy": "dwa", "params": {"at": {}}}, "params")):
+        recipe["models"] = {"X": bad}
+        path.write_text(yaml.safe_dump(recipe))
+        with pytest.raises(ConfigError, match=match):
+            load_recipe(path)
