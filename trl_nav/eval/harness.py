@@ -19,9 +19,8 @@ written after every cell (atomic JSON); an interrupted run continues with the ce
 
 from __future__ import annotations
 
-import dataclasses
-
 import csv
+import dataclasses
 import io
 import json
 import logging

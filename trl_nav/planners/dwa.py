@@ -25,9 +25,10 @@ The local costmap is the costmap_2d inflation formula (SPEC §6.3) applied to th
 cell of a grid of ``costmap_resolution`` (a return marks its cell; the costmap keeps the returns of the
 last ``obstacle_memory`` scans, as the obstacle layer keeps what left the lidar's 220°), computed from the
 points directly rather than rasterised (no Python loop over cells or beams). The inscribed radius is the
-robot's plus ``footprint_padding`` plus half a cell's diagonal (a marked cell cannot hide a contact). APP's anticipative circles enter it as ROS's cheaper
-variant of SPEC §6.4 does: APP writes them into the scan (:class:`~trl_nav.transforms.pedestrian_propagation
-.PedestrianPropagation`), so their boundaries are lethal returns ("DWA + APP").
+robot's plus ``footprint_padding`` plus half a cell's diagonal (a marked cell cannot hide a contact).
+APP's anticipative circles enter it as ROS's cheaper variant of SPEC §6.4 does: APP writes them into the
+scan (:class:`~trl_nav.transforms.pedestrian_propagation.PedestrianPropagation`), so their boundaries are
+lethal returns ("DWA + APP").
 
 When no trajectory is admissible the robot stops and, after ``recovery_after`` blocked periods, rotates
 in place toward its local goal (``move_base``'s rotate recovery) and replans its global path.
@@ -77,7 +78,7 @@ class DWAConfig:
     inflation_radius: float = 0.55  # [m] costmap_2d default
     cost_scaling_factor: float = 10.0  # costmap_2d default
     costmap_resolution: float | None = None  # [m] local costmap cells; default: the map's (ROS default 0.05)
-    local_goal_distance: float = 3.0  # [m] the local goal: the last global-path point this close (local costmap half-size)
+    local_goal_distance: float = 3.0  # [m] the local goal: the path's last point this close (local costmap half-size)
     path_step: float = 0.1  # [m] spacing of the global path's points
     path_max_points: int = 1000  # global path length bound (100 m at 0.1 m)
     global_inflation_cost: float = 3.0  # global planner's cost factor near walls within inflation_radius [PROP]
@@ -101,7 +102,8 @@ class DWAConfig:
                     "local_goal_distance", "path_step"):
             v = getattr(self, key)
             require(math.isfinite(v) and v > 0, key, "a finite number > 0", v)
-        for key in ("vx_samples", "vth_samples", "path_max_points", "recovery_after", "chunk", "obstacle_memory", "scan_median_beams"):
+        for key in ("vx_samples", "vth_samples", "path_max_points", "recovery_after", "chunk", "obstacle_memory",
+                    "scan_median_beams"):
             require(getattr(self, key) >= 1, key, "an integer >= 1", getattr(self, key))
         for key in ("path_distance_bias", "goal_distance_bias", "occdist_scale", "forward_point_distance",
                     "min_vel_theta", "min_vel_trans", "global_inflation_cost", "footprint_padding"):
