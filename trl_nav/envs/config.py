@@ -53,6 +53,9 @@ class NavEnvConfig:
     agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
     agents_see_robot: bool = False  # SPEC §3.3
+    sfm_tau: float = 0.5  # [s] relaxation time τ, SPEC §3.2
+    sfm_v0_ped: float = 2.1  # [m²/s²] ped-ped potential strength V⁰
+    sfm_sigma_ped: float = 0.3  # [m] ped-ped range σ
     sfm_neighbours: int = 0  # [PROP] 0 = exact pair sum; k > 0 = the k nearest others within sfm_cutoff_m
     sfm_cutoff_m: float = 4.5  # [m] pair cut-off of the neighbour list
     replay_file: str | None = None  # 4-column text (frame id x y), 2.5 Hz
@@ -87,7 +90,7 @@ class NavEnvConfig:
         check_types(self)  # wrong types (e.g. num_agents='abc') are named errors, lists become tuples
         finite = math.isfinite
         for key in ("dt", "robot_radius", "agent_radius", "goal_tolerance", "v_max", "w_max", "range_max",
-                    "fov_deg", "replay_fps", "agent_max_speed"):
+                    "fov_deg", "replay_fps", "agent_max_speed", "sfm_tau", "sfm_v0_ped", "sfm_sigma_ped"):
             v = getattr(self, key)
             require(finite(v) and v > 0, key, "a finite number > 0", v)
         for key in ("start_clearance", "agent_start_clearance", "agent_respawn_clearance", "actuator_noise_std"):

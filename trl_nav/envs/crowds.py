@@ -160,7 +160,8 @@ class SocialForceCrowd(Crowd):
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
-        self.params = SocialForceParams(max_speed=cfg.agent_max_speed, radius=cfg.agent_radius,
+        self.params = SocialForceParams(tau=cfg.sfm_tau, v0_ped=cfg.sfm_v0_ped, sigma_ped=cfg.sfm_sigma_ped,
+                                        max_speed=cfg.agent_max_speed, radius=cfg.agent_radius,
                                         neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m)
         self.v0 = torch.zeros(batch, self.num_agents, device=device)
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
