@@ -88,6 +88,14 @@ def test_dwa_and_dwa_app_run_as_harness_models(tmp_path):
         assert c["policy"]["file"].startswith("dwa") and c["episodes"] == 4
     # The circles change what DWA does (its costmap holds them): not the same episode outcomes and paths.
     assert cells["PE/DWA/gt"]["path_m"] != cells["PE/DWA+APP/gt"]["path_m"]
+    # A model added to the recipe: the stored cells are kept, only the new one runs.
+    recipe["models"]["DWA 5 samples"] = {"strategy": "dwa", "params": {"dwa": {"vx_samples": 5}}}
+    path.write_text(yaml.safe_dump(recipe))
+    again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert set(again) == {"PE/DWA/gt", "PE/DWA+APP/gt", "PE/DWA 5 samples/gt"}
+    assert again["PE/DWA/gt"]["wall_s"] == cells["PE/DWA/gt"]["wall_s"]
+    assert again["PE/DWA 5 samples/gt"]["policy"]["sha256"] != cells["PE/DWA/gt"]["policy"]["sha256"]
+    recipe["models"].pop("DWA 5 samples")
     for bad, match in (({"strategy": "dwa", "checkpoint": "checkpoints/op_ddpg.pt"}, "no checkpoint"),
                        ({"strategy": "dwa", "params": {"dwa": {"acc_lim_x": -1}}}, "acc_lim_x"),
                        ({"strategy": "dwa", "params": {"at": {}}}, "params")):

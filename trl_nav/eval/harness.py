@@ -169,7 +169,21 @@ class Harness:
             data = json.loads(path.read_text())
             if data.get("recipe") == _recipe_dict(self.recipe):
                 return data
+            # Another recipe in the same folder (a model or row added, one removed): keep the cells whose own
+            # scenario, model, seed and episode count are unchanged; the rest is recomputed.
+            kept = {k: c for k, c in data.get("cells", {}).items() if c.get("spec") == self._cell_spec(*k.split("/"))}
+            if kept:
+                log.info("%s: kept %d stored cells of an earlier version of the recipe", self.recipe.name, len(kept))
+            return {"recipe": _recipe_dict(self.recipe), "cells": kept}
         return {"recipe": _recipe_dict(self.recipe), "cells": {}}
+
+    def _cell_spec(self, scenario: str, model: str, tracker: str | None = None) -> dict | None:
+        """What defines a cell's episodes and policy (stored with it; equal specs give equal cells)."""
+        r = self.recipe
+        if scenario not in r.scenarios or model not in r.models or tracker not in r.trackers:
+            return None
+        return json.loads(json.dumps({"scenario": asdict(r.scenarios[scenario]), "model": asdict(r.models[model]),
+                                      "tracker": tracker, "seed": r.seed, "episodes": r.episodes}))
 
     def _actor(self, ckpt: str | None):
         from trl_nav.train.ddpg import load_actor
@@ -237,6 +251,7 @@ class Harness:
             self.results["cells"]["/".join((s, m, t))] = {
                 "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
                 "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
+                "spec": self._cell_spec(s, m, t),
                 **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                             res.path_length.tolist(), res.min_agent_dist.tolist(),
                             {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
