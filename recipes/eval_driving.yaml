@@ -1,18 +1,28 @@
 # How the policies drive, not only whether they arrive (issue 12's yardstick): SR with SPL, path / shortest
-# path and mean |dw| per step, on maps the policies were not trained on. Static, lidar noise 0.1 m, ED goals
-# 5-10 m, 100 deterministic episodes per cell. The real SLAM / map_server maps ship in tests/data/maps
-# (run from the repository root). Compare: trl-nav eval recipes/eval_driving.yaml
+# path and mean |dw| per step. Static, lidar noise 0.1 m, ED goals 5-10 m (tb3_world: 3-6 m, its free area
+# is 5.7 x 5.2 m), 100 deterministic episodes per cell. Maps the shipped policy never trained on: empty, the
+# three buildings, aws_bookstore, nav2_depot; in its training pool: train, tb3_world, aws_small_house (rows
+# marked "pool"). The real maps ship in tests/data/maps and trl_nav/maps/data (run from the repository root).
+#   trl-nav eval recipes/eval_driving.yaml --out experiments/driving
+# NS-DWA is map-based (a global path on the static map + ROS dwa_local_planner; trl_nav.planners): it knows
+# the map the learned, map-less policies do not.
 name: driving
 episodes: 100
 seed: 2024
 trackers: [gt]
 scenarios:
   empty ED: {scenario: empty}
-  train ED: {scenario: train}
+  train ED (pool): {scenario: train}
+  Building 1 ED: {scenario: building1_ed}
   Building 2 ED: {scenario: building2_ed}
+  Building 3 ED: {scenario: building3_ed}
+  tb3_world 3-6 m (pool): {scenario: tb3_world, overrides: {goal_dist_range: [3.0, 6.0]}}
+  aws_small_house (pool): {scenario: aws_small_house}
   aws_bookstore (gmapping): {scenario: train, overrides: {map: tests/data/maps/aws_bookstore.yaml}}
   nav2_depot: {scenario: train, overrides: {map: tests/data/maps/nav2_depot.yaml}}
 models:
-  shipped (stage 4): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
+  shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
+  stage 4 (shipped before): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_stage4.pt}
   stage 3: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_nstep10.pt}
-  v1 (stage 1): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_v1.pt}
+  NS-DWA (map-based): {strategy: dwa}
+baseline: stage 4 (shipped before)
