@@ -54,10 +54,20 @@ def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None 
                     goal_noise_std=tuple(e.goal_noise_std), reward=cfg.reward, **e.overrides)
 
 
-def build_models(cfg: TrainConfig, env):
-    """Actor and critic sized from the env (beams, θ_n, action bounds)."""
-    base = env.base_env
-    c = base.cfg
+def env_config(cfg: TrainConfig):
+    """The training env's :class:`~trl_nav.envs.config.NavEnvConfig` of a recipe, without building the env."""
+    from trl_nav.envs.scenarios import scenario_config
+
+    e = cfg.env
+    return scenario_config(e.scenario, lidar_noise_std=e.lidar_noise_std, history=e.history,
+                           actuator_noise_std=e.actuator_noise_std, goal_noise_std=tuple(e.goal_noise_std),
+                           reward=cfg.reward, **e.overrides)[0]
+
+
+def build_models(cfg: TrainConfig, env=None):
+    """Actor and critic sized from the env (beams, θ_n, action bounds); without an env, from the recipe's
+    env config (no map is loaded)."""
+    c = env.base_env.cfg if env is not None else env_config(cfg)
     kw = dict(num_beams=c.num_beams, history=cfg.env.history, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max),
               range_max=c.range_max)
     actor = make_actor(hidden=cfg.network.actor_hidden, **kw).to(cfg.device)
@@ -397,8 +407,7 @@ def load_actor(path: str | Path, device: str = "cpu"):
     ckpt = load_checkpoint(path)
     cfg = from_dict(TrainConfig, ckpt["config"])
     cfg = replace(cfg, device=device)
-    env = build_env(cfg, batch_size=1)
-    actor, _ = build_models(cfg, env)
+    actor, _ = build_models(cfg)  # sized from the recipe: loading a policy builds no env (no map, no pool)
     try:
         actor.load_state_dict(ckpt["actor"])
     except RuntimeError as err:
