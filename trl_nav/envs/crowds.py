@@ -191,8 +191,10 @@ class SocialForceCrowd(Crowd):
             rv = robot_cmd[:, :1] * torch.stack((torch.cos(robot_heading), torch.sin(robot_heading)), -1)
             robot = (robot_pos, rv)
         direction, arrived = self.field.direction(self.pos, self.target)
-        # Agents at their target draw a new one (drawn for all rows: fixed shapes, no host sync).
-        self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
+        # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
+        if bool(arrived.any()):
+            idx = arrived.nonzero(as_tuple=True)
+            self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
