@@ -1,4 +1,6 @@
-# Table 3 (E3): empty map, ED goals, 35 / 50 / 70 SFM pedestrians.
+# Table 3 (E3): empty map, ED goals, 35 / 50 / 70 SFM pedestrians. The hybrid model (and ARP's roll-out of it,
+# and APP around it) with SPEC §4.4's static-obstacle term at the values of recipes/eval_table1.yaml.
+# The map-based NS-DWA rows of the same episodes: recipes/eval_table3_dwa.yaml.
 name: table3
 episodes: 100
 seed: 2024
@@ -8,6 +10,6 @@ scenarios:
   E. Map ED-50: {scenario: empty_ed_50}
   E. Map ED-70: {scenario: empty_ed_70}
 models:
-  Hybrid: {strategy: hybrid}
-  ARP: {strategy: arp}
-  APP: {strategy: app}
+  Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}

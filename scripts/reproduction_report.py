@@ -29,6 +29,73 @@ EXPERIMENTS = {  # name -> (recipe, title)
     "speed_sweep": ("recipes/eval_speed.yaml", "Speed sweep (E5): forced CVM crossings, agent speed 1-6 m/s"),
 }
 FILES = ("results.json", "table.md", "cells.csv", "sweep.png")
+#: Rows of the map-based NS-DWA on the same episodes, merged into the table of the same name as more columns.
+EXTRA_COLUMNS = {"table1": ("table1_dwa", "recipes/eval_table1_dwa.yaml"),
+                 "table3": ("table3_dwa", "recipes/eval_table3_dwa.yaml")}
+#: Further experiments, each rendered by its own section writer below.
+SECTIONS = {
+    "encounters": ("recipes/eval_encounters.yaml", "Table 4 (E6): frontal and perpendicular encounter"),
+    "driving": ("recipes/eval_driving.yaml", "How the policies drive: static maps, SPL and smoothness"),
+    "robot_awareness": ("recipes/eval_robot_awareness.yaml",
+                        "Robot-blind vs robot-aware pedestrians (SPEC O-17), against the seed's Table 3 hybrid column"),
+}
+#: The seed's Table 4 (Helena, real PE experiment, v_max 0.5 m/s, goal 6.5 m; SPEC §8).
+PAPER_TABLE4 = {"NS-DWA": "time 18.8, min dist 0.35", "NS-DWA+APP": "time 19.6, min dist 0.57",
+                "Hybrid": "time 20.0, min dist 0.36", "APP": "time 17.4, min dist 0.53"}
+
+
+def _pm(c: dict, key: str, std: str, scale: float = 1.0, offset: float = 0.0) -> str:
+    if c.get(key) is None:
+        return "—"
+    sd = c.get(std)
+    return f"{c[key] * scale + offset:.2f}" + (f" ± {sd * scale:.2f}" if sd is not None else "")
+
+
+def _section(name: str, res: dict) -> list[str]:
+    rec, cells = res["recipe"], res["cells"]
+    models, trackers, scen = list(rec["models"]), rec["trackers"], list(rec["scenarios"])
+    t = trackers[0]
+    if name == "encounters":
+        lines = ["Per cell over the successful runs: navigation time [s] (mean ± std), minimum robot-person distance "
+                 "centre to centre [m] (mean ± std over all runs) and SR-CR-TR; the paper's numbers are its real-robot "
+                 "PE experiment (Helena, 0.5 m/s).", "",
+                 "| model | " + " | ".join(f"{s}: SR-CR-TR · time [s] · min dist [m]" for s in scen)
+                 + " | paper (PE) |",
+                 "|---|" + "---|" * (len(scen) + 1)]
+        for m in models:
+            vals = []
+            for s in scen:
+                c = cells.get(f"{s}/{m}/{t}")
+                vals.append("—" if c is None else f"{sr_cr_tr(c)} · {_pm(c, 'time_to_goal_s', 'time_to_goal_std_s')}"
+                            f" · {_pm(c, 'min_agent_dist_m', 'min_agent_dist_std_m')}")
+            lines.append(f"| {m} | " + " | ".join(vals) + f" | {PAPER_TABLE4.get(m, '—')} |")
+        return lines
+    if name == "driving":
+        lines = ["SR % · SPL · driven / shortest path on successes · mean |Δω| per step [rad/s] (static, σ_lidar 0.1):",
+                 "", "| map | " + " | ".join(models) + " |", "|---|" + "---|" * len(models)]
+        for s in scen:
+            vals = []
+            for m in models:
+                c = cells.get(f"{s}/{m}/{t}")
+                vals.append("—" if c is None else " · ".join(
+                    [f"{c['SR']:.0f}"] + [f"{c[k]:.2f}" if c.get(k) is not None else "—"
+                                          for k in ("SPL", "path_ratio", "dw_mean")]))
+            lines.append(f"| {s} | " + " | ".join(vals) + " |")
+        return lines
+    if name == "robot_awareness":
+        paper = {"35": "95-2-3", "50": "89-7-4", "70": "81-13-6"}
+        lines = ["| row | " + " | ".join(models) + " | paper hybrid |", "|---|" + "---|" * (len(models) + 1)]
+        for s in scen:
+            n = s.split("-")[1].split()[0] if "-" in s else ""
+            vals = [sr_cr_tr(cells[f"{s}/{m}/{t}"]) if f"{s}/{m}/{t}" in cells else "—" for m in models]
+            lines.append(f"| {s} | " + " | ".join(vals) + f" | {paper.get(n, '—')} |")
+        return lines
+    return []
+
+
+def _policy(c: dict) -> str:
+    p = c["policy"]
+    return f"`{p['file']}` (sha256 {p['sha256']}, {p['frames']} frames)"
 
 
 def _minutes(cells: dict) -> float:
@@ -116,12 +183,19 @@ def main() -> None:
             out += [f"## {title}", "", f"Not run yet: `trl-nav eval {recipe} --out outputs/eval/{name}`.", ""]
             continue
         res = json.loads(path.read_text())
-        rec, cells = res["recipe"], res["cells"]
+        rec, cells = res["recipe"], dict(res["cells"])
         models, trackers = list(rec["models"]), rec["trackers"]
-        pols = {f"`{c['policy']['file']}` (sha256 {c['policy']['sha256']}, {c['policy']['frames']} frames)"
-                for c in cells.values() if "policy" in c}
+        extra_note = ""
+        if name in EXTRA_COLUMNS and (root / EXTRA_COLUMNS[name][0] / "results.json").exists():
+            ex = json.loads((root / EXTRA_COLUMNS[name][0] / "results.json").read_text())
+            cells.update(ex["cells"])
+            models += [m for m in ex["recipe"]["models"] if m not in models]
+            extra_note = (f" NS-DWA columns: `trl-nav eval {EXTRA_COLUMNS[name][1]} --out outputs/eval/"
+                          f"{EXTRA_COLUMNS[name][0]}` (map-based; ground-truth tracks only, — under lidar).")
+        pols = {_policy(c) for c in cells.values() if "policy" in c and c["policy"].get("frames") is not None}
         policies |= pols
-        shas = {c["policy"]["sha256"] for c in cells.values() if "policy" in c}
+        shas = {c["policy"]["sha256"] for c in cells.values()
+                if "policy" in c and c["policy"].get("frames") is not None}
         ckpt_arg, note = "", ""
         if len(shas) == 1 and shipped and shas != {shipped}:
             sha = next(iter(shas))
@@ -133,7 +207,7 @@ def main() -> None:
                     "table.")
         cmd = f"`trl-nav eval {recipe}{ckpt_arg} --out outputs/eval/{name}`"
         out += [f"## {title}", "", f"{rec['episodes']} episodes per cell, seed {rec['seed']}. Policy: "
-                + (", ".join(sorted(pols)) or "—") + f".{note} Command: {cmd}.", ""]
+                + (", ".join(sorted(pols)) or "—") + f".{note} Command: {cmd}.{extra_note}", ""]
         if name in PAPER:
             out += comparison_table(name, cells, models, trackers)
             out += _claims(name, cells, trackers)
@@ -145,8 +219,27 @@ def main() -> None:
         n_ep = sum(c["episodes"] for c in cells.values())
         timing.append(f"| {name} | {len(cells)} | {n_ep} | {_minutes(cells):.1f} | {_time_split(cells, 'model')} "
                       f"| {cmd} |")
+    for name, (recipe, title) in SECTIONS.items():
+        path = root / name / "results.json"
+        cmd = f"`trl-nav eval {recipe} --out experiments/{name}`"
+        if not path.exists():
+            out += [f"## {title}", "", f"Not run yet: {cmd}.", ""]
+            continue
+        res = json.loads(path.read_text())
+        pols = {_policy(c) for c in res["cells"].values() if "policy" in c and c["policy"].get("frames") is not None}
+        out += [f"## {title}", "", f"{res['recipe']['episodes']} episodes per cell, seed {res['recipe']['seed']}. "
+                f"Policies: {', '.join(sorted(pols)) or '—'}. Command: {cmd}.", ""] + _section(name, res) + [""]
+        timing.append(f"| {name} | {len(res['cells'])} | {sum(c['episodes'] for c in res['cells'].values())} | "
+                      f"{_minutes(res['cells']):.1f} | {_time_split(res['cells'], 'model')} | {cmd} |")
+    for name, _ in EXTRA_COLUMNS.values():
+        path = root / name / "results.json"
+        if path.exists():
+            cells = json.loads(path.read_text())["cells"]
+            timing.append(f"| {name} | {len(cells)} | {sum(c['episodes'] for c in cells.values())} | "
+                          f"{_minutes(cells):.1f} | {_time_split(cells, 'model')} | (columns of {name[:-4]}) |")
+    names = [*EXPERIMENTS, *SECTIONS, *(n for n, _ in EXTRA_COLUMNS.values())]
     total = sum(_minutes(json.loads((root / n / "results.json").read_text())["cells"])
-                for n in EXPERIMENTS if (root / n / "results.json").exists())
+                for n in names if (root / n / "results.json").exists())
     timing += ["", f"Total: {total:.1f} min of single-core compute (target of the issue: the whole set in ≤ 30 min)."]
     out[1:1] = ["", "Policies of the cells: " + (", ".join(sorted(policies)) or "—") + "; shipped now: "
                 f"`checkpoints/op_ddpg.pt` (sha256 {shipped})."]
