@@ -85,7 +85,7 @@ class DWAConfig:
     recovery_after: int = 5  # blocked control periods before the rotate recovery and a replan
     obstacle_memory: int = 5  # scans whose returns the local costmap keeps (the obstacle layer's memory: the
     # lidar's 220° leave the robot's back unseen; a return stays marked while the robot turns away from it)
-    chunk: int = 32  # robots per scoring block (memory)
+    chunk: int = 8  # robots per scoring block (keeps the trajectory-to-return distances in cache)
     scan_median_beams: int = 3  # [PROP] median over this many neighbouring beams before marking (1 = raw scan):
     # the paper's sensor model has σ = 0.1 m, ten times a real lidar's, and every noisy return nearer than the
     # inscribed radius would block the robot
@@ -283,12 +283,17 @@ class DWAPlanner(torch.nn.Module):
         old_pts = torch.where(cleared[..., None], torch.full_like(old_pts, 1.0e4), old_pts)
         mem = torch.cat((old_pts, hits[:, None]), 1)
         self.memory[r] = mem
-        # Distances from the trajectory points to the marked cells' centres, relative to the robot (small
-        # coordinates keep cdist's matmul form exact to well under a cell).
+        # The marked cells that can matter: each once (the memory holds the same walls many times), and only
+        # those within reach of a trajectory plus the inflation radius; the rest cost 0 everywhere it goes.
         o = pose[:, None, :2]
-        hits = mem.reshape(b, -1, 2) - o
+        hits = _unique_cells(mem.reshape(b, -1, 2), o[:, 0], res,
+                             float(vhi.max()) * cfg.sim_time + cfg.inflation_radius + res) - o
         s_, t_ = pts.shape[1], pts.shape[2]
-        d = torch.cdist((pts.reshape(b, s_ * t_, 2) - o), hits).amin(-1).reshape(b, s_, t_)  # (B, S, T)
+        q = pts.reshape(b, s_ * t_, 2) - o
+        # Squared distances |q|² + |h|² − 2 q·h in one batched matmul, the minimum over returns, then one sqrt.
+        d2 = torch.baddbmm((hits * hits).sum(-1)[:, None, :], q, hits.transpose(1, 2), alpha=-2.0)
+        d2 = d2.amin(-1) + (q * q).sum(-1)
+        d = d2.clamp_min(0.0).sqrt().reshape(b, s_, t_)  # (B, S, T)
         cost = inflation_cost(d, self.inscribed, cfg.inflation_radius, cfg.cost_scaling_factor)
         occ = cost.amax(-1)  # (B, S)
         # simple_trajectory_generator.cpp: a sample that neither moves (min_vel_trans) nor turns (min_vel_theta)
@@ -308,9 +313,15 @@ class DWAPlanner(torch.nn.Module):
         local_goal = path[torch.arange(b, device=dev), last]  # (B, 2)
         window = (idx >= closest[:, None]) & (idx <= last[:, None])
 
+        # The local plan's points only: at most 2 local_goal_distance / path_step + 2 of them from the closest.
+        span = min(path.shape[1], int(math.ceil(2 * cfg.local_goal_distance / cfg.path_step)) + 2)
+        win_idx = (closest[:, None] + torch.arange(span, device=dev)[None]).clamp_max(path.shape[1] - 1)
+        local = path.gather(1, win_idx[..., None].expand(-1, -1, 2))  # (B, W, 2)
+        win_ok = window.gather(1, win_idx)
+
         def path_dist(q):  # (B, S, 2) -> (B, S): distance to the global path's local part
-            dd = torch.linalg.vector_norm(q[:, :, None, :] - path[:, None], dim=-1)
-            return torch.where(window[:, None], dd, torch.full_like(dd, float("inf"))).amin(-1)
+            dd = torch.linalg.vector_norm(q[:, :, None, :] - local[:, None], dim=-1)
+            return torch.where(win_ok[:, None], dd, torch.full_like(dd, float("inf"))).amin(-1)
 
         # dwa_planner.cpp: the nose's target is the plan's last point pushed forward_point_distance further along
         # the robot-to-goal direction (so the nose is drawn past the goal, the centre onto it); keeping the
@@ -358,6 +369,29 @@ class DWAPlanner(torch.nn.Module):
             self.plan(global_rows, pose[rows_r, :2], goal[rows_r])
             self.blocked[global_rows] = 0
         return torch.stack((v, w), -1)
+
+
+def _unique_cells(points: torch.Tensor, centre: torch.Tensor, res: float, reach: float) -> torch.Tensor:
+    """Cell-centre points ``(B, M, 2)`` without duplicates and without those farther than ``reach`` from
+    ``centre`` ``(B, 2)``, padded far away to the longest row: ``(B, K, 2)``, K ≤ M (sort-based, batched)."""
+    far = 1.0e4
+    ij = torch.floor(points / res)
+    near = torch.linalg.vector_norm(points - centre[:, None], dim=-1) <= reach
+    key_range = 2 ** 24
+    ix = (ij[..., 0] + key_range // 2).long().clamp(0, key_range - 1)
+    iy = (ij[..., 1] + key_range // 2).long().clamp(0, key_range - 1)
+    sentinel = key_range * key_range
+    key = torch.where(near, ix * key_range + iy, torch.full_like(ix, sentinel))
+    key, _ = key.sort(-1)
+    dup = torch.cat((torch.zeros_like(key[:, :1], dtype=torch.bool), key[:, 1:] == key[:, :-1]), -1)
+    key, _ = torch.where(dup, torch.full_like(key, sentinel), key).sort(-1)
+    k = max(1, int((key < sentinel).sum(-1).max()))
+    key = key[:, :k]
+    valid = key < sentinel
+    cx = ((key // key_range) - key_range // 2).to(points.dtype)
+    cy = ((key % key_range) - key_range // 2).to(points.dtype)
+    out = torch.stack(((cx + 0.5) * res, (cy + 0.5) * res), -1)
+    return torch.where(valid[..., None], out, torch.full_like(out, far))
 
 
 def _blocks(n: int, size: int) -> list[slice]:
