@@ -175,8 +175,9 @@ def main() -> None:
               "| experiment | cells | episodes | minutes | by model [min] | command |", "|---|---|---|---|---|---|"]
     policies = set()
     # Which file in checkpoints/ holds each table's weights now (the shipped policy may have moved on).
-    files = {file_sha256(p): p for p in sorted((ROOT / "checkpoints").glob("*.pt"))}
-    shipped = next((k for k, v in files.items() if v.name == "op_ddpg.pt"), None)
+    files = {file_sha256(p): p for p in sorted((ROOT / "checkpoints").glob("*.pt"), reverse=True)}
+    shipped_path = ROOT / "checkpoints" / "op_ddpg.pt"
+    shipped = file_sha256(shipped_path) if shipped_path.exists() else None
     for name, (recipe, title) in EXPERIMENTS.items():
         path = root / name / "results.json"
         if not path.exists():
