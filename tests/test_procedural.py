@@ -210,3 +210,26 @@ def test_crowd_stats_of_the_real_recording_and_of_our_crowd():
     assert wasserstein_1d(near.speeds, near.speeds) == 0.0
     with pytest.raises(ConfigError, match="sfm_tau"):
         NavEnvConfig(sfm_tau=0.0)
+
+
+def test_the_one_recipe_builds_its_randomised_pool_env():
+    from pathlib import Path
+
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.train.ddpg import build_env, build_models
+    from trl_nav.typed_config import load_config
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_config(TrainConfig, root / "recipes" / "train_ddpg.yaml", [])
+    assert cfg.init_from is None and cfg.env.scenario == "mixed" and cfg.optim.n_steps == 10
+    assert cfg.reward.distg_mode == "geodesic" and cfg.reward.smooth > 0 and cfg.env.curriculum
+    env = build_env(cfg, batch_size=2)
+    base = env.base_env
+    assert len(base.world.tiles) == 33 and base.cfg.v_max_scale_range == (0.6, 1.0)
+    assert any(isinstance(t, LidarArtifacts) for t in env.transform)
+    td = env.rollout(3, break_when_any_done=False)
+    assert td["next", "reward_terms", "smooth"].shape == (2, 3)
+    actor, _ = build_models(cfg)  # sized from the recipe without an env
+    assert actor(td[:, 0].clone())["action"].shape == (2, 2)
+    ft = load_config(TrainConfig, root / "recipes" / "finetune_ddpg_mixed.yaml", [])
+    assert ft.init_from and ft.env.overrides == cfg.env.overrides and ft.reward == cfg.reward
