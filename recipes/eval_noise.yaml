@@ -1,3 +1,5 @@
+# The hybrid model (and every strategy on it) with SPEC §4.4's static-obstacle term at the values of
+# recipes/eval_table1.yaml (fixed by the training-map sweep).
 # Noise study (E4): Building 2, 20 pedestrians, PD goals, lidar sigma 0.1 / 0.2 / 0.4 / 0.8 m.
 # Writes sweep.png (SR against sigma).
 name: noise
@@ -12,7 +14,7 @@ scenarios:
   sigma 0.8: {scenario: building2_pd_20, overrides: {lidar_noise_std: 0.8}, x: 0.8}
 models:
   OP-DDPG: {strategy: op_ddpg}
-  Hybrid: {strategy: hybrid}
-  ARP: {strategy: arp}
-  APP: {strategy: app}
-  APP+AT: {strategy: app_at}
+  Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}

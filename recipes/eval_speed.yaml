@@ -1,3 +1,5 @@
+# The hybrid model (and every strategy on it) with SPEC §4.4's static-obstacle term at the values of
+# recipes/eval_table1.yaml (fixed by the training-map sweep).
 # Speed sweep (E5, SPEC §7.4): empty map, robot 9 m from its goal, 12 forced-crossing cases of 1-3 CVM
 # agents (θ ∈ {-60, -30, 0, 30, 60}°, timed to hit the robot driving straight at 0.8 m/s), 10 jittered
 # repetitions per case (lateral ±0.3 m, timing ±0.5 s) => 120 episodes per speed. Writes sweep.png.
@@ -14,6 +16,6 @@ scenarios:
   v 5 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 5.0}, x: 5.0}
   v 6 m/s: {scenario: empty_crossing, overrides: {crossing_speed: 6.0}, x: 6.0}
 models:
-  Hybrid: {strategy: hybrid}
-  ARP: {strategy: arp}
-  APP: {strategy: app}
+  Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}

@@ -1,3 +1,5 @@
+# The hybrid model (and every strategy on it) with SPEC §4.4's static-obstacle term at the values of
+# recipes/eval_table1.yaml (fixed by the training-map sweep).
 # Table 2 (E2): buildings with 20 and 100 SFM pedestrians, PD goals.
 name: table2
 episodes: 100
@@ -12,7 +14,7 @@ scenarios:
   Building 3-100: {scenario: building3_pd_100}
 models:
   OP-DDPG: {strategy: op_ddpg}
-  Hybrid: {strategy: hybrid}
-  ARP: {strategy: arp}
-  APP: {strategy: app}
-  APP+AT: {strategy: app_at}
+  Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
