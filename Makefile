@@ -26,6 +26,8 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)  ## every experiment of the paper (both trackers), then REPRODUCTION.md (hours on 2 cores)
 	for r in table1 table2 table3 noise speed; do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml || exit 1; done
+	for r in table1_dwa table3_dwa encounters driving robot_awareness; do \
+		$(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --out outputs/eval/$$r || exit 1; done
 	$(PY) scripts/reproduction_report.py --collect outputs/eval
 
 clean:

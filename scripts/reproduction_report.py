@@ -156,7 +156,7 @@ def main() -> None:
     args = ap.parse_args()
     root = Path(args.root)
     if args.collect:
-        for name in EXPERIMENTS:
+        for name in [*EXPERIMENTS, *SECTIONS, *(n for n, _ in EXTRA_COLUMNS.values())]:
             src = Path(args.collect) / name
             if (src / "results.json").exists():
                 (root / name).mkdir(parents=True, exist_ok=True)
