@@ -1,4 +1,4 @@
-# Fine-tuning stage 4, the recipe of the shipped checkpoints/op_ddpg.pt: stage 3 with the geodesic progress
+# Fine-tuning stage 4, the recipe of checkpoints/op_ddpg_stage4.pt (shipped before the one recipe): stage 3 with the geodesic progress
 # reward of recipes/finetune_ddpg_geodesic.yaml and an inflated path cost (a Nav2-style inflation layer on the
 # geodesic potential): the plain shortest path hugs walls and corners at 0.15 m, which the shaping then pays
 # the robot to follow. The shipped weights are this run's checkpoint at 700,416 frames: it was stopped at its
