@@ -172,7 +172,8 @@ class Harness:
             # Another recipe in the same folder (a model or row added, one removed): keep the cells whose own
             # scenario, model, seed and episode count are unchanged; the rest is recomputed.
             kept = {k: c for k, c in data.get("cells", {}).items()
-                    if c.get("spec") is not None and c["spec"] == self._cell_spec(*k.split("/"))}
+                    if c.get("spec") is not None
+                    and c["spec"] == self._cell_spec(c.get("scenario"), c.get("model"), c.get("tracker"))}
             if kept:
                 log.info("%s: kept %d stored cells of an earlier version of the recipe", self.recipe.name, len(kept))
             return {"recipe": _recipe_dict(self.recipe), "cells": kept}
