@@ -77,24 +77,24 @@ def test_impossible_configurations_are_named():
 
 def test_dwa_and_dwa_app_run_as_harness_models(tmp_path):
     recipe = {"name": "dwa", "episodes": 4, "seed": 5, "trackers": ["gt"],
-              "scenarios": {"PE": {"scenario": "encounter_perpendicular"}},
+              "scenarios": {"PE 1 m/s": {"scenario": "encounter_perpendicular"}},
               "models": {"DWA": {"strategy": "dwa"}, "DWA+APP": {"strategy": "dwa_app"}}}
     path = tmp_path / "r.yaml"
     path.write_text(yaml.safe_dump(recipe))
     results = Harness(load_recipe(path), tmp_path / "out").run()
     cells = results["cells"]
-    assert set(cells) == {"PE/DWA/gt", "PE/DWA+APP/gt"}
+    assert set(cells) == {"PE 1 m/s/DWA/gt", "PE 1 m/s/DWA+APP/gt"}
     for c in cells.values():
         assert c["policy"]["file"].startswith("dwa") and c["episodes"] == 4
     # The circles change what DWA does (its costmap holds them): not the same episode outcomes and paths.
-    assert cells["PE/DWA/gt"]["path_m"] != cells["PE/DWA+APP/gt"]["path_m"]
-    # A model added to the recipe: the stored cells are kept, only the new one runs.
+    assert cells["PE 1 m/s/DWA/gt"]["path_m"] != cells["PE 1 m/s/DWA+APP/gt"]["path_m"]
+    # A model added to the recipe: the stored cells are kept (a scenario name may hold '/'), only the new one runs.
     recipe["models"]["DWA 5 samples"] = {"strategy": "dwa", "params": {"dwa": {"vx_samples": 5}}}
     path.write_text(yaml.safe_dump(recipe))
     again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
-    assert set(again) == {"PE/DWA/gt", "PE/DWA+APP/gt", "PE/DWA 5 samples/gt"}
-    assert again["PE/DWA/gt"]["wall_s"] == cells["PE/DWA/gt"]["wall_s"]
-    assert again["PE/DWA 5 samples/gt"]["policy"]["sha256"] != cells["PE/DWA/gt"]["policy"]["sha256"]
+    assert set(again) == {"PE 1 m/s/DWA/gt", "PE 1 m/s/DWA+APP/gt", "PE 1 m/s/DWA 5 samples/gt"}
+    assert again["PE 1 m/s/DWA/gt"]["wall_s"] == cells["PE 1 m/s/DWA/gt"]["wall_s"]
+    assert again["PE 1 m/s/DWA 5 samples/gt"]["policy"]["sha256"] != cells["PE 1 m/s/DWA/gt"]["policy"]["sha256"]
     recipe["models"].pop("DWA 5 samples")
     for bad, match in (({"strategy": "dwa", "checkpoint": "checkpoints/op_ddpg.pt"}, "no checkpoint"),
                        ({"strategy": "dwa", "params": {"dwa": {"acc_lim_x": -1}}}, "acc_lim_x"),
