@@ -83,7 +83,7 @@ def _section(name: str, res: dict) -> list[str]:
             lines.append(f"| {s} | " + " | ".join(vals) + " |")
         return lines
     if name == "robot_awareness":
-        paper = {"35": "95-2-3", "50": "89-7-4", "70": "81-13-6"}
+        paper = {r.split("-")[-1]: v.get("Hybrid", "—") for r, v in PAPER["table3"].items()}  # "E. Map ED-35"
         lines = ["| row | " + " | ".join(models) + " | paper hybrid |", "|---|" + "---|" * (len(models) + 1)]
         for s in scen:
             n = s.split("-")[1].split()[0] if "-" in s else ""
