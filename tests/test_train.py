@@ -178,16 +178,24 @@ def test_learns_a_trivial_task(tmp_path):
 def test_shipped_policy_loads_and_matches_its_recipe():
     from trl_nav.typed_config import to_dict
 
+    # The shipped policy: recipes/train_ddpg.yaml from random weights, stopped at the recipe's total_frames.
     actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
-    recipe = load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic_inflated.yaml")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml")
+    assert recipe.init_from is None and cfg.init_from is None and "init_source" not in ckpt
+    assert ckpt["frames"] == recipe.collector.total_frames
     a, b = to_dict(recipe), to_dict(cfg)
-    # Where the run wrote and which path its init weights had then are locations, not the recipe; the recipe
-    # names the copy of those init weights that ships in checkpoints/.
-    assert (ROOT / a["init_from"]).exists() and b["init_from"]
-    a["logger"]["dir"] = b["logger"]["dir"] = a["init_from"] = b["init_from"] = None
+    # Where the run wrote and how long it was scheduled to run are not the recipe: it was stopped.
+    a["logger"]["dir"] = b["logger"]["dir"] = None
+    a["collector"]["total_frames"] = b["collector"]["total_frames"] = None
     assert a == b  # the shipped policy is reproducible from its recipe
     assert ckpt["metrics"] == ckpt["history"][-1]  # the weights of the run's last evaluation, with its metrics
-    # The init weights of each stage ship too, and their recipes match them.
+    # The policy shipped before (stage 4) and the init weights of each of its stages ship too.
+    _, cfg4, _ = load_actor(ROOT / "checkpoints" / "op_ddpg_stage4.pt")
+    r4 = to_dict(load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic_inflated.yaml"))
+    c4 = to_dict(cfg4)
+    assert (ROOT / r4["init_from"]).exists() and c4["init_from"]
+    r4["logger"]["dir"] = c4["logger"]["dir"] = r4["init_from"] = c4["init_from"] = None
+    assert r4 == c4
     for stage, state in (("finetune_ddpg_geodesic_inflated.yaml", "op_ddpg_nstep10_resume.pt"),
                          ("finetune_ddpg_nstep10.yaml", "op_ddpg_nstep5_resume.pt"),
                          ("finetune_ddpg_nstep.yaml", "op_ddpg_v1_resume.pt")):
