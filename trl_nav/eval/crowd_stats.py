@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy.stats import wasserstein_distance
 
 #: Centre distances [m] counted as close encounters (0.6 = two 0.3 m discs touching, the sim's collision).
 THRESHOLDS = (0.4, 0.6)
@@ -81,17 +82,15 @@ def crowd_stats(pos: torch.Tensor | np.ndarray, present: torch.Tensor | np.ndarr
 
 
 def wasserstein_1d(a: np.ndarray, b: np.ndarray) -> float:
-    """Earth mover's distance between two 1-D samples (the area between their quantile functions).
+    """Earth mover's distance between two 1-D samples (``scipy.stats.wasserstein_distance``).
 
     Example:
         >>> wasserstein_1d(np.array([0.0, 1.0]), np.array([1.0, 2.0]))
         1.0
     """
-    a, b = np.sort(np.asarray(a, float)), np.sort(np.asarray(b, float))
-    if a.size == 0 or b.size == 0:
+    if np.size(a) == 0 or np.size(b) == 0:
         raise ValueError("wasserstein_1d needs two non-empty samples")
-    q = np.linspace(0.0, 1.0, 1001)[1:-1]
-    return float(np.mean(np.abs(np.quantile(a, q) - np.quantile(b, q))))
+    return float(wasserstein_distance(a, b))
 
 
 def simulate_crowd(params: dict, steps: int, batch: int, agents: int, seed: int = 0,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import statistics
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -110,13 +111,6 @@ def collision_forensics(contact: dict[str, list]) -> dict:
             "unseen_last_1s_share": sum(not contact["seen_last_s"][i] for i in idx) / n}
 
 
-def _std(values: list[float]) -> float | None:
-    if not values:
-        return None
-    m = sum(values) / len(values)
-    return math.sqrt(sum((v - m) ** 2 for v in values) / len(values))
-
-
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],
               min_agent_m: list[float], intrusions: dict[str, list[int]], dt: float,
               shortest_m: list[float] | None = None, dv_sum: list[float] | None = None,
@@ -137,8 +131,8 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
         "path_length_m": (sum(path_m[i] for i in succ) / len(succ)) if succ else None,
         "min_agent_dist_m": (sum(finite) / len(finite)) if finite else None,
         # Spreads for tables that report mean ± std (Table 4): population std over successes / episodes with agents.
-        "time_to_goal_std_s": _std([steps[i] * dt for i in succ]),
-        "min_agent_dist_std_m": _std(finite),
+        "time_to_goal_std_s": statistics.pstdev([steps[i] * dt for i in succ]) if succ else None,
+        "min_agent_dist_std_m": statistics.pstdev(finite) if finite else None,
     }
     for k, v in intrusions.items():
         out[f"intrusion_steps_{k}"] = sum(v) / max(1, n)

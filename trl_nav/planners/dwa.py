@@ -328,8 +328,9 @@ class DWAPlanner(torch.nn.Module):
         # nose on the path counts only farther than forward_point_distance from the goal.
         to_goal = goal - pose[:, :2]
         goal_dist = torch.linalg.vector_norm(to_goal, dim=-1)
-        is_final = last == path.shape[1] - 1
-        is_final = is_final | (torch.linalg.vector_norm(local_goal - goal, dim=-1) < 1e-6)
+        # The local goal is the goal itself (a path that reaches it is padded with it; one cut at
+        # path_max_points is not).
+        is_final = torch.linalg.vector_norm(local_goal - goal, dim=-1) < 1e-6
         push = cfg.forward_point_distance * to_goal / goal_dist.clamp_min(1e-6)[:, None]
         front_goal = torch.where(is_final[:, None], local_goal + push, local_goal)
         goal_far = goal_dist > cfg.forward_point_distance

@@ -99,13 +99,13 @@ def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torc
     if b <= size:
         segs = index.trimmed_candidates(origins)
         return cast_rays(origins, headings, angles, range_max, segs, circles)
-    order = index.counts[index.cell_of(origins)].argsort(stable=True)
+    cells = index.cell_of(origins)
+    order = index.counts[cells].argsort(stable=True)
     out = torch.empty(b, angles.shape[0], dtype=origins.dtype, device=origins.device)
     for i in range(0, b, size):
         r = order[i:i + size]
-        o = origins[r]
-        out[r] = cast_rays(o, headings[r], angles, range_max, index.trimmed_candidates(o),
-                           None if circles is None else circles[r])
+        segs = index.trimmed_candidates(None, cells=cells[r])
+        out[r] = cast_rays(origins[r], headings[r], angles, range_max, segs, None if circles is None else circles[r])
     return out
 
 

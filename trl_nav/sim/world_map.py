@@ -66,10 +66,12 @@ class SegmentIndex:
             self._counts = (self.cells != self.segments.shape[0] - 1).sum(-1)
         return self._counts
 
-    def trimmed_candidates(self, xy: torch.Tensor, multiple: int = 32) -> torch.Tensor:
-        """:meth:`candidates` of points ``(B, 2)`` cut to the longest list among them (rounded up to
-        ``multiple``): the padding left out is never hit, so a kernel over them gives the same result."""
-        cells = self.cell_of(xy)
+    def trimmed_candidates(self, xy: torch.Tensor | None, multiple: int = 32,
+                           cells: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`candidates` of points ``(B, 2)`` (or of their precomputed ``cells``) cut to the longest list
+        among them (rounded up to ``multiple``): the padding left out is never hit, so a kernel over them
+        gives the same result."""
+        cells = self.cell_of(xy) if cells is None else cells
         k = int(self.counts[cells].max()) if cells.numel() else 1
         k = min(self.cells.shape[1], max(multiple, -(-k // multiple) * multiple))
         return self.segments[self.cells[cells, :k]]

@@ -167,6 +167,13 @@ class TrainConfig:
     # Frames, optimisers, exploration schedule and replay buffer start anew. null = random initialisation.
     init_from: str | None = None
 
+    def env_options(self) -> dict:
+        """The env options of the recipe (noise, θ_n, reward, ``env.overrides``) for ``make_env`` /
+        ``scenario_config``: the one place the training, evaluation and loading envs get them from."""
+        e = self.env
+        return dict(lidar_noise_std=e.lidar_noise_std, history=e.history, actuator_noise_std=e.actuator_noise_std,
+                    goal_noise_std=tuple(e.goal_noise_std), reward=self.reward, **e.overrides)
+
     def __post_init__(self) -> None:
         _at_least("", self, 1, "threads")
         # The env the recipe describes, checked by the env's own typed config before anything runs or is
@@ -174,13 +181,10 @@ class TrainConfig:
         from trl_nav.envs.scenarios import scenario_config
         from trl_nav.typed_config import ConfigError
 
-        e = self.env
-        for key, scenario in (("env.scenario", e.scenario), ("eval.scenario", self.eval.scenario)):
+        for key, scenario in (("env.scenario", self.env.scenario), ("eval.scenario", self.eval.scenario)):
             if scenario is None:
                 continue
             try:
-                scenario_config(scenario, lidar_noise_std=e.lidar_noise_std, history=e.history,
-                                actuator_noise_std=e.actuator_noise_std, goal_noise_std=tuple(e.goal_noise_std),
-                                reward=self.reward, **e.overrides)
+                scenario_config(scenario, **self.env_options())
             except ValueError as err:
                 raise ConfigError(f"{key} / env.overrides: {err}") from None

@@ -47,21 +47,15 @@ BUFFER_KEYS = ("lidar", "goal", "action", ("next", "lidar"), ("next", "goal"), (
 
 def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None = None, scenario: str | None = None):
     """The training (or evaluation) env of a recipe."""
-    e = cfg.env
-    return make_env(scenario or e.scenario, batch_size=batch_size or e.batch_size,
-                    seed=cfg.seed if seed is None else seed, device=cfg.device,
-                    lidar_noise_std=e.lidar_noise_std, history=e.history, actuator_noise_std=e.actuator_noise_std,
-                    goal_noise_std=tuple(e.goal_noise_std), reward=cfg.reward, **e.overrides)
+    return make_env(scenario or cfg.env.scenario, batch_size=batch_size or cfg.env.batch_size,
+                    seed=cfg.seed if seed is None else seed, device=cfg.device, **cfg.env_options())
 
 
 def env_config(cfg: TrainConfig):
     """The training env's :class:`~trl_nav.envs.config.NavEnvConfig` of a recipe, without building the env."""
     from trl_nav.envs.scenarios import scenario_config
 
-    e = cfg.env
-    return scenario_config(e.scenario, lidar_noise_std=e.lidar_noise_std, history=e.history,
-                           actuator_noise_std=e.actuator_noise_std, goal_noise_std=tuple(e.goal_noise_std),
-                           reward=cfg.reward, **e.overrides)[0]
+    return scenario_config(cfg.env.scenario, **cfg.env_options())[0]
 
 
 def build_models(cfg: TrainConfig, env=None):
