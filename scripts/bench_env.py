@@ -26,21 +26,25 @@ from tensordict import TensorDict
 
 from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
+from trl_nav.envs.scenarios import SCENARIOS
 from trl_nav.sim.reward import RewardWeights
 
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
           geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64,
-          sfm_chunk: int = 256):
+          sfm_chunk: int = 256, lidar_trim: bool = True):
     if compile:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
         torch._dynamo.reset()
     reward = RewardWeights(distg=8.0, distg_mode="geodesic") if geodesic else RewardWeights()
     torch.set_flush_denormal(flush_denormal)
-    env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile=compile, reward=reward,
-                              sfm_neighbours=sfm_neighbours, flush_denormal=flush_denormal,
-                              lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk),
+    # A scenario with a pool of maps (e.g. ``mixed``) benches its whole atlas.
+    pool = {k: v for k, v in SCENARIOS.get(map_name, {}).items() if k in ("map", "map_pool", "procedural_maps",
+                                                                         "procedural_seed")}
+    env = NavEnv(NavEnvConfig(**{"map": map_name, **pool}, num_agents=agents, agent_model="sfm", compile=compile,
+                              reward=reward, sfm_neighbours=sfm_neighbours, flush_denormal=flush_denormal,
+                              lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk, lidar_trim=lidar_trim),
                  batch_size=batch, device=device, seed=0)
     td = env.reset()
     gen = torch.Generator(device=device).manual_seed(0)
@@ -72,9 +76,11 @@ def main() -> None:
     ap.add_argument("--denormal", action="store_true", help="time subnormals kept (plain) vs flushed (same run)")
     ap.add_argument("--lidar-chunk", type=int, default=0, help="time one ray cast (plain) vs blocks of N rows")
     ap.add_argument("--sfm-chunk", type=int, default=0, help="time one pedestrian step (plain) vs blocks of N rows")
+    ap.add_argument("--lidar-trim", action="store_true",
+                    help="time every row over the padded candidate lists (plain) vs sorted blocks over their own")
     args = ap.parse_args()
     if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0,
-            args.sfm_chunk > 0)) > 1:
+            args.sfm_chunk > 0, args.lidar_trim)) > 1:
         ap.error("--compile, --geodesic, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: one comparison "
                  "per run")
     torch.set_num_threads(args.threads)
@@ -83,7 +89,7 @@ def main() -> None:
     other = "compiled" if args.compile else "geodesic reward" if args.geodesic else \
         f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else "flush-to-zero" if args.denormal else \
         f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else \
-        f"SFM blocks of {args.sfm_chunk}" if args.sfm_chunk else None
+        f"SFM blocks of {args.sfm_chunk}" if args.sfm_chunk else "sorted lidar blocks" if args.lidar_trim else None
     if other:
         print(f"| map | agents | B | plain env-steps/s | plain ms/step | {other} env-steps/s | {other} ms/step | "
               "ratio |")
@@ -97,7 +103,8 @@ def main() -> None:
                 work = b * max(1, a) ** 1.3
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
                 sps, ms = bench(m, b, a, steps, args.device, flush_denormal=not args.denormal,
-                                lidar_chunk=0 if args.lidar_chunk else 64, sfm_chunk=0 if args.sfm_chunk else 256)
+                                lidar_chunk=0 if args.lidar_chunk else 64, sfm_chunk=0 if args.sfm_chunk else 256,
+                                lidar_trim=not args.lidar_trim)
                 if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue

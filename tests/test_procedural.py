@@ -233,3 +233,18 @@ def test_the_one_recipe_builds_its_randomised_pool_env():
     assert actor(td[:, 0].clone())["action"].shape == (2, 2)
     ft = load_config(TrainConfig, root / "recipes" / "finetune_ddpg_mixed.yaml", [])
     assert ft.init_from and ft.env.overrides == cfg.env.overrides and ft.reward == cfg.reward
+
+
+def test_env_scans_are_the_same_with_and_without_trimmed_blocks():
+    pool = ("procedural:clutter:3", "procedural:office:4")
+    envs = [NavEnv(NavEnvConfig(map="train", map_pool=pool, lidar_trim=t), batch_size=9, seed=4) for t in (True, False)]
+    assert envs[0]._trim and not envs[1]._trim
+    assert not NavEnv(NavEnvConfig(map="train"), batch_size=2)._trim  # short even lists: the padded path
+    tds = [e.reset() for e in envs]
+    assert torch.equal(tds[0]["lidar"], tds[1]["lidar"])
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        a = torch.rand(9, 2, generator=gen) * torch.tensor([1.2, 2.0]) - torch.tensor([0.2, 1.0])
+        outs = [e.step(td.set("action", a.clone()))["next"] for e, td in zip(envs, tds, strict=True)]
+        assert torch.equal(outs[0]["lidar"], outs[1]["lidar"])
+        tds = outs

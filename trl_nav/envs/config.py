@@ -73,6 +73,8 @@ class NavEnvConfig:
     crossing_nominal_speed: float = 0.8  # [m/s] robot speed the crossings are timed for (E5 0.8; E6 0.5)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call)
+    lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks
+    # sorted by list length, each over its own longest list (bit-identical; False: the padded lists)
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call)
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 

@@ -63,6 +63,11 @@ class NavEnv(EnvBase):
         self.beam_angles = beam_angles(cfg.num_beams, cfg.fov_deg).to(self.device)
         step_reach = max(abs(cfg.v_min), cfg.v_max) * cfg.dt
         self.far_index = self.world.segment_index(cfg.range_max).to(self.device)
+        # Sorted, trimmed ray-casting blocks pay where the lists are long and uneven (SLAM maps, pools of maps);
+        # on a plain plan (train: 60 segments at most) the extra calls cost more than the padding they skip.
+        counts = self.far_index.counts[self.far_index.counts > 0].float()
+        k = self.far_index.cells.shape[1]
+        self._trim = cfg.lidar_trim and not cfg.compile and k > 128 and k > 2 * float(counts.mean())
         self.near_index = self.world.segment_index(cfg.robot_radius + step_reach + 0.5).to(self.device)
         self.goals = GoalSampler(self.world, cfg, self.device)
         self.crowd = make_crowd(cfg, self.world, batch_size, self.device)
@@ -248,7 +253,7 @@ class NavEnv(EnvBase):
                 (self.crowd.pos[rows], self.crowd.active[rows])
             r = torch.where(active, cfg.agent_radius, 0.0)
             circles = torch.cat((pos, r[..., None]), -1)
-        if cfg.compile:  # the fused kernel specialises on shapes: every cell's full (padded) list
+        if not self._trim:  # the fused kernel specialises on shapes: every cell's full (padded) list
             segs = self.far_index.candidates(pose[:, :2])
             cast = self._cast if rows is None else cast_rays
             return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs,
