@@ -197,7 +197,8 @@ def test_crowd_stats_of_the_real_recording_and_of_our_crowd():
     from trl_nav.sim.replay import load_tracks
 
     tr = load_tracks(Path(__file__).parent / "data" / "trajectories" / "zara1.txt", fps=2.5, dt=0.4)
-    real = crowd_stats(tr.pos, tr.active, 0.4).summary()
+    real_stats = crowd_stats(tr.pos, tr.active, 0.4)
+    real = real_stats.summary()
     # The numbers the data's SOURCES give (mean 1.07, median 1.15 m/s), and people keep ~1 m apart.
     assert real["speed_mean"] == pytest.approx(1.07, abs=0.01) and real["speed_median"] == pytest.approx(1.15, abs=0.01)
     assert 0.5 < real["nn_dist_median"] < 1.5 and real["agent_hours"] == pytest.approx(0.57, abs=0.01)
@@ -207,7 +208,8 @@ def test_crowd_stats_of_the_real_recording_and_of_our_crowd():
     far = crowd_stats(*simulate_crowd({"sfm_sigma_ped": 0.6}, 300, 4, 12), 0.4)
     assert near.speeds.max() <= 1.2 + 1e-4
     assert far.encounters_per_agent_hour[0.6] < near.encounters_per_agent_hour[0.6]
-    assert wasserstein_1d(near.speeds, near.speeds) == 0.0
+    # Our crowd is measurably unlike the recording (no standing people, capped at 1.2 m/s): EMD of the speeds.
+    assert wasserstein_1d(near.speeds, real_stats.speeds) > 0.1 > wasserstein_1d(near.speeds, far.speeds)
     with pytest.raises(ConfigError, match="sfm_tau"):
         NavEnvConfig(sfm_tau=0.0)
 
