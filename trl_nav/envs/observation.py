@@ -52,7 +52,17 @@ def env_generator(transform: Transform, fallback: torch.Generator, device) -> to
     return fallback
 
 
-class LidarNoise(Transform):
+class _SensorTransform(Transform):
+    """A sensor-model transform drawing from the env's generator (bound by ``make_env``), else from a
+    fallback generator of its own (``self._gen``, moved to the data's device on first use)."""
+
+    def _generator(self, device: torch.device) -> torch.Generator:
+        if self._gen.device != device:
+            self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
+        return env_generator(self, self._gen, device)
+
+
+class LidarNoise(_SensorTransform):
     """Additive Gaussian lidar noise N(0, σ) per beam, then clipped to ``[0, range_max]`` (SPEC §1.9).
 
     Draws from the base env's generator when attached to a :class:`NavEnv` (so the env seed fixes
@@ -78,11 +88,6 @@ class LidarNoise(Transform):
         self.keep_clean_key = keep_clean_key
         self._gen = torch.Generator().manual_seed(seed)
 
-    def _generator(self, device: torch.device) -> torch.Generator:
-        if self._gen.device != device:
-            self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
-        return env_generator(self, self._gen, device)
-
     def _call(self, td: TensorDictBase) -> TensorDictBase:
         for key in self.in_keys:
             clean = td.get(key)
@@ -106,7 +111,7 @@ class LidarNoise(Transform):
         return observation_spec
 
 
-class LidarArtifacts(Transform):
+class LidarArtifacts(_SensorTransform):
     """Domain randomisation of the lidar beyond Gaussian noise: what real scanners get wrong.
 
     Per beam and step, with probability ``max_range_p`` a beam reads ``range_max`` (no return: glass,
@@ -140,11 +145,6 @@ class LidarArtifacts(Transform):
         self.range_max = float(range_max)
         self._gen = torch.Generator().manual_seed(seed)
         self.episode_std: torch.Tensor | None = None  # (B,) this episode's extra σ per robot
-
-    def _generator(self, device: torch.device) -> torch.Generator:
-        if self._gen.device != device:
-            self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
-        return env_generator(self, self._gen, device)
 
     def _draw_std(self, batch: int, device, rows: torch.Tensor | None) -> None:
         lo, hi = self.extra_std_range
