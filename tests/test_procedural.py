@@ -250,3 +250,68 @@ def test_env_scans_are_the_same_with_and_without_trimmed_blocks():
         outs = [e.step(td.set("action", a.clone()))["next"] for e, td in zip(envs, tds, strict=True)]
         assert torch.equal(outs[0]["lidar"], outs[1]["lidar"])
         tds = outs
+
+
+def _crowd_env(lidar_trim=True, **kw):
+    cfg = NavEnvConfig(map="train", map_pool=("procedural:clutter:3", "procedural:office:4"), num_agents=12,
+                       agent_model="sfm", lidar_trim=lidar_trim, **kw)
+    return NavEnv(cfg, batch_size=8, seed=6)
+
+
+def test_pool_crowds_walk_on_the_robot_s_own_map():
+    env = _crowd_env(agent_density_range=(3.0, 6.0))
+    td = env.reset()
+    crowd, world = env.crowd, env.world
+    robot_tile = tile_of(world, env.pose[:, :2])
+    assert bool(crowd.active.any())
+    p0 = crowd.pos.clone()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(40):
+        a = torch.rand(8, 2, generator=gen) * torch.tensor([0.2, 0.2])
+        td = env.step(td.set("action", a))["next"]
+        if bool(td["done"].any()):  # a fresh episode may start on another map: compare within the first ones
+            break
+    on = crowd.active
+    assert bool((tile_of(world, crowd.pos)[on] == robot_tile[:, None].expand_as(on)[on]).all())
+    # their waypoint targets lie on the same map, and they walk (SFM toward reachable targets)
+    assert bool((tile_of(world, crowd.field.targets[crowd.target])[on] == robot_tile[:, None].expand_as(on)[on]).all())
+    assert float(torch.linalg.vector_norm(crowd.pos - p0, dim=-1)[on].mean()) > 0.5
+
+
+def test_crowd_density_sets_the_walking_share_of_the_slots():
+    env = _crowd_env(agent_density_range=(4.0, 4.0))
+    env.reset()
+    area = env.crowd.spawner.component_area_m2(env.crowd.spawner.label_at(env.pose[:, :2]))
+    want = (4.0 * area / 100).round().clamp_max(12)
+    got = env.crowd.active.sum(-1)
+    # the first `want` slots walk, less the few spawns that found no clear place
+    assert bool((got <= want).all()) and bool((got >= want - 2).all()) and bool((want > 0).all())
+    assert not bool(_crowd_env(agent_density_range=(0.0, 0.0)).crowd.active.any())
+    with pytest.raises(ConfigError, match="agent_density_range"):
+        NavEnvConfig(num_agents=3, agent_model="cvm", agent_density_range=(1.0, 2.0))
+    with pytest.raises(ConfigError, match="agent_density_range"):
+        NavEnvConfig(num_agents=3, agent_density_range=(2.0, 1.0))
+
+
+def test_sorted_wall_distances_match_the_padded_lists():
+    from trl_nav.sim.pedestrians import _nearest_wall, nearest_walls_sorted
+
+    atlas = _pool()
+    index = atlas.segment_index(1.5)
+    xy, _ = FreeSpaceSampler(atlas, 0.4, 0.35).draw((6, 11), torch.Generator().manual_seed(2))
+    d_full, c_full = _nearest_wall(xy, index.candidates(xy))
+    mask = torch.rand(6, 11, generator=torch.Generator().manual_seed(3)) > 0.3
+    for block in (1, 7, 64):
+        d, c = nearest_walls_sorted(xy, index, block=block)
+        assert torch.equal(d, d_full) and torch.equal(c, c_full)
+        d, c = nearest_walls_sorted(xy, index, mask=mask, block=block)
+        assert torch.equal(d[mask], d_full[mask]) and bool((d[~mask] == 1.0e6).all())
+    # and the pedestrians of a pool walk the same with either path (env level)
+    envs = [_crowd_env(lidar_trim=t, agent_density_range=(3.0, 8.0)) for t in (True, False)]
+    assert envs[0].crowd._sorted_walls and not envs[1].crowd._sorted_walls
+    tds = [e.reset() for e in envs]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(10):
+        a = torch.rand(8, 2, generator=gen) * torch.tensor([1.0, 2.0]) - torch.tensor([0.0, 1.0])
+        tds = [e.step(td.set("action", a.clone()))["next"] for e, td in zip(envs, tds, strict=True)]
+        assert torch.equal(envs[0].crowd.pos, envs[1].crowd.pos)

@@ -53,6 +53,9 @@ class NavEnvConfig:
     agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
     agents_see_robot: bool = False  # SPEC §3.3
+    # [PROP] SFM crowds of random density: per episode ρ ~ U[low, high] agents per 100 m² of the start's free
+    # part, at most num_agents (slots); None: every slot walks (the paper's fixed counts)
+    agent_density_range: tuple[float, float] | None = None
     sfm_tau: float = 0.5  # [s] relaxation time τ, SPEC §3.2
     sfm_v0_ped: float = 2.1  # [m²/s²] ped-ped potential strength V⁰
     sfm_sigma_ped: float = 0.3  # [m] ped-ped range σ
@@ -118,6 +121,11 @@ class NavEnvConfig:
             raise ValueError(f"agent_model must be one of {AGENT_MODELS}, got {self.agent_model!r}")
         if self.num_agents < 0:
             raise ValueError(f"num_agents must be >= 0, got {self.num_agents}")
+        if self.agent_density_range is not None:
+            lo, hi = self.agent_density_range
+            require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_density_range",
+                    "(low, high) agents per 100 m² with 0 <= low <= high", self.agent_density_range)
+            require(self.agent_model == "sfm", "agent_density_range", "agent_model 'sfm'", self.agent_model)
         if self.agent_model == "replay" and self.num_agents and not self.replay_file:
             raise ValueError("agent_model='replay' needs replay_file (4-column text: frame id x y)")
         lo, hi = self.v_max_scale_range

@@ -15,13 +15,14 @@ Two contracts the env relies on for honest collisions:
 
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
 
 from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.crossings import E5_CASES, crossing_states
-from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
+from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, nearest_walls_sorted, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
 from trl_nav.sim.world_map import WorldMap
@@ -48,6 +49,8 @@ class Crowd:
         self.teleported = torch.zeros(batch, p, dtype=torch.bool, device=device)
         if p:
             self.spawner = FreeSpaceSampler(world, cfg.agent_radius + 0.1, cfg.agent_radius + 0.05, device)
+        # On a map of tiles (an atlas of a pool) agents spawn in the robot's own connected part.
+        self.local = bool(getattr(world, "tiles", None))
 
     def reset(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
               gen: torch.Generator) -> torch.Tensor | None:
@@ -67,14 +70,24 @@ class Crowd:
              gen: torch.Generator) -> None:
         """Advance every agent by one env step."""
 
-    def _spawn(self, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator, rounds: int = 8) -> torch.Tensor:
+    def _spawn(self, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator, rounds: int = 8,
+               with_bad: bool = False):
         """``(n, P, 2)`` spawn points ≥ 1.5 m from the start, ≥ agent_start_clearance from the goal and
-        ≥ 2 radii from each other (bounded rounds of batched rejection; leftovers keep their last draw)."""
+        ≥ 2 radii from each other (bounded rounds of batched rejection; leftovers keep their last draw and are
+        flagged in the ``(n, P)`` mask returned as well when ``with_bad``). On an atlas, in the start's part."""
         n, p = start.shape[0], self.num_agents
-        pts, _ = self.spawner.draw((n, p), gen)
+        if self.local:
+            label = self.spawner.label_at(start)
+
+            def draw():
+                return self.spawner.draw_in(label, p, gen)
+        else:
+            def draw():
+                return self.spawner.draw((n, p), gen)[0]
+        pts = draw()
         bad = torch.ones(n, p, dtype=torch.bool, device=self.device)
         for _ in range(rounds):
-            new, _ = self.spawner.draw((n, p), gen)
+            new = draw()
             pts = torch.where(bad[..., None], new, pts)
             d_s = torch.linalg.vector_norm(pts - start[:, None], dim=-1)
             d_g = torch.linalg.vector_norm(pts - goal[:, None], dim=-1)
@@ -83,7 +96,16 @@ class Crowd:
             lower = torch.tril(torch.ones(p, p, dtype=torch.bool, device=self.device), -1)
             overlap = ((dd < 2 * self.cfg.agent_radius) & lower).any(-1)
             bad = (d_s < max(1.5, self.cfg.agent_start_clearance)) | (d_g < self.cfg.agent_start_clearance) | overlap
-        return pts
+        return (pts, bad) if with_bad else pts
+
+    def _density_active(self, start: torch.Tensor, bad: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        """``(n, P)`` agents of a crowd of random density (``agent_density_range``, agents per 100 m² of the
+        start's free part, at most P): the first ``count`` slots, less the spawns that found no clear place."""
+        lo, hi = self.cfg.agent_density_range
+        rho = lo + (hi - lo) * torch.rand(start.shape[0], generator=gen, device=self.device)
+        area = self.spawner.component_area_m2(self.spawner.label_at(start))
+        count = (rho * area / 100.0).round().long().clamp_max(self.num_agents)
+        return (torch.arange(self.num_agents, device=self.device) < count[:, None]) & ~bad
 
 
 class ConstantVelocityCrowd(Crowd):
@@ -165,22 +187,27 @@ class SocialForceCrowd(Crowd):
                                         neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m)
         self.v0 = torch.zeros(batch, self.num_agents, device=device)
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
+        self._sorted_walls = False
         if self.num_agents:
             self.field = WaypointField.for_map(world, cfg.agent_radius, device)
             self.walls = world.segment_index(1.5).to(device)
+            # Long, uneven candidate lists (SLAM speckle, pools of maps; the lidar's rule): sorted, trimmed blocks.
+            counts = self.walls.counts[self.walls.counts > 0].float()
+            k = self.walls.cells.shape[1]
+            self._sorted_walls = cfg.lidar_trim and not cfg.compile and k > 128 and k > 2 * float(counts.mean())
         self._sfm = torch.compile(social_force_step, dynamic=False) if cfg.compile else social_force_step
 
     def reset(self, rows, start, goal, gen):
         n, p = rows.numel(), self.num_agents
         if not p:
             return
-        pos = self._spawn(start, goal, gen)
+        pos, bad = self._spawn(start, goal, gen, with_bad=True)
         self.pos[rows] = pos
         self.vel[rows] = 0.0
         lo, hi = self.cfg.agent_speed_range
         self.v0[rows] = lo + (hi - lo) * torch.rand(n, p, generator=gen, device=self.device)
         self.target[rows] = self.field.draw_targets(pos, gen)
-        self.active[rows] = True
+        self.active[rows] = True if self.cfg.agent_density_range is None else self._density_active(start, bad, gen)
         return self._crowding(rows, start, goal)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
@@ -198,7 +225,10 @@ class SocialForceCrowd(Crowd):
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
-            return self._sfm(pos[r], vel[r], direction[r], v0[r], active[r], self.walls.candidates(pos[r]),
+            act = active[r]
+            walls = functools.partial(nearest_walls_sorted, index=self.walls, mask=act) if self._sorted_walls \
+                else self.walls.candidates(pos[r])
+            return self._sfm(pos[r], vel[r], direction[r], v0[r], act, walls,
                              self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]))
 
         self.pos, self.vel = in_row_blocks(block, pos.shape[0], self.cfg.sfm_chunk)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from trl_nav.sim.geometry import point_segment_distance
 from trl_nav.sim.world_map import WorldMap
@@ -83,6 +83,35 @@ def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
     return _pair_force(r_k, vel_k, near.gather(2, idx), p)
 
 
+def _nearest_wall(x: torch.Tensor, walls: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Distance ``(...)`` and closest point ``(..., 2)`` of points ``x`` ``(..., 2)`` to their candidate
+    segments ``walls`` ``(..., K, 4)``."""
+    d, closest = point_segment_distance(x[..., None, :], walls)  # (..., K)
+    d_min, k = d.min(-1)
+    return d_min, closest.gather(-2, k[..., None, None].expand(*k.shape, 1, 2)).squeeze(-2)
+
+
+def nearest_walls_sorted(x: torch.Tensor, index, mask: torch.Tensor | None = None,
+                         block: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`_nearest_wall` of points ``x`` ``(B, P, 2)`` against a segment index, in blocks of ``block``
+    points ordered by their cell's list length, each over its own longest list (the lidar's
+    :func:`~trl_nav.sim.lidar.cast_rays_sorted` scheme: dense maps pad every list to the densest cell's).
+    Points outside ``mask`` ``(B, P)`` are skipped (distance 1e6, closest = the point). Same values as
+    the padded lists (the padding segment is never the nearest). A Python loop over blocks, not agents."""
+    flat = x.reshape(-1, 2)
+    d = torch.full(flat.shape[:1], 1.0e6, dtype=x.dtype, device=x.device)
+    c = flat.clone()
+    todo = torch.arange(flat.shape[0], device=x.device) if mask is None else mask.reshape(-1).nonzero().squeeze(-1)
+    if todo.numel():
+        cells = index.cell_of(flat[todo])
+        order = index.counts[cells].argsort(stable=True)
+        for i in range(0, todo.numel(), block):
+            r = order[i:i + block]
+            segs = index.trimmed_candidates(None, cells=cells[r], multiple=8)
+            d[todo[r]], c[todo[r]] = _nearest_wall(flat[todo[r]], segs)
+    return d.reshape(x.shape[:-1]), c.reshape(x.shape)
+
+
 def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Tensor, v0: torch.Tensor,
                       active: torch.Tensor, walls: torch.Tensor, p: SocialForceParams, dt: float,
                       robot: tuple[torch.Tensor, torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
@@ -93,7 +122,9 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
         direction: ``(B, P, 2)`` unit desired directions e_α.
         v0: ``(B, P)`` desired speeds [m/s].
         active: ``(B, P)`` agents that move and interact.
-        walls: ``(B, P, K, 4)`` candidate wall segments near each agent [m].
+        walls: ``(B, P, K, 4)`` candidate wall segments near each agent [m], or a function of points
+            ``(B, P, 2)`` giving their nearest boundary distance ``(B, P)`` and point ``(B, P, 2)``
+            (:func:`nearest_walls_sorted`).
         p: parameters.
         dt: step [s].
         robot: optional ``(pos (B, 2), vel (B, 2))`` of the robot as one more repeller (``agents_see_robot``).
@@ -110,9 +141,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     f_ped = (w[..., None] * f_pair).sum(2)
     # Wall repulsion from the closest boundary point only: summing over every nearby segment would
     # multiply the force by the number of wall edges in reach and stall agents in front of doors.
-    d, closest = point_segment_distance(pos[:, :, None, :], walls)  # (B, P, K)
-    d_min, k = d.min(-1)
-    c = closest.gather(2, k[..., None, None].expand(-1, -1, 1, 2)).squeeze(2)
+    nearest = walls if callable(walls) else lambda x: _nearest_wall(x, walls)
+    d_min, c = nearest(pos)
     away = (pos - c) / d_min.clamp_min(1e-6)[..., None]
     f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d_min / p.r_wall))[..., None] * away
     force = f_des + f_ped + f_wall
@@ -123,7 +153,7 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     new_vel = new_vel * (p.max_speed / spd.clamp_min(p.max_speed))
     new_pos = pos + dt * new_vel
     # Guard: a step that would put the centre within half a radius of a wall is cancelled.
-    d_new = point_segment_distance(new_pos[:, :, None, :], walls)[0].amin(-1)
+    d_new = nearest(new_pos)[0]
     blocked = d_new < 0.5 * p.radius
     new_pos = torch.where(blocked[..., None], pos, new_pos)
     new_vel = torch.where(blocked[..., None], torch.zeros_like(new_vel), new_vel)
@@ -134,13 +164,17 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
 class WaypointField:
     """Shortest-path look-ahead waypoints to G targets on a coarse grid of the inflated map.
 
+    With ``per_component`` (maps of many disconnected parts, e.g. an atlas of maps), every agent draws its
+    targets among those of its own connected part; otherwise among all G (unreachable ones are refused).
+
     Attributes:
         targets: ``(G, 2)`` target points [m].
-        waypoint: ``(G, C)`` look-ahead cell id per target and grid cell (−1: unreachable).
+        waypoint: ``(G, N)`` look-ahead cell id per target and passable node (int32, −1: unreachable).
     """
 
     def __init__(self, world: WorldMap, radius_m: float, device, res_m: float = 0.25, num_targets: int = 32,
-                 lookahead_cells: int = 4, arrive_m: float = 0.5, min_target_dist_m: float = 3.0) -> None:
+                 lookahead_cells: int = 4, arrive_m: float = 0.5, min_target_dist_m: float = 3.0,
+                 per_component: bool = False) -> None:
         self.res = res_m
         self.origin = world.raster_origin
         f = max(1, int(round(res_m / world.raster_res_m)))
@@ -179,23 +213,35 @@ class WaypointField:
         for _ in range(lookahead_cells - 1):
             look = np.take_along_axis(pred, look, axis=1)
         look = np.where(np.isfinite(dist), look, -1)
-        # Map compact node ids back to grid cells; cells that are not passable get −1.
-        wp = -np.ones((len(chosen), nx * ny), dtype=np.int64)
-        wp[:, flat] = np.where(look >= 0, flat[np.clip(look, 0, None)], -1)
+        # Look-ahead grid cell per (target, passable node); −1 where the target is unreachable.
+        wp = np.where(look >= 0, flat[np.clip(look, 0, None)], -1)
         self.targets = torch.as_tensor(centres[chosen], dtype=torch.float32, device=device)
         self.reach_ok = torch.as_tensor(np.isfinite(dist)[:, :], device=device)  # (G, n)
-        self.waypoint = torch.as_tensor(wp, device=device)
+        self.waypoint = torch.as_tensor(wp.astype(np.int32), device=device)  # (G, n) over passable nodes
         self._node_of_cell = torch.as_tensor(ids.ravel(), device=device)
+        self.per_component = per_component
+        if per_component:  # targets sorted by component: an agent draws among its own part's
+            _, comp = connected_components(graph, directed=False)
+            t_comp = comp[chosen]
+            order = np.argsort(t_comp, kind="stable")
+            counts = np.bincount(t_comp, minlength=comp.max() + 1)
+            self._comp_of_node = torch.as_tensor(comp, device=device)
+            self._targets_by_comp = torch.as_tensor(order, device=device)  # target ids, by component
+            self._comp_count = torch.as_tensor(counts, device=device)
+            self._comp_offset = torch.as_tensor(np.concatenate(([0], np.cumsum(counts)[:-1])), device=device)
         self.arrive_m = arrive_m
         self.min_target_dist_m = min_target_dist_m
         self.device = torch.device(device)
 
     @classmethod
-    def for_map(cls, world: WorldMap, radius_m: float, device) -> WaypointField:
-        """Cached field of ``world`` for agents of ``radius_m``."""
+    def for_map(cls, world: WorldMap, radius_m: float, device, targets_per_tile: int = 8) -> WaypointField:
+        """Cached field of ``world`` for agents of ``radius_m``; a map of tiles (an atlas, ``world.tiles``)
+        gets ``targets_per_tile`` targets per tile, drawn per connected part."""
         key = ("waypoints", round(radius_m, 4), str(device))
         if key not in world._cache:
-            world._cache[key] = cls(world, radius_m, device)
+            tiles = getattr(world, "tiles", None)
+            world._cache[key] = cls(world, radius_m, device) if not tiles else \
+                cls(world, radius_m, device, num_targets=targets_per_tile * len(tiles), per_component=True)
         return world._cache[key]
 
     def _cell(self, pos: torch.Tensor) -> torch.Tensor:
@@ -206,7 +252,8 @@ class WaypointField:
     def direction(self, pos: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Unit desired direction ``(B, P, 2)`` and ``arrived`` ``(B, P)`` for agents heading to ``target`` ids."""
         tgt = self.targets[target]
-        wp = self.waypoint[target, self._cell(pos)]
+        node = self._node_of_cell[self._cell(pos)]
+        wp = torch.where(node >= 0, self.waypoint[target, node.clamp_min(0)], -1).long()
         ny = self.shape[1]
         wpc = torch.stack(((wp // ny).float() + 0.5, (wp % ny).float() + 0.5), -1) * self.res + \
             torch.tensor(self.origin, device=pos.device, dtype=pos.dtype)
@@ -221,9 +268,18 @@ class WaypointField:
     def draw_targets(self, pos: torch.Tensor, gen: torch.Generator, tries: int = 8) -> torch.Tensor:
         """Random target ids ``pos.shape[:-1]``, reachable and ≥ ``min_target_dist_m`` away when possible."""
         g = self.targets.shape[0]
-        cand = torch.randint(0, g, (*pos.shape[:-1], tries), generator=gen, device=pos.device)
-        d = torch.linalg.vector_norm(self.targets[cand] - pos[..., None, :], dim=-1)
         node = self._node_of_cell[self._cell(pos)]
+        if self.per_component:
+            comp = self._comp_of_node[node.clamp_min(0)]
+            count = self._comp_count[comp]
+            u = torch.rand((*pos.shape[:-1], tries), generator=gen, device=pos.device)
+            k = (u * count[..., None]).floor().long().clamp_max((count - 1).clamp_min(0)[..., None])
+            cand = torch.where(count[..., None] > 0, self._targets_by_comp[(self._comp_offset[comp][..., None] + k)
+                                                                           .clamp_max(g - 1)],
+                               torch.zeros_like(k))
+        else:
+            cand = torch.randint(0, g, (*pos.shape[:-1], tries), generator=gen, device=pos.device)
+        d = torch.linalg.vector_norm(self.targets[cand] - pos[..., None, :], dim=-1)
         reach = torch.where(node[..., None] >= 0, self.reach_ok[cand, node.clamp_min(0)[..., None]],
                             torch.ones_like(d, dtype=torch.bool))
         ok = (d >= self.min_target_dist_m) & reach

@@ -37,7 +37,45 @@ class FreeSpaceSampler:
         self.cells = torch.as_tensor(flat, device=device)
         self.labels = torch.as_tensor(labels.astype(np.int64), device=device)
         self.clearance_m = clearance_m
+        self._component_clearance_m = component_clearance_m
         self.device = torch.device(device)
+
+    def _by_label(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Cell indices sorted by component label, and each label's offset and count in that order."""
+        if not hasattr(self, "_sorted"):
+            order = torch.sort(self.labels, stable=True).indices
+            counts = torch.bincount(self.labels, minlength=int(self.labels.max()) + 1)
+            offset = torch.cumsum(counts, 0) - counts
+            self._sorted = (order, offset, counts)
+        return self._sorted
+
+    def label_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Component label of the raster cell under each point ``(..., 2)`` (0: not in any component)."""
+        if not hasattr(self, "_label_grid"):
+            self._label_grid = torch.as_tensor(self.world.components(self._component_clearance_m).astype(np.int64),
+                                               device=self.device)
+        i, j = self.world.world_to_cell(xy)
+        return self._label_grid[i, j]
+
+    def component_area_m2(self, labels: torch.Tensor) -> torch.Tensor:
+        """Free area [m²] of the sampleable cells of each component in ``labels``."""
+        _, _, counts = self._by_label()
+        return counts[labels.clamp(0, counts.numel() - 1)].float() * self.world.raster_res_m ** 2
+
+    def draw_in(self, labels: torch.Tensor, k: int, gen: torch.Generator) -> torch.Tensor:
+        """``k`` points ``(n, k, 2)`` [m] per row, uniform over the sampleable cells of component ``labels``
+        ``(n,)``; a row whose component has no such cell draws over the whole map."""
+        order, offset, counts = self._by_label()
+        lab = labels.clamp(0, counts.numel() - 1)
+        cnt = counts[lab][:, None]
+        u = torch.rand((labels.shape[0], k), generator=gen, device=self.device)
+        local = (u * cnt).floor().long().clamp_max((cnt - 1).clamp_min(0))
+        anywhere = (u * self.cells.numel()).floor().long().clamp_max(self.cells.numel() - 1)
+        idx = torch.where(cnt > 0, order[(offset[lab][:, None] + local).clamp_max(order.numel() - 1)], anywhere)
+        centre = self.world.cell_centres(self.cells[idx])
+        jitter = (torch.rand((labels.shape[0], k, 2), generator=gen, device=self.device) - 0.5) * \
+            self.world.raster_res_m
+        return centre + jitter
 
     def draw(self, shape: tuple[int, ...], gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``shape`` points ``(*shape, 2)`` [m] and their component labels ``shape``."""
