@@ -2,7 +2,9 @@
 # experiment. Robot capped at 0.5 m/s, goal 6.5 m ahead, one person at 1 m/s (constant velocity, does not
 # avoid) crossing half-way, with jitter over 50 repetitions; navigation time and minimum robot-person
 # distance (mean ± std) for the map-based DWA (ROS dwa_local_planner, Noetic defaults; trl_nav.planners),
-# DWA with APP's circles in its costmap, the hybrid model and APP.
+# DWA with APP's circles in its costmap, the hybrid model and APP. The "SFM person" rows: the same person as a
+# social-force pedestrian who keeps to its crossing velocity unless pushed off it and sees the robot (it is a
+# β term of its social force, SPEC §3.3 peds_see_robot): a person who notices the robot and yields.
 #   trl-nav eval recipes/eval_encounters.yaml --out experiments/encounters
 name: encounters
 episodes: 50
@@ -11,6 +13,8 @@ trackers: [gt]
 scenarios:
   FE: {scenario: encounter_frontal}
   PE: {scenario: encounter_perpendicular}
+  FE (SFM person): {scenario: encounter_frontal_sfm}
+  PE (SFM person): {scenario: encounter_perpendicular_sfm}
 models:
   NS-DWA: {strategy: dwa}
   NS-DWA+APP: {strategy: dwa_app}

@@ -166,3 +166,34 @@ def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():
             td = env.step(td.set("action", torch.full((12, 2), 0.3)))["next"].clone()
         runs.append((env.crowd.pos.clone(), env.crowd.vel.clone(), td["lidar"].clone()))
     assert all(torch.equal(a, b) for a, b in zip(*runs))
+
+
+def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
+    """E6 with ``crossing_model='sfm'`` (+ agents_see_robot): the person keeps its crossing velocity in free
+    space but slows and steps aside for a robot standing on its line; the CVM person walks straight through."""
+    from trl_nav.envs.scenarios import make_env
+
+    def run(scenario, steps=60):
+        env = make_env(scenario, batch_size=4, seed=0)
+        base = env.base_env
+        env.reset()
+        crowd = base.crowd
+        start = crowd.pos[:, 0].clone()
+        dmin, speed_near, lateral = torch.full((4,), 1e9), torch.zeros(4), torch.zeros(4)
+        for _ in range(steps):
+            base.crowd.step(base.pose[:, :2], torch.zeros(4, 2), base.pose[:, 2], base.rng)  # robot stands still
+            d = torch.linalg.vector_norm(crowd.pos[:, 0] - base.pose[:, :2], dim=-1)
+            closer = d < dmin
+            speed_near = torch.where(closer, torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), speed_near)
+            dmin = torch.minimum(dmin, d)
+            lateral = torch.maximum(lateral, (crowd.pos[:, 0, 1] - start[:, 1]).abs())
+        return dmin, speed_near, lateral, crowd
+
+    d_cvm, v_cvm, lat_cvm, _ = run("encounter_frontal")
+    d_sfm, v_sfm, lat_sfm, crowd = run("encounter_frontal_sfm")
+    assert crowd.sfm and not crowd.teleported.any()
+    assert bool((v_cvm == 1.0).all()) and float(lat_cvm.max()) == 0.0  # CVM: 1 m/s on its line
+    assert bool((d_sfm > d_cvm).all()) and bool((v_sfm < 0.8).all()) and bool((lat_sfm > 0.05).all())
+    # far from the robot it walks its crossing velocity: the perpendicular person passes at 1 m/s
+    _, _, _, crowd = run("encounter_perpendicular_sfm", steps=10)
+    assert torch.allclose(torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), torch.ones(4), atol=1e-3)

@@ -313,3 +313,55 @@ def test_a_topic_of_the_wrong_type_is_a_named_error(tmp_path):
     assert [m.data for _, m in iter_messages(path, "/scan")] == ["hello 0", "hello 1", "hello 2"]
     with pytest.raises(BagError, match="topic '/scan' carries std_msgs/msg/String, expected sensor_msgs/msg/LaserScan"):
         replay_bag(path, "/scan", (1.0, 0.0), model=None)
+
+
+def test_lidar_mount_translation_reprojects_returns_to_the_robot_centre():
+    """A lidar 0.3 m ahead of the centre sees a wall 2 m ahead of it: the policy beam straight ahead reads
+    2.3 m, and a point at 1 m on the sensor's left is seen from the centre at atan2(1, 0.3)."""
+    n = 1440
+    inc = 2 * math.pi / n
+    ranges = [float("inf")] * n
+    ahead = round(math.pi / inc)  # angle_min = -pi: index of 0 rad
+    left = round((math.pi + math.pi / 2) / inc)
+    for i in range(ahead - 8, ahead + 9):  # an arc 2 m from the sensor, +-2 degrees around straight ahead
+        ranges[i] = 2.0
+    ranges[left] = 1.0
+    base, _ = laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0)
+    fwd, covered = laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0, mount_xy=(0.3, 0.0))
+    assert covered.all()
+    mid = torch.tensor([31, 32])
+    assert float(base[mid].min()) == pytest.approx(2.0) and float(fwd[mid].min()) == pytest.approx(2.3, abs=2e-3)
+    step = math.radians(220) / 63
+    k_left = round((math.atan2(1.0, 0.3) + math.radians(110)) / step)
+    assert float(fwd[k_left]) == pytest.approx(math.hypot(1.0, 0.3), abs=1e-5)
+    assert float(base[round((math.pi / 2 + math.radians(110)) / step)]) == pytest.approx(1.0)
+    # mounted backwards 0.2 m behind the centre and turned by pi: the same wall read through the yaw
+    back, _ = laserscan_to_policy(ranges[ahead:] + ranges[:ahead], 0.0, inc, 0.05, 10.0, mount_yaw=math.pi,
+                                  mount_xy=(-0.2, 0.0))
+    # The sensor's 0 rad points backwards: the arc is behind the robot, outside the 220 degree view; the 1 m
+    # return on the sensor's left lies at (-0.2, -1.0) in the robot frame, seen from the centre at -101 degrees.
+    k_right = round((math.atan2(-1.0, -0.2) + math.radians(110)) / step)
+    assert float(back[k_right]) == pytest.approx(math.hypot(1.0, 0.2), abs=1e-5)
+    assert int((back < 5.0).sum()) == 1
+    with pytest.raises(ValueError, match="mount"):
+        laserscan_to_policy(ranges, -math.pi, inc, 0.05, 10.0, mount_xy=(float("nan"), 0.0))
+
+
+def test_goal_frames_go_through_their_transform_or_are_refused(tmp_path):
+    from trl_nav.io.export import PlannerPipeline
+    from trl_nav.models.networks import ActorNet
+    from trl_nav.robot.controller import GoalFrameError, NavController, transform_point
+
+    torch.jit.save(torch.jit.script(PlannerPipeline(ActorNet())), str(tmp_path / "p.ts"))
+    ctrl = NavController(tmp_path / "p.ts", odom_frame="odom")
+    ctrl.on_goal(1.0, 2.0, frame_id="odom")
+    assert ctrl.goal == (1.0, 2.0)
+    # map -> odom: the map frame's origin at (10, 0) in odom, turned by +90 degrees
+    ctrl.on_goal(1.0, 0.0, frame_id="map", transform=(10.0, 0.0, math.pi / 2))
+    assert ctrl.goal == pytest.approx((10.0, 1.0))
+    assert transform_point(0.0, 1.0, (0.0, 0.0, math.pi / 2)) == pytest.approx((-1.0, 0.0))
+    with pytest.raises(GoalFrameError, match="'map'"):
+        ctrl.on_goal(1.0, 0.0, frame_id="map")
+    assert ctrl.goal is None and ctrl.step() == (0.0, 0.0)  # a goal it cannot place: the robot stops
+    with pytest.raises(GoalFrameError, match="finite"):
+        ctrl.on_goal(float("nan"), 0.0)

@@ -208,7 +208,7 @@ def cmd_replay(args) -> None:
     if args.model and meta.get("format") == "torchscript-pipeline":
         from trl_nav.robot.controller import NavController
 
-        controller = NavController(args.model, mount_yaw=args.mount_yaw)
+        controller = NavController(args.model, mount_yaw=args.mount_yaw, mount_xy=(args.mount_x, args.mount_y))
     elif args.model:
         model = torch.jit.load(args.model)
         history = meta.get("input", {}).get("history", 1)
@@ -218,7 +218,7 @@ def cmd_replay(args) -> None:
         actor, cfg = _load_policy(args.checkpoint)
         model, history = DeployableActor(actor.module, 64, cfg.env.history), cfg.env.history
     rows = replay_bag(args.bag, args.topic, (gx, gy), model, history=history, out_csv=args.out, gif=args.gif,
-                      mount_yaw=args.mount_yaw, controller=controller)
+                      mount_yaw=args.mount_yaw, mount_xy=(args.mount_x, args.mount_y), controller=controller)
     v = [r["v_mps"] for r in rows]
     print(f"{len(rows)} scans from {args.bag}:{args.topic}; mean v {sum(v) / len(v):.2f} m/s; commands -> {args.out}"
           + (f", GIF -> {args.gif}" if args.gif else ""))
@@ -329,6 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "lidar-only tracker, APP, actor, SFM delta); default: the actor of --checkpoint")
     r.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
     r.add_argument("--mount-yaw", type=float, default=0.0, help="sensor yaw in the robot frame [rad]")
+    r.add_argument("--mount-x", type=float, default=0.0, help="sensor x in the robot frame [m]")
+    r.add_argument("--mount-y", type=float, default=0.0, help="sensor y in the robot frame [m]")
     r.add_argument("--out", default="outputs/replay_commands.csv")
     r.add_argument("--gif", default=None)
     r.set_defaults(func=cmd_replay)

@@ -74,6 +74,8 @@ class NavEnvConfig:
     crossing_jitter: tuple[float, float] = (0.3, 0.5)  # ([m] lateral, [s] timing) uniform half-widths
     crossing_cases: tuple[int, ...] | None = None  # indices into sim.crossings.CROSSING_CASES (None: the 12 of E5)
     crossing_nominal_speed: float = 0.8  # [m/s] robot speed the crossings are timed for (E5 0.8; E6 0.5)
+    crossing_model: str = "cvm"  # "cvm": crossing agents keep their velocity (E5); "sfm": social-force people
+    # who keep to their crossing velocity unless pushed off it (walls, others, the robot if agents_see_robot)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call)
     lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks
@@ -121,6 +123,7 @@ class NavEnvConfig:
             raise ValueError(f"agent_model must be one of {AGENT_MODELS}, got {self.agent_model!r}")
         if self.num_agents < 0:
             raise ValueError(f"num_agents must be >= 0, got {self.num_agents}")
+        require(self.crossing_model in ("cvm", "sfm"), "crossing_model", "'cvm' or 'sfm'", self.crossing_model)
         if self.agent_density_range is not None:
             lo, hi = self.agent_density_range
             require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_density_range",

@@ -153,28 +153,54 @@ class ConstantVelocityCrowd(Crowd):
         self.active = ~(out & ~clear)
 
 
+def _robot_repeller(cfg, robot_pos, robot_cmd, robot_heading):
+    """``(pos (B, 2), vel (B, 2))`` of the robot for pedestrians that see it (``agents_see_robot``), else None."""
+    if not cfg.agents_see_robot:
+        return None
+    return robot_pos, robot_cmd[:, :1] * torch.stack((torch.cos(robot_heading), torch.sin(robot_heading)), -1)
+
+
 class CrossingCrowd(Crowd):
-    """Forced CVM crossings of the speed sweep (E5, :mod:`trl_nav.sim.crossings`); never respawned.
+    """Forced crossings of the speed sweep and the encounters (E5 / E6, :mod:`trl_nav.sim.crossings`); never
+    respawned.
 
     Row ``i`` of the batch always plays case ``cases[i % len(cases)]``, so a batch of 12·k rows holds
-    k jittered repetitions of every case. Agents start outside the map at high speed and fly through
-    the border walls (CVM avoids nothing); the lidar sees them only once they are inside.
+    k jittered repetitions of every case. With ``crossing_model="cvm"`` (the paper's E5) agents keep their
+    velocity whatever happens; E5's start outside the map at high speed and fly through the border walls
+    (CVM avoids nothing), the lidar sees them only once they are inside. With ``"sfm"`` each agent is a
+    social-force pedestrian whose desired velocity is its crossing velocity: it keeps to its line and
+    speed unless walls, others or (``agents_see_robot``) the robot push it off, then returns to it
+    (a person who notices the robot and yields; E6's people start inside the map).
     """
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
         cases = torch.tensor(cfg.crossing_cases or range(E5_CASES), dtype=torch.long, device=device)
         self.case = cases[torch.arange(batch, device=device) % cases.numel()]
+        self.sfm = cfg.crossing_model == "sfm"
+        if self.sfm:
+            self.params = SocialForceParams(tau=cfg.sfm_tau, v0_ped=cfg.sfm_v0_ped, sigma_ped=cfg.sfm_sigma_ped,
+                                            max_speed=cfg.agent_max_speed, radius=cfg.agent_radius)
+            self.walls = world.segment_index(1.5).to(device)
+            self.direction = torch.zeros(batch, self.num_agents, 2, device=device)
+            self.v0 = torch.full((batch, self.num_agents), float(cfg.crossing_speed), device=device)
 
     def reset(self, rows, start, goal, gen):
         heading = torch.atan2(goal[:, 1] - start[:, 1], goal[:, 0] - start[:, 0])
         pos, vel, active = crossing_states(self.case[rows], start, heading, self.cfg.crossing_speed, gen,
                                            self.cfg.crossing_jitter, self.cfg.crossing_nominal_speed)
         self.pos[rows], self.vel[rows], self.active[rows] = pos, vel, active
+        if self.sfm:
+            self.direction[rows] = vel / torch.linalg.vector_norm(vel, dim=-1, keepdim=True).clamp_min(1e-9)
         return None  # the cases start outside the map by design (forced crossings)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
-        self.pos = self.pos + self.vel * self.cfg.dt
+        if not self.sfm:
+            self.pos = self.pos + self.vel * self.cfg.dt
+            return
+        robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
+        self.pos, self.vel = social_force_step(self.pos, self.vel, self.direction, self.v0, self.active,
+                                               self.walls.candidates(self.pos), self.params, self.cfg.dt, robot)
 
 
 class SocialForceCrowd(Crowd):
@@ -213,10 +239,7 @@ class SocialForceCrowd(Crowd):
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
         if not self.num_agents:
             return
-        robot = None
-        if self.cfg.agents_see_robot:
-            rv = robot_cmd[:, :1] * torch.stack((torch.cos(robot_heading), torch.sin(robot_heading)), -1)
-            robot = (robot_pos, rv)
+        robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
         direction, arrived = self.field.direction(self.pos, self.target)
         # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
         if bool(arrived.any()):

@@ -38,10 +38,12 @@ def _scenarios() -> dict[str, dict]:
     # E6 encounters (Table 4): robot capped at 0.5 m/s, goal 6.5 m ahead, one person at 1 m/s (CVM: walks on
     # whatever the robot does, like a person who has not noticed it) crossing half-way, timed for a robot at
     # 0.5 m/s, with jitter (lateral ±0.3 m, timing ±0.5 s) over repetitions.
+    # The `_sfm` variants: the same person as a social-force pedestrian who sees the robot and yields to it.
     for name, case in (("frontal", 12), ("perpendicular", 13)):
         s[f"encounter_{name}"] = {"map": "empty", "goal_mode": "ed", "num_agents": 3, "agent_model": "crossing",
                                   "crossing_cases": (case,), "crossing_speed": 1.0, "crossing_nominal_speed": 0.5,
                                   "v_max": 0.5, "fixed_start": (6.75, 10.0, 0.0), "fixed_goal": (13.25, 10.0)}
+        s[f"encounter_{name}_sfm"] = {**s[f"encounter_{name}"], "crossing_model": "sfm", "agents_see_robot": True}
     # Training pool (issue 12): the training map, two real SLAM maps and 30 procedural floor plans as one
     # atlas, an episode on any of them; evaluation maps (the buildings, empty, aws_bookstore, nav2_depot)
     # stay out.

@@ -36,6 +36,18 @@ class ScanLayoutError(ValueError):
     """The sensor does not cover every beam of the policy's scan and no fill value was chosen."""
 
 
+class GoalFrameError(ValueError):
+    """A goal in a frame the controller cannot bring into its odometry frame (no transform given)."""
+
+
+def transform_point(x: float, y: float, tf: tuple[float, float, float]) -> tuple[float, float]:
+    """``(x, y)`` given in frame A, in frame B, for the transform ``tf = (tx, ty, yaw)`` of A in B (the
+    translation and yaw of ``B → A``, as ``tf2`` returns for ``lookup_transform(B, A)``)."""
+    tx, ty, yaw = (float(v) for v in tf)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return tx + c * x - s * y, ty + s * x + c * y
+
+
 @dataclass(frozen=True)
 class SafetyLimits:
     """When the controller refuses to drive.
@@ -74,6 +86,8 @@ class NavController:
     Args:
         pipeline: path of an exported TorchScript pipeline (with its ``.json`` sidecar).
         mount_yaw: lidar yaw in the robot frame [rad].
+        mount_xy: lidar position in the robot frame [m] (the returns are re-projected to the centre).
+        odom_frame: the frame of the odometry pose; goals in another frame need its transform.
         max_tracked: K people slots.
         goal_tolerance: distance under which the command is zero [m].
         limits: when to stop (:class:`SafetyLimits`).
@@ -83,13 +97,16 @@ class NavController:
 
     def __init__(self, pipeline: str | Path, mount_yaw: float = 0.0, max_tracked: int = 10,
                  goal_tolerance: float = 0.3, limits: SafetyLimits | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, mount_xy: tuple[float, float] = (0.0, 0.0),
+                 odom_frame: str = "odom") -> None:
         meta_path = Path(str(pipeline) + ".json")
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
         inp = meta.get("input", {})
         self.layout = ScanLayout(inp.get("beams", 64), inp.get("fov_deg", 220.0), inp.get("range_max_m", 5.0))
         self.model = torch.jit.load(str(pipeline))
         self.mount_yaw, self.k, self.goal_tolerance = mount_yaw, max_tracked, goal_tolerance
+        self.mount_xy = (float(mount_xy[0]), float(mount_xy[1]))
+        self.odom_frame = odom_frame
         self.period_s = float(meta.get("dt_s", 0.2))  # the control period the policy was trained at
         self.tracker = TrackerCore(capacity=max_tracked, dt=self.period_s, range_max=self.layout.range_max,
                                     num_beams=self.layout.num_beams, fov_deg=self.layout.fov_deg)
@@ -114,14 +131,16 @@ class NavController:
         Raises:
             ScanLayoutError: the layout leaves policy beams uncovered and ``uncovered_fill_m`` is None.
         """
-        r = resample_scan(ranges, angle_min, angle_increment, range_min, range_max, self.layout, self.mount_yaw)
+        r = resample_scan(ranges, angle_min, angle_increment, range_min, range_max, self.layout, self.mount_yaw,
+                          self.mount_xy)
         if not bool(r.covered.all()):
             fill = self.limits.uncovered_fill_m
             if fill is None:
                 missing = int((~r.covered).sum())
                 raise ScanLayoutError(
                     f"the lidar covers {int(r.covered.sum())} of the policy's {self.layout.num_beams} beams "
-                    f"({self.layout.fov_deg:g}° FOV; mount yaw {self.mount_yaw:+.2f} rad): {missing} would be read as "
+                    f"({self.layout.fov_deg:g}° FOV; mount yaw {self.mount_yaw:+.2f} rad, xy {self.mount_xy}): "
+                    f"{missing} would be read as "
                     "free space. Fix the mount yaw, or set SafetyLimits.uncovered_fill_m to the range they read "
                     f"(e.g. {self.layout.range_max:g} for free, a small value for 'assume an obstacle')")
             r = type(r)(torch.where(r.covered, r.ranges, torch.tensor(min(fill, self.layout.range_max))),
@@ -137,9 +156,26 @@ class NavController:
         self.twist = None if v is None or w is None else (float(v), float(w))
         self.odom_stamp = self.clock() if stamp is None else float(stamp)
 
-    def on_goal(self, x: float, y: float) -> None:
-        """Goal in the odometry frame."""
-        self.goal = (x, y)
+    def on_goal(self, x: float, y: float, frame_id: str | None = None,
+                transform: tuple[float, float, float] | None = None) -> None:
+        """A goal ``(x, y)`` in ``frame_id`` (default / empty: the odometry frame). In another frame it needs
+        ``transform``, that frame's pose in the odometry frame (``(tx, ty, yaw)``, e.g. from TF's
+        ``lookup_transform(odom_frame, frame_id)``).
+
+        Raises:
+            GoalFrameError: a goal in a foreign frame without its transform; the previous goal is dropped
+                (the robot stops) rather than driving to coordinates read in the wrong frame.
+        """
+        if not all(math.isfinite(float(v)) for v in (x, y)):
+            self.goal = None
+            raise GoalFrameError(f"goal ({x}, {y}) is not finite; the robot stops")
+        if frame_id and frame_id.lstrip("/") != self.odom_frame.lstrip("/"):
+            if transform is None:
+                self.goal = None
+                raise GoalFrameError(f"goal in frame {frame_id!r} but the odometry frame is {self.odom_frame!r} "
+                                     "and no transform between them was given; the robot stops")
+            x, y = transform_point(x, y, transform)
+        self.goal = (float(x), float(y))
 
     def on_people(self, rel_pos, rel_vel) -> None:
         """External tracks ``(K', 2)``: positions and (agent − robot) velocities, robot frame."""

@@ -21,7 +21,8 @@ LASER_SCAN = "sensor_msgs/msg/LaserScan"
 
 def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model, history: int = 1,
                layout: ScanLayout = DEFAULT_LAYOUT, mount_yaw: float = 0.0, out_csv: str | Path | None = None,
-               gif: str | Path | None = None, max_frames: int = 200, controller=None) -> list[dict]:
+               gif: str | Path | None = None, max_frames: int = 200, controller=None,
+               mount_xy: tuple[float, float] = (0.0, 0.0)) -> list[dict]:
     """Commands ``[{t, v, w, min_range, ...}]`` over the LaserScans of ``topic``.
 
     ``model`` is an exported actor (flat obs → (v, ω)), run once per scan. Or pass ``controller`` (a
@@ -58,7 +59,7 @@ def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model,
                 tick(next_tick)
                 next_tick += controller.period_s
         scan, covered = laserscan_to_policy(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min,
-                                            msg.range_max, layout, mount_yaw)
+                                            msg.range_max, layout, mount_yaw, mount_xy)
         if controller is not None:
             controller.on_goal(*goal_xy)
             controller.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
