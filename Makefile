@@ -14,8 +14,9 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)  ## short evaluation of the shipped policy, prints SR-CR-TR, writes outputs/demo.gif
 	$(VENV)/bin/trl-nav demo
 
-test: $(STAMP)  ## lint + the default (non-slow) test suite
+test: $(STAMP)  ## lint + type check + the default (non-slow) test suite
 	$(VENV)/bin/ruff check trl_nav tests scripts
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 test-slow: $(STAMP)
@@ -26,7 +27,7 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)  ## every experiment of the paper (both trackers), then REPRODUCTION.md (hours on 2 cores)
 	for r in table1 table2 table3 noise speed; do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml || exit 1; done
-	for r in table1_dwa table3_dwa encounters driving robot_awareness; do \
+	for r in table1_dwa table2_dwa table3_dwa encounters driving robot_awareness; do \
 		$(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --out outputs/eval/$$r || exit 1; done
 	$(PY) scripts/reproduction_report.py --collect outputs/eval
 

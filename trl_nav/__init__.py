@@ -6,10 +6,13 @@
 env is made); without gymnasium installed (e.g. on a robot) the registration is skipped.
 """
 
+from typing import Any
+
 __version__ = "0.1.0"
 
 __all__ = ["ENV_VERSION", "NavEnvConfig", "make_env"]
 
+_gym: Any
 try:
     import gymnasium as _gym
 except ImportError:  # robot-side installs need only torch

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 
-def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = ".tmp") -> Path:
+def atomic_write(path: str | Path, write: Callable[[str], object], suffix: str = ".tmp") -> Path:
     """Call ``write(tmp_path)`` then rename the temp file over ``path``; nothing is left behind on error."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

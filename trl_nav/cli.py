@@ -31,6 +31,7 @@ def _tuplify(d: dict) -> dict:
 
 
 def cmd_map_show(args) -> None:
+    """``trl-nav map show``: render a map (built-in, ROS .yaml, GeoJSON or procedural) to a PNG."""
     import torch
 
     from trl_nav.envs.render import atomic_save, draw_disc, draw_map, map_view
@@ -56,6 +57,7 @@ def cmd_map_show(args) -> None:
 
 
 def cmd_train(args) -> None:
+    """``trl-nav train RECIPE``: train (or resume) a DDPG policy from a recipe."""
     from trl_nav.train.config import TrainConfig
     from trl_nav.train.ddpg import export_policy, resume_or_start
     from trl_nav.typed_config import load_config
@@ -80,6 +82,7 @@ def _load_policy(path):
 
 
 def cmd_eval_recipe(args) -> None:
+    """``trl-nav eval RECIPE``: run an evaluation recipe's cells and write its tables."""
     from trl_nav.eval.harness import Harness, load_recipe
 
     recipe = load_recipe(args.recipe, args.overrides)  # dotted recipe overrides: applied, or a named error
@@ -99,6 +102,7 @@ def cmd_eval_recipe(args) -> None:
 
 
 def cmd_eval(args) -> None:
+    """``trl-nav eval --scenario S``: one scenario, one strategy; SR-CR-TR and driving metrics."""
     import torch
 
     if args.recipe and "=" in args.recipe:  # a key=value override, not a recipe
@@ -153,6 +157,7 @@ def cmd_eval(args) -> None:
 
 
 def cmd_demo(args) -> None:
+    """``trl-nav demo``: a short evaluation of the shipped policy and a GIF."""
     import torch
 
     from trl_nav.envs.episodes import run_first_episodes
@@ -177,6 +182,7 @@ def cmd_demo(args) -> None:
 
 
 def cmd_export(args) -> None:
+    """``trl-nav export``: the actor (or the whole pipeline) to TorchScript / torch.export."""
     from trl_nav.io.export import SUFFIX, export_actor
 
     if args.pipeline:
@@ -192,6 +198,7 @@ def cmd_export(args) -> None:
 
 
 def cmd_replay(args) -> None:
+    """``trl-nav replay BAG``: run a policy or the deployed controller over a bag's LaserScans."""
     import torch
 
     from trl_nav.robot.replay import replay_bag
@@ -225,6 +232,7 @@ def cmd_replay(args) -> None:
 
 
 def cmd_record(args) -> None:
+    """``trl-nav record``: simulate episodes and write them as an MCAP bag (ROS 2 messages)."""
     import torch
 
     from trl_nav.envs.scenarios import make_env
@@ -254,6 +262,7 @@ def cmd_record(args) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``trl-nav`` argument parser (one sub-command per ``cmd_*``)."""
     p = argparse.ArgumentParser(prog="trl-nav", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
 
@@ -338,6 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``trl-nav`` command."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO chatter drowns the tables
     parser = build_parser()

@@ -1,0 +1,1 @@
+"""The :class:`~torchrl.envs.EnvBase` shell, scenarios, crowds, the gymnasium wrapper."""

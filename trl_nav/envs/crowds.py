@@ -112,6 +112,7 @@ class ConstantVelocityCrowd(Crowd):
     """CVM agents (SPEC §3.4): straight lines at constant speed, avoiding nothing; respawned on leaving the map."""
 
     def reset(self, rows, start, goal, gen):
+        """See :meth:`Crowd.reset`."""
         n, p = rows.numel(), self.num_agents
         if not p:
             return
@@ -133,6 +134,7 @@ class ConstantVelocityCrowd(Crowd):
         return torch.stack((torch.cos(ang), torch.sin(ang)), -1) * spd[..., None]
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        """See :meth:`Crowd.step`."""
         if not self.num_agents:
             return
         self.pos = self.pos + self.vel * self.cfg.dt
@@ -186,6 +188,7 @@ class CrossingCrowd(Crowd):
             self.v0 = torch.full((batch, self.num_agents), float(cfg.crossing_speed), device=device)
 
     def reset(self, rows, start, goal, gen):
+        """See :meth:`Crowd.reset`."""
         heading = torch.atan2(goal[:, 1] - start[:, 1], goal[:, 0] - start[:, 0])
         pos, vel, active = crossing_states(self.case[rows], start, heading, self.cfg.crossing_speed, gen,
                                            self.cfg.crossing_jitter, self.cfg.crossing_nominal_speed)
@@ -195,6 +198,7 @@ class CrossingCrowd(Crowd):
         return None  # the cases start outside the map by design (forced crossings)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        """See :meth:`Crowd.step`."""
         if not self.sfm:
             self.pos = self.pos + self.vel * self.cfg.dt
             return
@@ -224,6 +228,7 @@ class SocialForceCrowd(Crowd):
         self._sfm = torch.compile(social_force_step, dynamic=False) if cfg.compile else social_force_step
 
     def reset(self, rows, start, goal, gen):
+        """See :meth:`Crowd.reset`."""
         n, p = rows.numel(), self.num_agents
         if not p:
             return
@@ -237,6 +242,7 @@ class SocialForceCrowd(Crowd):
         return self._crowding(rows, start, goal)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        """See :meth:`Crowd.step`."""
         if not self.num_agents:
             return
         robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
@@ -273,6 +279,7 @@ class ReplayCrowd(Crowd):
         self.t0 = torch.zeros(batch, dtype=torch.long, device=device)
 
     def reset(self, rows, start, goal, gen):
+        """See :meth:`Crowd.reset`."""
         n, c = rows.numel(), self.cfg.replay_start_candidates
         span = max(1, self.tracks.num_steps)
         cand = torch.randint(0, span, (n, c), generator=gen, device=self.device)
@@ -286,6 +293,7 @@ class ReplayCrowd(Crowd):
         return ~ok.any(-1)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
+        """See :meth:`Crowd.step`."""
         prev = self.active
         self.t += 1
         self._apply()

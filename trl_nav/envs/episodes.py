@@ -44,11 +44,11 @@ class EpisodeResults:
     min_agent_dist: torch.Tensor
     path_length: torch.Tensor
     intrusions: dict
-    start: torch.Tensor | None = None
-    goal: torch.Tensor | None = None
-    dv_sum: torch.Tensor | None = None
-    dw_sum: torch.Tensor | None = None
-    contact: dict | None = None
+    start: torch.Tensor
+    goal: torch.Tensor
+    dv_sum: torch.Tensor
+    dw_sum: torch.Tensor
+    contact: dict
 
     def rates(self) -> dict[str, float]:
         """SR, CR, TR in percent."""

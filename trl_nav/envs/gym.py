@@ -22,7 +22,7 @@ OBS_KEYS = ("lidar", "goal", "robot_vel")
 
 def _spaces(env) -> tuple[spaces.Dict, spaces.Box]:
     spec = env.observation_spec
-    obs = {}
+    obs: dict[str, spaces.Space] = {}
     for k in OBS_KEYS:
         s = spec[k]
         low = s.space.low[0].cpu().numpy().astype(np.float32)
@@ -50,6 +50,7 @@ class NavGymEnv(gym.Env):
         self._td = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Gymnasium ``reset``: ``(observation, info)``."""
         super().reset(seed=seed)
         if seed is not None:
             self._env.set_seed(seed)
@@ -57,6 +58,7 @@ class NavGymEnv(gym.Env):
         return _obs(self._td, 0), {}
 
     def step(self, action):
+        """Gymnasium ``step``: ``(observation, reward, terminated, truncated, info)``."""
         td = self._td.clone(False)
         td["action"] = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
         nxt = self._env.step(td)["next"]
@@ -67,6 +69,7 @@ class NavGymEnv(gym.Env):
                 bool(nxt["truncated"][0, 0]), info)
 
     def render(self):
+        """An RGB array of the current state (``render_mode='rgb_array'``)."""
         from trl_nav.envs.render import draw_frame, draw_map, map_view
 
         base = self._env.base_env
@@ -91,12 +94,14 @@ class NavVectorEnv(VectorEnv):
         self._td = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Gymnasium ``reset``: ``(observation, info)``."""
         if seed is not None:
-            self._env.set_seed(int(seed if np.isscalar(seed) else seed[0]))
+            self._env.set_seed(int(np.asarray(seed).reshape(-1)[0]))
         self._td = self._env.reset()
         return _obs(self._td), {}
 
     def step(self, actions):
+        """Gymnasium vector ``step`` (same-step autoreset): batched ``(obs, reward, terminated, truncated, info)``."""
         td = self._td.clone(False)
         td["action"] = torch.as_tensor(np.asarray(actions, dtype=np.float32)).reshape(self.num_envs, 2)
         td, root = self._env.step_and_maybe_reset(td)

@@ -181,7 +181,7 @@ class NavEnv(EnvBase):
             s, g, h = self._draw_episodes(sub.numel())
             start[sub], goal[sub], heading[sub] = s, g, h
             again = self.crowd.reset(rows[sub], s, g, self.rng)
-            crowded = torch.zeros_like(crowded).index_put((sub,), again)
+            crowded = torch.zeros_like(crowded) if again is None else torch.zeros_like(crowded).index_put((sub,), again)
         if crowded is not None and bool(crowded.any()):
             raise SamplingError(f"map {self.world.name!r}: {int(crowded.sum())} episode(s) found no start and goal "
                                 f"{self.cfg.agent_start_clearance} m (agent_start_clearance) clear of every "

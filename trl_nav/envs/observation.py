@@ -7,6 +7,7 @@ paper's inference-time strategies live in :mod:`trl_nav.transforms`.
 from __future__ import annotations
 
 import zlib
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDictBase
@@ -56,6 +57,8 @@ class _SensorTransform(Transform):
     """A sensor-model transform drawing from the env's generator (bound by ``make_env``), else from a
     fallback generator of its own (``self._gen``, moved to the data's device on first use)."""
 
+    _gen: torch.Generator
+
     def _generator(self, device: torch.device) -> torch.Generator:
         if self._gen.device != device:
             self._gen = torch.Generator(device=device).manual_seed(int(self._gen.initial_seed()))
@@ -76,6 +79,9 @@ class LidarNoise(_SensorTransform):
         keep_clean_key: optional key receiving a copy of the noise-free ranges.
         seed: seed of the fallback generator.
     """
+
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        std_m: torch.Tensor
 
     def __init__(self, std_m: float, range_max: float = 5.0, in_keys=("lidar",), keep_clean_key: str | None = None,
                  seed: int = 0) -> None:
@@ -106,6 +112,7 @@ class LidarNoise(_SensorTransform):
         return self._call(tensordict)
 
     def transform_observation_spec(self, observation_spec):
+        """Declare the keys this transform writes (TorchRL's spec hook)."""
         if self.keep_clean_key is not None:
             observation_spec[self.keep_clean_key] = observation_spec[self.in_keys[0]].clone()
         return observation_spec
@@ -167,6 +174,7 @@ class LidarArtifacts(_SensorTransform):
             if self.extra_std_range[1] > 0:
                 if self.episode_std is None:
                     self._draw_std(r.shape[0], r.device, None)
+                assert self.episode_std is not None  # drawn just above
                 std = self.episode_std.reshape(-1, *([1] * (r.dim() - 1)))
                 r = r + std * torch.randn(r.shape, generator=gen, device=r.device)
             if self.short_p > 0:

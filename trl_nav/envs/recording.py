@@ -89,6 +89,7 @@ class GoalSeeker(torch.nn.Module):
         self.v_max, self.k_turn = v_max, k_turn
 
     def forward(self, td):
+        """Write the scripted ``action`` (v, ω) for ``td``'s goal and lidar."""
         goal = td["goal"][..., -2:]
         lidar = td["lidar"]
         n = lidar.shape[-1]

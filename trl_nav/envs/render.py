@@ -53,7 +53,7 @@ def draw_map(world: WorldMap, view: View) -> Image.Image:
     left, top = view.px(world.raster_origin[0], world.raster_origin[1] + rh * res)
     size = (max(1, int(round(rw * res * view.px_per_m))), max(1, int(round(rh * res * view.px_per_m))))
     img = Image.new("RGB", (view.width, view.height), BLOCKED_RGB)
-    img.paste(raster.resize(size, Image.NEAREST), (int(round(left)), int(round(top))))
+    img.paste(raster.resize(size, Image.Resampling.NEAREST), (int(round(left)), int(round(top))))
     draw = ImageDraw.Draw(img)
     lw = max(1, int(view.px_per_m * 0.05))
     for x1, y1, x2, y2 in world.segments:

@@ -28,6 +28,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import torch
 from tqdm import tqdm
@@ -219,7 +220,7 @@ class Harness:
 
     def env_for(self, scen: ScenarioSpec, model: ModelSpec, tracker: str, batch: int | None = None):
         """The env of one cell (same seed and batch for every model of the scenario)."""
-        ov = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
+        ov: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
         if _is_planner(model):
             from trl_nav.planners import DWAPlanner
 
@@ -318,8 +319,9 @@ class Harness:
         if r.x_label is not None:
             from trl_nav.eval.plots import plot_sweep
 
-            plot_sweep(cells, {k: s.x for k, s in r.scenarios.items()}, list(r.models), r.trackers, r.x_label,
-                       self.out / "sweep.png", title=f"{r.name}: {r.episodes} episodes per point, seed {r.seed}")
+            xs = {k: s.x for k, s in r.scenarios.items() if s.x is not None}  # every one (checked at load)
+            plot_sweep(cells, xs, list(r.models), r.trackers, r.x_label, self.out / "sweep.png",
+                       title=f"{r.name}: {r.episodes} episodes per point, seed {r.seed}")
 
     def replay(self, cell: str, model: str, index: int, gif: str | Path, tracker: str | None = None) -> tuple:
         """Re-run one episode (scenario key, model key, row index) and write its GIF."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import statistics
+from typing import Any
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -121,7 +122,7 @@ def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int]
     cnt = [sum(1 for o in outcomes if o == k) for k in range(3)]
     succ = [i for i, o in enumerate(outcomes) if o == 0]
     finite = [d for d in min_agent_m if math.isfinite(d)]
-    out = {
+    out: dict[str, Any] = {
         "episodes": n,
         **outcome_rates(outcomes),
         "SR_ci95": wilson_interval(cnt[0], n), "CR_ci95": wilson_interval(cnt[1], n),

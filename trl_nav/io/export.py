@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
@@ -97,6 +98,11 @@ class PlannerPipeline(nn.Module):
     (B, 2) the last executed (v, ω). Scriptable; AT and ARP are not included (AT keeps per-robot
     sequence state and ARP rolls the policy forward: run them from ``trl_nav.transforms``).
     """
+
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+        low: torch.Tensor
+        high: torch.Tensor
 
     def __init__(self, actor: ActorNet, app: bool = True, sfm: bool = True, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, dt: float = 0.2, low=(-0.2, -1.0),

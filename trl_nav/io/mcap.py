@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import logging
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 log = logging.getLogger(__name__)
 
@@ -14,7 +15,7 @@ class BagError(ValueError):
     """An MCAP file is missing, truncated, corrupt, or lacks the requested topic."""
 
 
-def iter_messages(path: str | Path, topic: str, expect_type: str | None = None) -> Iterator[tuple[int, object]]:
+def iter_messages(path: str | Path, topic: str, expect_type: str | None = None) -> Iterator[tuple[int, Any]]:
     """Yield ``(log_time_ns, decoded_message)`` of ``topic`` (a leading ``/`` is optional).
 
     A complete bag is read through its index, in log-time order. A bag without a readable summary (a
@@ -48,7 +49,8 @@ def iter_messages(path: str | Path, topic: str, expect_type: str | None = None) 
         hit = [t for t in topics if t in want]
         if not hit:
             raise BagError(f"{path}: no topic {topic!r}; topics: {', '.join(sorted(topics))}")
-        _check_type(path, topic, topics[hit[0]].name if topics[hit[0]] else "?", expect_type)
+        schema = topics[hit[0]]
+        _check_type(path, topic, schema.name if schema is not None else "?", expect_type)
         found = False
         try:
             for _schema, _channel, message, decoded in reader.iter_decoded_messages(topics=hit):
@@ -75,7 +77,7 @@ def _recover(path: Path, f, want: set[str], topic: str, expect_type: str | None,
     factory = DecoderFactory()
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    decoders: dict[int, object] = {}
+    decoders: dict[int, Callable[[bytes], Any]] = {}
     count, cut = 0, None
     try:
         for record in StreamReader(f, emit_chunks=False).records:
@@ -90,7 +92,11 @@ def _recover(path: Path, f, want: set[str], topic: str, expect_type: str | None,
                 if record.channel_id not in decoders:
                     schema = schemas.get(ch.schema_id)
                     _check_type(path, topic, schema.name if schema else "?", expect_type)
-                    decoders[record.channel_id] = factory.decoder_for(ch.message_encoding, schema)
+                    decoder = factory.decoder_for(ch.message_encoding, schema)
+                    if decoder is None:
+                        raise BagError(f"{path}: topic {topic!r}: no decoder for encoding {ch.message_encoding!r} "
+                                       f"(schema {schema.name if schema else '?'})")
+                    decoders[record.channel_id] = decoder
                 yield record.log_time, decoders[record.channel_id](record.data)
                 count += 1
     except BagError:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from trl_nav.sim.world_map import SegmentIndex, WorldMap, build_segment_index
+from trl_nav.sim.world_map import SegmentIndex, WorldMap, build_segment_index, tile_index
 
 
 @dataclass
@@ -91,7 +91,7 @@ def _resample_free(world: WorldMap, res_m: float) -> np.ndarray:
     nx, ny = -(-free.shape[0] // k), -(-free.shape[1] // k)
     padded = np.zeros((nx * k, ny * k), dtype=bool)  # outside the raster is blocked
     padded[: free.shape[0], : free.shape[1]] = free
-    return padded.reshape(nx, k, ny, k).all(axis=(1, 3))
+    return np.asarray(padded.reshape(nx, k, ny, k).all(axis=(1, 3)))
 
 
 def build_atlas(worlds: list[WorldMap], res_m: float = 0.1, gap_m: int = 1, row_width_m: float | None = None,
@@ -138,9 +138,4 @@ def build_atlas(worlds: list[WorldMap], res_m: float = 0.1, gap_m: int = 1, row_
 
 def tile_of(atlas: AtlasMap, xy: torch.Tensor) -> torch.Tensor:
     """Index of the tile each point ``(..., 2)`` lies in (−1 outside every tile)."""
-    out = torch.full(xy.shape[:-1], -1, dtype=torch.long, device=xy.device)
-    for k, t in enumerate(atlas.tiles):
-        x0, y0, x1, y1 = t.bounds
-        inside = (xy[..., 0] >= x0) & (xy[..., 0] < x1) & (xy[..., 1] >= y0) & (xy[..., 1] < y1)
-        out = torch.where(inside, k, out)
-    return out
+    return tile_index(torch.tensor([t.bounds for t in atlas.tiles], dtype=torch.float64), xy)

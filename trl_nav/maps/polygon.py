@@ -54,7 +54,8 @@ def world_map_from_polygons(name: str, bounds: tuple[float, float, float, float]
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     shapely.prepare(free)
     mask = shapely.contains_xy(free, gx.ravel(), gy.ravel()).reshape(nx, ny)
-    return WorldMap(name, segments, tuple(float(b) for b in bounds), mask,
+    xmin, ymin, xmax, ymax = (float(b) for b in bounds)
+    return WorldMap(name, segments, (xmin, ymin, xmax, ymax), mask,
                     (float(bounds[0]), float(bounds[1])), raster_res_m, description)
 
 

@@ -219,7 +219,8 @@ def generate_floor_plan(kind: str, seed: int, size_m: tuple[float, float] | None
         raise ValueError(f"procedural map kind must be one of {KINDS}, got {kind!r}")
     rng = np.random.default_rng([int(seed), KINDS.index(kind)])
     if size_m is None:
-        size_m = tuple(float(v) for v in rng.uniform(12.0, 24.0, 2))
+        w, h = rng.uniform(12.0, 24.0, 2)
+        size_m = (float(w), float(h))
     if not (len(size_m) == 2 and min(size_m) >= 4.0):
         raise ValueError(f"procedural map size_m must be (width, height) >= 4 m each, got {size_m}")
     plan = _Plan(size_m[0], size_m[1], res_m, rng)

@@ -8,6 +8,7 @@ r / range_max, d / 10, θ / π).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict.nn import TensorDictModule
@@ -17,6 +18,10 @@ from torchrl.modules import ValueOperator
 
 class ObservationEncoder(nn.Module):
     """Normalise and concatenate lidar and goal frames into the network input."""
+
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        lidar_scale: torch.Tensor
+        goal_scale: torch.Tensor
 
     def __init__(self, range_max: float = 5.0, goal_dist_scale: float = 10.0) -> None:
         super().__init__()
@@ -42,6 +47,10 @@ def _mlp(sizes: list[int]) -> nn.Sequential:
 class ActorNet(nn.Module):
     """Deterministic actor: observation → tanh → affine map to ``[low, high]`` (SPEC §1.3)."""
 
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        scale: torch.Tensor
+        offset: torch.Tensor
+
     def __init__(self, num_beams: int = 64, history: int = 1, hidden: tuple[int, ...] = (241, 12, 20),
                  low: tuple[float, float] = (-0.2, -1.0), high: tuple[float, float] = (1.0, 1.0),
                  range_max: float = 5.0) -> None:
@@ -64,6 +73,10 @@ class ActorNet(nn.Module):
 
 class CriticNet(nn.Module):
     """Q(o, a): observation tower (84) then joint tower (607, 242) on [tower, a normalised to [-1, 1]]."""
+
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        scale: torch.Tensor
+        offset: torch.Tensor
 
     def __init__(self, num_beams: int = 64, history: int = 1, obs_hidden: int = 84,
                  joint_hidden: tuple[int, ...] = (607, 242), low: tuple[float, float] = (-0.2, -1.0),

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDictBase
@@ -136,6 +137,9 @@ class DWAPlanner(torch.nn.Module):
         config: a :class:`DWAConfig` (or a dict of its fields).
     """
 
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+
     def __init__(self, env, config: DWAConfig | dict | None = None) -> None:
         super().__init__()
         base = env.base_env if hasattr(env, "base_env") else env
@@ -216,6 +220,7 @@ class DWAPlanner(torch.nn.Module):
 
     # ---------------------------------------------------------------- local planner
     def forward(self, td: TensorDictBase) -> TensorDictBase:
+        """Write the planner's ``action`` into ``td`` (used as a TorchRL policy)."""
         pose, goal = td["truth", "robot_pose"], td["truth", "goal_pos"]
         new = ~torch.isclose(self.goal, goal).all(-1)
         if bool(new.any()):

@@ -204,7 +204,7 @@ class NavController:
         if self.goal is None:
             self.stop_reason = "no goal"
             return 0.0, 0.0
-        if self.scan is None:
+        if self.scan is None or self.scan_stamp is None:
             return self._stop("no scan received", now)
         if now - self.scan_stamp > lim.max_scan_age_s:
             return self._stop(f"stale scan: {now - self.scan_stamp:.2f} s old (max_scan_age_s "
@@ -235,9 +235,9 @@ class NavController:
         goal = torch.tensor([[d, b]], dtype=torch.float32)
         with torch.no_grad():
             cmd = self.model(self.scan[None], goal, rel_pos, rel_vel, mask, ego[None])[0]
-        v, w = float(cmd[0]), float(cmd[1])
-        if not (math.isfinite(v) and math.isfinite(w)):
-            return self._stop(f"non-finite policy output ({v}, {w})", now)
+        v_out, w_out = float(cmd[0]), float(cmd[1])
+        if not (math.isfinite(v_out) and math.isfinite(w_out)):
+            return self._stop(f"non-finite policy output ({v_out}, {w_out})", now)
         self.last_cmd = cmd.clone()
         self.stop_reason = None
-        return v, w
+        return v_out, w_out

@@ -36,11 +36,15 @@ def replay_bag(bag: str | Path, topic: str, goal_xy: tuple[float, float], model,
     """
     d, b = goal_polar(goal_xy, (0.0, 0.0, 0.0))
     frames: list[torch.Tensor] = []
-    rows, images = [], []
-    t0 = next_tick = None
-    scan = covered = None
+    rows: list[dict] = []
+    images: list = []
+    t0: float | None = None
+    next_tick: float | None = None
+    scan: torch.Tensor | None = None
+    covered: torch.Tensor | None = None
 
     def emit(t_s: float, v: float, w: float, extra: dict) -> None:
+        assert scan is not None and covered is not None and t0 is not None  # set by the first scan
         rows.append({"t_s": round(t_s - t0, 3), "v_mps": round(v, 4), "omega_radps": round(w, 4),
                      "min_range_m": round(float(scan.min()), 3), "covered_beams": int(covered.sum()), **extra})
         if gif is not None and len(images) < max_frames:

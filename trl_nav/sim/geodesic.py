@@ -19,7 +19,7 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from trl_nav.sim.world_map import WorldMap
+from trl_nav.sim.world_map import WorldMap, tile_index
 
 
 def grid_graph(world: WorldMap, radius_m: float, inflation_m: float = 0.0,
@@ -94,6 +94,8 @@ def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] |
     """
     b, nx, ny = fields.shape
     many = xy.dim() == 3  # (B, M, 2): M points per row
+    ox: torch.Tensor | float
+    oy: torch.Tensor | float
     if isinstance(origin, torch.Tensor):
         ox, oy = (origin[:, None, 0], origin[:, None, 1]) if many else (origin[:, 0], origin[:, 1])
     else:
@@ -151,9 +153,8 @@ class GeodesicDistance:
         if len(self.tiles) == 1:
             which = torch.zeros(g.shape[0], dtype=torch.long)
         else:
-            from trl_nav.maps.atlas import tile_of
-
-            which = tile_of(self.world, g)
+            bounds = torch.tensor([t.bounds for t in getattr(self.world, "tiles", [])], dtype=torch.float64)
+            which = tile_index(bounds, g)
         for k in which.unique().tolist():  # a loop over the maps present, not over robots
             sel = (which == k).nonzero().squeeze(-1)
             t = self.tiles[k]

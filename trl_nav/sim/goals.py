@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 
 from trl_nav.sim.sampling import FreeSpaceSampler, SamplingError, sample_start_goal_ed
 from trl_nav.sim.world_map import WorldMap
+
+if TYPE_CHECKING:
+    from trl_nav.sim.rrt import BatchedRRT
 
 
 class GoalSampler:
@@ -21,11 +26,16 @@ class GoalSampler:
         self.mode = cfg.goal_mode
         self.dist_range = tuple(cfg.goal_dist_range)
         self.sampler = FreeSpaceSampler(world, cfg.start_clearance, cfg.robot_radius + 0.05, device)
-        self.planner = None
+        self.planner: BatchedRRT | None = None
         if self.mode == "pd":
             from trl_nav.sim.rrt import BatchedRRT
 
             self.planner = BatchedRRT(world, clearance_m=cfg.robot_radius + 0.05, device=device)
+
+    def _pd_planner(self) -> BatchedRRT:
+        if self.planner is None:
+            raise ValueError(f"goal_mode {self.mode!r} has no PD planner (goal_mode 'pd' builds one)")
+        return self.planner
 
     def sample(self, n: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``n`` start/goal pairs ``((n, 2), (n, 2))`` [m]."""
@@ -34,8 +44,9 @@ class GoalSampler:
         # PD planning is slow; evaluations draw the same episodes for every model from the same
         # generator state, so identical requests are answered from a small cache (and leave the
         # generator exactly where the planning run left it: results stay bit-identical).
+        planner = self._pd_planner()
         cache = self.sampler.world._cache.setdefault("pd_pairs", {})  # shared by every env on this map
-        key = (n, tuple(self.dist_range), self.sampler.clearance_m, self.planner.clearance_m, str(gen.device),
+        key = (n, tuple(self.dist_range), self.sampler.clearance_m, planner.clearance_m, str(gen.device),
                bytes(gen.get_state().cpu().numpy()))
         if key not in cache:
             pairs = self._sample_pd(n, gen)
@@ -63,7 +74,7 @@ class GoalSampler:
                 raise SamplingError(f"map {self.sampler.world.name!r}: no PD start/goal pair with an RRT path of "
                                     f"{lo}-{hi} m: not even a straight-line candidate {0.6 * lo:.2f}-{hi} m apart "
                                     f"in one free component (clearance {self.sampler.clearance_m} m)") from None
-            length = self.planner.path_length(s, g, gen).reshape(m, per_row)
+            length = self._pd_planner().path_length(s, g, gen).reshape(m, per_row)
             ok = (length >= lo) & (length <= hi)
             has = ok.any(-1)
             first = ok.float().argmax(-1)

@@ -5,6 +5,8 @@ Runs on the robot without TorchRL (``trl_nav.robot``) and inside the ``LidarTrac
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from torch import nn
 
@@ -57,6 +59,15 @@ class TrackerCore(nn.Module):
     """
 
     STATE = ("x", "P", "hits", "misses")
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+        F: torch.Tensor
+        Q: torch.Tensor
+        R: torch.Tensor
+        x: torch.Tensor
+        P: torch.Tensor
+        hits: torch.Tensor
+        misses: torch.Tensor
 
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,

@@ -43,6 +43,7 @@ class SegmentIndex:
     radius_m: float
     segments: torch.Tensor
     cells: torch.Tensor
+    _counts: torch.Tensor | None = field(default=None, init=False, repr=False, compare=False)  # see counts
 
     def to(self, device: torch.device | str) -> SegmentIndex:
         """Return a copy of the index on ``device``."""
@@ -62,7 +63,7 @@ class SegmentIndex:
     @property
     def counts(self) -> torch.Tensor:
         """``(cells,)`` number of real (non-padding) segments in each cell's list (padding comes last)."""
-        if getattr(self, "_counts", None) is None or self._counts.device != self.cells.device:
+        if self._counts is None or self._counts.device != self.cells.device:
             self._counts = (self.cells != self.segments.shape[0] - 1).sum(-1)
         return self._counts
 
@@ -71,7 +72,10 @@ class SegmentIndex:
         """:meth:`candidates` of points ``(B, 2)`` (or of their precomputed ``cells``) cut to the longest list
         among them (rounded up to ``multiple``): the padding left out is never hit, so a kernel over them
         gives the same result."""
-        cells = self.cell_of(xy) if cells is None else cells
+        if cells is None:
+            if xy is None:
+                raise ValueError("trimmed_candidates needs points xy or their cells")
+            cells = self.cell_of(xy)
         k = int(self.counts[cells].max()) if cells.numel() else 1
         k = min(self.cells.shape[1], max(multiple, -(-k // multiple) * multiple))
         return self.segments[self.cells[cells, :k]]
@@ -221,3 +225,12 @@ class WorldMap:
         i = ((xy[..., 0] - self.raster_origin[0]) / self.raster_res_m).floor().long().clamp(0, nx - 1)
         j = ((xy[..., 1] - self.raster_origin[1]) / self.raster_res_m).floor().long().clamp(0, ny - 1)
         return i, j
+
+
+def tile_index(bounds: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
+    """Index of the rectangle ``bounds`` ``(T, 4)`` = ``(xmin, ymin, xmax, ymax)`` each point ``(..., 2)``
+    lies in (half-open, the first one when several hold it), −1 in none (one batched test, no loop over tiles)."""
+    b = bounds.to(device=xy.device, dtype=xy.dtype)
+    x, y = xy[..., 0, None], xy[..., 1, None]
+    inside = (x >= b[:, 0]) & (x < b[:, 2]) & (y >= b[:, 1]) & (y < b[:, 3])  # (..., T)
+    return torch.where(inside.any(-1), inside.float().argmax(-1), torch.full_like(inside[..., 0], -1, dtype=torch.long))

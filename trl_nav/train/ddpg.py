@@ -10,6 +10,7 @@ import math
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict.nn import TensorDictSequential
@@ -125,7 +126,7 @@ class Trainer:
         o = cfg.optim
         # ``optim.fused``: one fused kernel per optimiser step instead of a Python loop over parameters
         # (same Adam maths, within float rounding; torch's CPU and CUDA builds both have it).
-        adam = {"fused": True} if o.fused else {"foreach": False}
+        adam: dict[str, Any] = {"fused": True} if o.fused else {"foreach": False}
         self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr,
                                           **adam)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
@@ -377,7 +378,7 @@ def resume_or_start(cfg: TrainConfig, resume: bool, run_dir: str | Path | None =
         ckpt = load_checkpoint(path)
         saved = from_dict(TrainConfig, ckpt["config"])
         # Where the run lives and how long it runs may change; everything else must match.
-        same = dict(collector=replace(saved.collector, total_frames=cfg.collector.total_frames),
+        same: dict[str, Any] = dict(collector=replace(saved.collector, total_frames=cfg.collector.total_frames),
                     logger=replace(saved.logger, dir=cfg.logger.dir))
         if to_dict(replace(saved, **same)) != to_dict(cfg):
             raise CheckpointError(f"{path}: the recipe differs from the one the run was started with; "

@@ -39,6 +39,7 @@ class NStepTargets(nn.Module):
         self.multistep = MultiStep(gamma=gamma, n_steps=n_steps) if n_steps > 1 else None
 
     def forward(self, batch: TensorDictBase) -> TensorDictBase:
+        """Turn a batch of windows into n-step transitions (see the class docstring)."""
         if self.multistep is None:
             return batch
         if batch.ndim < 2:

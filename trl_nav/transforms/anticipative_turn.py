@@ -9,6 +9,8 @@ reset on (partial) resets; the random turn rates come from a stream of its own s
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
@@ -43,6 +45,13 @@ class AnticipativeTurn(Transform):
         margin: extra clearance of the collision test [m].
         seed: seed of the fallback generator (outside a NavEnv).
     """
+
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+        phase: torch.Tensor
+        turn_rate: torch.Tensor
+        lin_speed: torch.Tensor
+        restarts: torch.Tensor
 
     def __init__(self, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, turn_range=(0.5, 1.0), min_linear: float = 0.1,

@@ -8,6 +8,8 @@ no circle). Stateless: circles are recomputed every step (SPEC O-15/O-16).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Unbounded
@@ -60,6 +62,9 @@ class PedestrianPropagation(Transform):
         min_speed: agents slower than this are static obstacles (no circles) [m/s].
     """
 
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+
     def __init__(self, steps=(5, 10, 15, 20), sigma: float = 0.01, dt: float = 0.2, agent_radius: float = 0.3,
                  robot_radius: float = 0.3, range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0,
                  min_speed: float = 0.1) -> None:
@@ -92,6 +97,7 @@ class PedestrianPropagation(Transform):
         return self._call(td)
 
     def transform_observation_spec(self, observation_spec):
+        """Declare the keys this transform writes (TorchRL's spec hook)."""
         observation_spec["lidar_real"] = observation_spec["lidar"].clone()
         k = observation_spec["agents", "rel_pos"].shape[-2]
         shape = (*observation_spec.shape, k * len(self.steps), 3)

@@ -11,6 +11,8 @@ inspection. Stateless across steps.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
@@ -68,6 +70,9 @@ class RobotPedestrianPropagation(Transform):
             not bit-identical: where two roll-out steps tie in clearance the chosen step (the action) can differ.
     """
 
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+
     def __init__(self, policy, sfm: SocialForceDelta | None = None, horizon: int = 20, min_over: str = "any",
                  gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
                  range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
@@ -81,7 +86,7 @@ class RobotPedestrianPropagation(Transform):
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
-        self.last_k = None
+        self.last_k: torch.Tensor | None = None
         self._cast = torch.compile(cast_rays, dynamic=True) if compile else cast_rays
 
     @torch.no_grad()

@@ -10,6 +10,8 @@ tensordict, and the executed command comes back as ``("next", "robot_vel")``). S
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
@@ -145,6 +147,13 @@ class SocialForceDelta(Transform):
         agents_key: where the tracked agents are read.
     """
 
+    if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
+        angles: torch.Tensor
+        a: torch.Tensor
+        b: torch.Tensor
+        low: torch.Tensor
+        high: torch.Tensor
+
     def __init__(self, a: float = 0.7, b: float = 10.0 / 17.0, lam: float = 0.29, t_floor: float = 0.2,
                  d_floor: float = 0.6, cp_time: str = "common", speed_source: str = "robot",
                  conversion: str = "iri_projection", dt: float = 0.2, low=(-0.2, -1.0), high=(1.0, 1.0),
@@ -160,7 +169,7 @@ class SocialForceDelta(Transform):
         if not (obstacle_a >= 0 and obstacle_b > 0 and obstacle_d_max > 0 and obstacle_theta_ref > 0):
             raise ValueError("obstacle_a must be >= 0 and obstacle_b, obstacle_d_max, obstacle_theta_ref > 0, got "
                              f"{obstacle_a}, {obstacle_b}, {obstacle_d_max}, {obstacle_theta_ref}")
-        self.obstacle = dict(robot_radius=float(robot_radius), a=float(obstacle_a), b=float(obstacle_b),
+        self.obstacle: dict[str, Any] = dict(robot_radius=float(robot_radius), a=float(obstacle_a), b=float(obstacle_b),
                              d_max=float(obstacle_d_max), aggregation=obstacle_aggregation,
                              nearest=int(obstacle_nearest), theta_ref=float(obstacle_theta_ref))
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))

@@ -8,7 +8,7 @@ Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid ac
 
 from __future__ import annotations
 
-from torchrl.envs import Compose, EnvBase, TransformedEnv
+from torchrl.envs import Compose, EnvBase, Transform, TransformedEnv
 
 from trl_nav.envs.observation import derived_generator
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
@@ -83,7 +83,7 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
         raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
     if "arp" in names and policy is None:
         raise ValueError("arp rolls the policy forward: pass policy=<actor> to build_strategy / with_strategy")
-    made = {}
+    made: dict[str, Transform] = {}
     for n in names:
         kw = {**geo.get(n, {}), **params.get(n, {})}
         if n == "arp":
@@ -107,6 +107,8 @@ def make_tracker(kind: str, env: EnvBase | None = None):
 
     if kind == "noisy":
         return NoisyTracker()
+    if env is None:
+        raise ValueError("the lidar tracker is sized from the env (beams, FOV, range): pass env=<the env>")
     base = env.base_env if hasattr(env, "base_env") else env
     c = base.cfg
     return LidarTracker(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams,

@@ -54,6 +54,7 @@ class NoisyTracker(Transform):
         return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec):
+        """Declare the keys this transform writes (TorchRL's spec hook)."""
         return estimated_positions_spec(observation_spec)
 
     def forward(self, td):
@@ -99,6 +100,7 @@ class LidarTracker(Transform):
         return out
 
     def transform_observation_spec(self, observation_spec):
+        """Declare the keys this transform writes (TorchRL's spec hook)."""
         return estimated_positions_spec(observation_spec)
 
     def forward(self, td):
