@@ -90,7 +90,7 @@ def test_pipeline_export_equals_the_eager_transform_stack(checkpoint):
     with torch.no_grad():
         eager = PedestrianPropagation()(td.clone())
         eager = actor(eager)
-        eager = SocialForceDelta()(eager)["action"]
+        eager = SocialForceDelta().inv(eager)["action"]
     inputs = [td["lidar"], td["goal"], td["agents", "rel_pos"], td["agents", "rel_vel"], td["agents", "mask"],
               td["robot_vel"]]
     torch.save(dict(zip(("scan", "goal", "rel_pos", "rel_vel", "mask", "robot_vel"), inputs)), tmp / "pin.pt")

@@ -51,7 +51,7 @@ def test_sfm_delta_clips_and_keeps_the_raw_action():
                      "agents": TensorDict({"rel_pos": torch.tensor([[[0.7, 0.1]]]),
                                            "rel_vel": torch.tensor([[[-2.0, 0.0]]]),
                                            "mask": torch.tensor([[True]])}, batch_size=[1])}, batch_size=[1])
-    out = t(td.clone())
+    out = t.inv(td.clone())
     assert (out["action"] >= torch.tensor([-0.2, -1.0])).all() and (out["action"] <= 1.0).all()
     assert float(out["action"][0, 0]) < 0.9
     env = TransformedEnv(make_env("empty_ed_35", batch_size=2, num_agents=10), SocialForceDelta())
@@ -128,12 +128,12 @@ def test_anticipative_turn_overrides_a_colliding_command_and_resets_per_row():
     lidar[0, 28:36] = 0.45  # a wall 0.45 m ahead of row 0
     td = TensorDict({"lidar": lidar, "robot_vel": torch.zeros(2, 2), "action": torch.tensor([[0.8, 0.0]] * 2)},
                     batch_size=[2])
-    out = at(td.clone())
+    out = at.inv(td.clone())
     assert out["action"][0, 0] == 0.0 and abs(float(out["action"][0, 1])) >= 0.5  # turning in place
     assert torch.equal(out["action"][1], torch.tensor([0.8, 0.0]))  # free row untouched
     w = float(out["action"][0, 1])
     for _ in range(3):
-        out = at(td.clone())
+        out = at.inv(td.clone())
         assert float(out["action"][0, 1]) == w  # one turn rate for the 4 turn steps
     assert at.phase.tolist() == [5, 0]
     # Partial reset of row 0 clears its sequence only.
@@ -233,7 +233,7 @@ def test_arp_rolls_the_policy_and_executes_the_min_distance_action():
                      "agents": TensorDict({"rel_pos": torch.zeros(2, 1, 2), "rel_vel": torch.zeros(2, 1, 2),
                                            "mask": torch.zeros(2, 1, dtype=torch.bool)}, batch_size=[2])},
                     batch_size=[2])
-    out = arp(td.clone())
+    out = arp.inv(td.clone())
     assert int(arp.last_k[0]) > 0  # the closest approach to the wall happens later in the roll-out
     assert float(out["action"][0, 1]) == pytest.approx(0.9)  # ... when the policy was already turning
     assert int(arp.last_k[1]) == 0 and torch.equal(out["action"][1], torch.tensor([0.8, 0.0]))
@@ -415,7 +415,7 @@ def test_the_obstacle_term_slows_and_turns_a_robot_driving_at_a_wall():
         t = SocialForceDelta(**kw)
         td = TensorDict({"lidar": scan, "robot_vel": straight.clone(), "action": straight.clone(),
                          "agents": TensorDict(no_agents, batch_size=[1])}, batch_size=[1])
-        return t(td)["action"][0]
+        return t.inv(td)["action"][0]
 
     assert torch.equal(corrected(wall), straight[0])  # the pedestrian-only model (SPEC §4.1) by default
     ahead = corrected(wall, obstacle_a=3.0)

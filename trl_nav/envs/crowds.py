@@ -22,6 +22,7 @@ import torch
 
 from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.crossings import E5_CASES, crossing_states
+from trl_nav.sim.geometry import heading_velocity, unit_vector
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, nearest_walls_sorted, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
@@ -131,7 +132,7 @@ class ConstantVelocityCrowd(Crowd):
         lo, hi = self.cfg.agent_speed_range
         ang = torch.rand(n, self.num_agents, generator=gen, device=self.device) * 2 * math.pi
         spd = lo + (hi - lo) * torch.rand(n, self.num_agents, generator=gen, device=self.device)
-        return torch.stack((torch.cos(ang), torch.sin(ang)), -1) * spd[..., None]
+        return unit_vector(ang) * spd[..., None]
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen):
         """See :meth:`Crowd.step`."""
@@ -159,7 +160,7 @@ def _robot_repeller(cfg, robot_pos, robot_cmd, robot_heading):
     """``(pos (B, 2), vel (B, 2))`` of the robot for pedestrians that see it (``agents_see_robot``), else None."""
     if not cfg.agents_see_robot:
         return None
-    return robot_pos, robot_cmd[:, :1] * torch.stack((torch.cos(robot_heading), torch.sin(robot_heading)), -1)
+    return robot_pos, heading_velocity(robot_cmd[:, 0], robot_heading)
 
 
 class CrossingCrowd(Crowd):

@@ -10,7 +10,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from trl_nav.sim.geometry import wrap_angle
+from trl_nav.sim.geometry import unit_vector, wrap_angle
 
 OUTCOMES = ("success", "collision", "timeout")
 
@@ -134,7 +134,7 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
                 j = dist.argmin(-1, keepdim=True)  # the agent nearest at contact
                 unit = rel.gather(1, j[..., None].expand(-1, -1, 2))[:, 0] / \
                     dist.gather(1, j).clamp_min(1e-6)
-                heading = torch.stack((torch.cos(pose[:, 2]), torch.sin(pose[:, 2])), -1)
+                heading = unit_vector(pose[:, 2])
                 v_robot = nxt["robot_vel"][:, :1] * heading
                 v_agent = nxt["truth", "agent_vel"].gather(1, j[..., None].expand(-1, -1, 2))[:, 0]
                 for key, value in (("bearing", bearing.gather(1, j)[:, 0]),

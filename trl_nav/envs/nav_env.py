@@ -18,7 +18,7 @@ from trl_nav.envs.crowds import make_crowd
 from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
 from trl_nav.sim.geodesic import GeodesicDistance
-from trl_nav.sim.geometry import point_segment_distance, rotate_to_frame, wrap_angle
+from trl_nav.sim.geometry import heading_velocity, point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_chunked, cast_rays_sorted, make_ray_caster
@@ -288,7 +288,7 @@ class NavEnv(EnvBase):
 
     def _robot_world_vel(self) -> torch.Tensor:
         phi = self.pose[:, 2]
-        return self.vel[:, :1] * torch.stack((torch.cos(phi), torch.sin(phi)), -1)
+        return heading_velocity(self.vel[:, 0], phi)
 
     def _observation(self, ranges, terms, success, col_wall, col_agent) -> TensorDict:
         cfg, b = self.cfg, self.batch_size

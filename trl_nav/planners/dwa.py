@@ -46,7 +46,7 @@ import torch
 from tensordict import TensorDictBase
 
 from trl_nav.sim.geodesic import GeodesicDistance, lookup
-from trl_nav.sim.geometry import wrap_angle
+from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.typed_config import check_types, require
 
@@ -198,7 +198,7 @@ class DWAPlanner(torch.nn.Module):
         fields, origins = self.potential.fields[rows], self.potential.origins[rows]
         res = self.world.raster_res_m
         ang = torch.arange(16, device=start.device) * (2 * math.pi / 16)
-        dirs = torch.stack((torch.cos(ang), torch.sin(ang)), -1) * cfg.path_step  # (16, 2)
+        dirs = unit_vector(ang) * cfg.path_step  # (16, 2)
         p = start.clone()
         out = torch.empty(rows.numel(), cfg.path_max_points, 2, device=start.device)
         n = rows.numel()

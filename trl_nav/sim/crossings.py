@@ -17,6 +17,8 @@ import math
 
 import torch
 
+from trl_nav.sim.geometry import unit_vector
+
 #: The 12 cases of SPEC §7.4 (E5 proposal), then the two E6 encounters: tuples of (θ [deg], s_c [m]) per agent.
 CROSSING_CASES: tuple[tuple[tuple[float, float], ...], ...] = (
     ((-60.0, 5.0),), ((-30.0, 5.0),), ((0.0, 5.0),), ((30.0, 5.0),), ((60.0, 5.0),),
@@ -69,9 +71,9 @@ def crossing_states(case: torch.Tensor, start: torch.Tensor, heading: torch.Tens
     theta, s_c, mask = case_table(start.device)
     th, s, active = theta[case], s_c[case], mask[case]  # (n, A)
     n, a = th.shape
-    u_r = torch.stack((torch.cos(heading), torch.sin(heading)), -1)[:, None]  # (n, 1, 2)
+    u_r = unit_vector(heading)[:, None]  # (n, 1, 2)
     ang = heading[:, None] + math.pi + th
-    u_a = torch.stack((torch.cos(ang), torch.sin(ang)), -1)  # (n, A, 2)
+    u_a = unit_vector(ang)  # (n, A, 2)
     n_a = torch.stack((-u_a[..., 1], u_a[..., 0]), -1)
     u = torch.rand(n, a, 2, generator=gen, device=start.device) * 2 - 1
     lateral, timing = u[..., 0] * jitter[0], u[..., 1] * jitter[1]

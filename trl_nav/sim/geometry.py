@@ -62,3 +62,30 @@ def rotate_to_frame(vec_world: torch.Tensor, heading_rad: torch.Tensor) -> torch
     c, s = torch.cos(heading_rad), torch.sin(heading_rad)
     x, y = vec_world[..., 0], vec_world[..., 1]
     return torch.stack((c * x + s * y, -s * x + c * y), dim=-1)
+
+
+def unit_vector(angle_rad: torch.Tensor) -> torch.Tensor:
+    """``(..., 2)`` unit vectors ``(cos, sin)`` of angles ``(...)``."""
+    return torch.stack((torch.cos(angle_rad), torch.sin(angle_rad)), -1)
+
+
+def heading_velocity(speed: torch.Tensor, heading_rad: torch.Tensor) -> torch.Tensor:
+    """World-frame velocity ``(..., 2)`` of a unicycle driving ``speed`` ``(...)`` along its heading ``(...)``."""
+    return speed[..., None] * unit_vector(heading_rad)
+
+
+def forward_velocity(speed: torch.Tensor) -> torch.Tensor:
+    """Robot-frame velocity ``(..., 2)`` = ``(speed, 0)`` of a unicycle (its own frame: x ahead)."""
+    return torch.stack((speed, torch.zeros_like(speed)), -1)
+
+
+def absolute_agent_velocity(rel_vel: torch.Tensor, robot_speed: torch.Tensor) -> torch.Tensor:
+    """Agents' own velocities ``(B, K, 2)`` in the robot frame from their velocities relative to the robot
+    ``rel_vel`` (agent − robot, robot frame) and the robot's linear speed ``(B,)``."""
+    return rel_vel + forward_velocity(robot_speed)[:, None]
+
+
+def scan_points(ranges: torch.Tensor, angles: torch.Tensor, range_max: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sensor-frame points ``(B, N, 2)`` of a scan ``(B, N)`` at beam ``angles`` ``(N,)`` and which beams hold
+    a return (a range below ``range_max``)."""
+    return ranges[..., None] * unit_vector(angles), ranges < range_max - 1e-6

@@ -7,7 +7,7 @@ import math
 import torch
 
 from trl_nav.sim.blocks import in_row_blocks
-from trl_nav.sim.geometry import cross2
+from trl_nav.sim.geometry import cross2, unit_vector
 
 
 def beam_angles(num_beams: int = 64, fov_deg: float = 220.0) -> torch.Tensor:
@@ -35,7 +35,7 @@ def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tenso
         ``(B, N)`` ranges in ``[0, range_max]`` [m].
     """
     theta = headings[:, None] + angles[None, :]
-    d = torch.stack((torch.cos(theta), torch.sin(theta)), -1)  # (B, N, 2)
+    d = unit_vector(theta)  # (B, N, 2)
     a = segments[..., 0:2] - origins[:, None, :]  # (B, K, 2), relative to the sensor
     e = segments[..., 2:4] - segments[..., 0:2]
     dd, aa, ee = d[:, :, None, :], a[:, None, :, :], e[:, None, :, :]
@@ -72,7 +72,7 @@ def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float,
 def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
     """Unit beam directions ``(B, N, 2)`` in the world frame."""
     theta = headings[:, None] + angles[None, :]
-    return torch.stack((torch.cos(theta), torch.sin(theta)), -1)
+    return unit_vector(theta)
 
 
 def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,

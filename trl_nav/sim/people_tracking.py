@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import torch
 from torch import nn
 
+from trl_nav.sim.geometry import forward_velocity, scan_points
 from trl_nav.sim.lidar import beam_angles
 
 
@@ -23,8 +24,7 @@ def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, g
         of a disc lies in front of its centre).
     """
     b, n = ranges.shape
-    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
-    ret = ranges < range_max - 1e-6
+    pts, ret = scan_points(ranges, angles, range_max)
     gap = torch.linalg.vector_norm(pts[:, 1:] - pts[:, :-1], dim=-1) > gap_m
     brk = torch.cat((torch.ones(b, 1, dtype=torch.bool, device=ranges.device), gap | ~ret[:, :-1] | ~ret[:, 1:]), 1)
     cid = torch.cumsum(brk.long(), 1) - 1  # (B, N) cluster id per beam
@@ -151,7 +151,7 @@ class TrackerCore(nn.Module):
         self.misses = torch.where(born, 0, self.misses)
         report = (self.hits >= self.confirm_hits) & (self.misses == 0)
         rv = robot_vel[:, 0]
-        rel_vel = self.x[..., 2:] - torch.stack((rv, torch.zeros_like(rv)), -1)[:, None]
+        rel_vel = self.x[..., 2:] - forward_velocity(rv)[:, None]
         return self.x[..., :2] * report[..., None], rel_vel * report[..., None], report
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):

@@ -16,14 +16,8 @@ from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
 from trl_nav.envs.observation import env_generator
-from trl_nav.sim.geometry import point_segment_distance
+from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_points
 from trl_nav.sim.lidar import beam_angles
-
-
-def scan_points(ranges: torch.Tensor, angles: torch.Tensor, range_max: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """Robot-frame hit points ``(B, N, 2)`` of a scan and their validity (a return below ``range_max``)."""
-    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
-    return pts, ranges < range_max - 1e-6
 
 
 def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, radius: float) -> torch.Tensor:
@@ -84,8 +78,7 @@ class AnticipativeTurn(Transform):
         pts, valid = scan_points(ranges, self.angles, self.range_max)
         if "agents" in td.keys():
             ag = td["agents"]
-            v_abs = ag["rel_vel"] + torch.stack((td["robot_vel"][..., 0], torch.zeros_like(td["robot_vel"][..., 0])),
-                                                -1)[:, None]
+            v_abs = absolute_agent_velocity(ag["rel_vel"], td["robot_vel"][..., 0])
             moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
             d = torch.linalg.vector_norm(pts[:, :, None, :] - ag["rel_pos"][:, None, :, :], dim=-1)
             near_moving = ((d < self.agent_radius + self.exclude_margin) & moving[:, None, :]).any(-1)
@@ -146,7 +139,3 @@ class AnticipativeTurn(Transform):
             if saved is not None:
                 setattr(self, name, torch.zeros_like(saved))
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        """Apply to a standalone TensorDict (advances the per-row state)."""
-        return self._inv_call(td)

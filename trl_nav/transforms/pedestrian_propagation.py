@@ -15,6 +15,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
+from trl_nav.sim.geometry import absolute_agent_velocity
 from trl_nav.sim.lidar import beam_angles, beam_directions, cast_rays, disc_hits
 
 
@@ -32,7 +33,7 @@ def app_circles(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor
     if steps is None:
         steps = [5, 10, 15, 20]
     b, k = mask.shape[0], mask.shape[1]
-    v_abs = rel_vel + torch.stack((robot_v, torch.zeros_like(robot_v)), -1)[:, None]  # agent velocity, robot frame
+    v_abs = absolute_agent_velocity(rel_vel, robot_v)  # agent velocity, robot frame
     moving = mask & (torch.linalg.vector_norm(v_abs, dim=-1) > min_speed)
     # Detection: some beam hits the agent's disc where the scan has its return.
     disc = torch.cat((rel_pos, torch.full_like(rel_pos[..., :1], agent_radius)), -1)  # (B, K, 3)

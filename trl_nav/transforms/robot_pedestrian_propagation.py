@@ -18,6 +18,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
 from trl_nav.sim.collision import point_wall_distance
+from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays
 from trl_nav.transforms.social_force_delta import SocialForceDelta
@@ -29,8 +30,7 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
     """Static geometry of a scan in the robot frame: segments ``(B, N-1, 4)`` between consecutive returns
     closer than ``gap_m`` and discs ``(B, N, 3)`` for isolated returns (absent entries are far away / r = 0);
     returns near a moving tracked agent are left out (the agent is a disc of its own)."""
-    pts = ranges[..., None] * torch.stack((torch.cos(angles), torch.sin(angles)), -1)
-    ret = ranges < range_max - 1e-6
+    pts, ret = scan_points(ranges, angles, range_max)
     d = torch.linalg.vector_norm(pts[:, :, None, :] - rel_pos[:, None, :, :], dim=-1)
     ret = ret & ~((d < agent_radius + exclude_margin) & moving[:, None, :]).any(-1)
     link = ret[:, 1:] & ret[:, :-1] & (torch.linalg.vector_norm(pts[:, 1:] - pts[:, :-1], dim=-1) < gap_m)
@@ -99,7 +99,7 @@ class RobotPedestrianPropagation(Transform):
         b, dev = scan.shape[0], scan.device
         ag = td["agents"]
         v_r = td["robot_vel"]
-        v_abs = ag["rel_vel"] + torch.stack((v_r[:, 0], torch.zeros_like(v_r[:, 0])), -1)[:, None]
+        v_abs = absolute_agent_velocity(ag["rel_vel"], v_r[:, 0])
         moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
         segs, discs = local_map(scan, self.angles, self.range_max, ag["rel_pos"], moving, self.agent_radius)
         gd, gb = td["goal"][:, -2], td["goal"][:, -1]
@@ -119,15 +119,13 @@ class RobotPedestrianPropagation(Transform):
             obs = TensorDict({"lidar": lidar, "goal": torch.stack((delta.norm(dim=-1), bearing), -1)}, batch_size=[b])
             a = self.policy(obs)["action"]
             # Hybrid correction from the virtual agents, seen from the virtual robot.
-            c, s = torch.cos(pose[:, 2])[:, None], torch.sin(pose[:, 2])[:, None]
-            rp = apos - pose[:, None, :2]
-            rel = torch.stack((c * rp[..., 0] + s * rp[..., 1], -s * rp[..., 0] + c * rp[..., 1]), -1)
-            va = torch.stack((c * v_abs[..., 0] + s * v_abs[..., 1], -s * v_abs[..., 0] + c * v_abs[..., 1]), -1)
-            own = torch.stack((vel[:, 0], torch.zeros_like(vel[:, 0])), -1)[:, None]
+            rel = rotate_to_frame(apos - pose[:, None, :2], pose[:, 2, None])
+            va = rotate_to_frame(v_abs, pose[:, 2, None])
+            own = forward_velocity(vel[:, 0])[:, None]
             hyb = TensorDict({"action": a, "robot_vel": vel, "lidar": lidar,  # the virtual scan (obstacle term)
                               "agents": TensorDict({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
                                                    batch_size=[b])}, batch_size=[b])
-            a = self.sfm(hyb)["action"]
+            a = self.sfm.inv(hyb)["action"]
             d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
             d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
             d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)
@@ -156,7 +154,3 @@ class RobotPedestrianPropagation(Transform):
         self.last_k = kstar
         td.set("action", chosen)
         return td
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        """Apply to a standalone TensorDict."""
-        return self._inv_call(td)

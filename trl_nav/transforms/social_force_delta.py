@@ -16,6 +16,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
+from trl_nav.sim.geometry import unit_vector
 from trl_nav.sim.lidar import beam_angles
 
 CONVERSIONS = ("iri_projection", "geometric", "no_dt")
@@ -51,7 +52,7 @@ def obstacle_force(ranges: torch.Tensor, angles: torch.Tensor, robot_radius: flo
         k = min(int(nearest), ranges.shape[-1])
         keep = torch.zeros_like(near).scatter(-1, ranges.topk(k, dim=-1, largest=False).indices, True)
         mag = mag * keep
-    push = -torch.stack((torch.cos(angles), torch.sin(angles)), -1)  # (N, 2) from each return toward the robot
+    push = -unit_vector(angles)  # (N, 2) from each return toward the robot
     return (mag[..., None] * push).sum(-2)
 
 
@@ -198,7 +199,3 @@ class SocialForceDelta(Transform):
         new = action + self.delta(td, action)
         td.set("action", torch.maximum(torch.minimum(new, self.high), self.low))
         return td
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        """Apply to a standalone TensorDict: corrects ``action`` in place of the env's inverse path."""
-        return self._inv_call(td)
