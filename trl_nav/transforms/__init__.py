@@ -1,10 +1,10 @@
-"""Inference-time strategies of the paper as TorchRL transforms (SPEC §4, §5)."""
-
-from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
-from trl_nav.transforms.social_force_delta import SocialForceDelta, collision_prediction_force
-
-__all__ = ["PedestrianPropagation", "SocialForceDelta", "collision_prediction_force"]
+"""Inference-time strategies of the paper as TorchRL transforms (SPEC §4, §5), and the people trackers."""
 
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
+from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
+from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+from trl_nav.transforms.social_force_delta import SocialForceDelta, collision_prediction_force
+from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
 
-__all__ += ["AnticipativeTurn"]
+__all__ = ["AnticipativeTurn", "LidarTracker", "NoisyTracker", "PedestrianPropagation", "RobotPedestrianPropagation",
+           "SocialForceDelta", "collision_prediction_force"]
