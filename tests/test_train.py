@@ -294,3 +294,22 @@ def test_fused_adam_matches_the_per_parameter_loop_on_a_fixed_batch(tmp_path):
     assert s0["loss_actor"] == pytest.approx(s1["loss_actor"], rel=1e-4)
     assert w0.keys() == w1.keys()
     assert all(torch.allclose(w0[k], w1[k], atol=1e-5) for k in w0)
+
+
+def test_recipe_noise_defaults_are_the_env_s_own():
+    """One place for the env's defaults: a recipe that sets no noise gets NavEnvConfig's and make_env's."""
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.scenarios import WRAPPER_OPTIONS, scenario_config
+    from trl_nav.train.config import EnvSection, TrainConfig
+
+    cfg = TrainConfig()
+    opts = cfg.env_options()
+    assert not {"lidar_noise_std", "actuator_noise_std", "goal_noise_std"} & set(opts)
+    env_cfg, wrapper = scenario_config(cfg.env.scenario, **opts)
+    assert env_cfg.actuator_noise_std == NavEnvConfig().actuator_noise_std
+    assert env_cfg.goal_noise_std == NavEnvConfig().goal_noise_std
+    assert wrapper["lidar_noise_std"] == WRAPPER_OPTIONS["lidar_noise_std"]
+    set_cfg = TrainConfig(env=EnvSection(actuator_noise_std=0.1, goal_noise_std=(0.1, 0.1), lidar_noise_std=0.2))
+    env_cfg, wrapper = scenario_config("train", **set_cfg.env_options())
+    assert env_cfg.actuator_noise_std == 0.1 and env_cfg.goal_noise_std == (0.1, 0.1)
+    assert wrapper["lidar_noise_std"] == 0.2

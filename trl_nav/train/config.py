@@ -23,14 +23,19 @@ def _positive(section: str, obj, *names: str) -> None:
 
 @dataclass
 class EnvSection:
-    """Training env: scenario, batch of robots and the sensor/actuator noise of SPEC §1.9."""
+    """Training env: scenario, batch of robots and the sensor/actuator noise of SPEC §1.9.
+
+    The noise fields default to None: the env's own defaults (:class:`~trl_nav.envs.config.NavEnvConfig`,
+    ``make_env``'s wrapper options), so that a default lives in one place; a recipe sets them to train with
+    noise (the shipped recipes do: 0.1 m lidar, 0.1 actuator, (0.1 m, 0.1 rad) goal).
+    """
 
     scenario: str = "train"
     batch_size: int = 16  # robots stepped together by the collector
-    lidar_noise_std: float = 0.1  # [m]
+    lidar_noise_std: float | None = None  # [m]; None: make_env's default (SPEC §1.9's 0.1)
     history: int = 1  # θ_n
-    actuator_noise_std: float = 0.1  # [m/s, rad/s]
-    goal_noise_std: tuple[float, float] = (0.1, 0.1)  # ([m], [rad])
+    actuator_noise_std: float | None = None  # [m/s, rad/s]; None: NavEnvConfig's (0)
+    goal_noise_std: tuple[float, float] | None = None  # ([m], [rad]); None: NavEnvConfig's (0, 0)
     overrides: dict = field(default_factory=dict)  # any other NavEnvConfig field
     # Goal-distance curriculum: [[from_frame, low_m, high_m], ...] applied to the training env only
     # (evaluation always uses the scenario's own range). Empty = no curriculum.
@@ -38,8 +43,8 @@ class EnvSection:
 
     def __post_init__(self) -> None:
         _at_least("env", self, 1, "batch_size", "history")
-        require(math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0, "env.lidar_noise_std",
-                "a finite number >= 0 [m]", self.lidar_noise_std)
+        require(self.lidar_noise_std is None or (math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0),
+                "env.lidar_noise_std", "a finite number >= 0 [m] (or omitted: the env's default)", self.lidar_noise_std)
         frames = [c[0] for c in self.curriculum]
         if frames != sorted(frames) or any(not 0 < c[1] <= c[2] for c in self.curriculum):
             raise ValueError("env.curriculum must be [[frame, low_m, high_m], ...] with increasing frames and "
@@ -171,8 +176,10 @@ class TrainConfig:
         """The env options of the recipe (noise, θ_n, reward, ``env.overrides``) for ``make_env`` /
         ``scenario_config``: the one place the training, evaluation and loading envs get them from."""
         e = self.env
-        return dict(lidar_noise_std=e.lidar_noise_std, history=e.history, actuator_noise_std=e.actuator_noise_std,
-                    goal_noise_std=tuple(e.goal_noise_std), reward=self.reward, **e.overrides)
+        noise = {k: v for k, v in (("lidar_noise_std", e.lidar_noise_std), ("actuator_noise_std", e.actuator_noise_std),
+                                   ("goal_noise_std", None if e.goal_noise_std is None else tuple(e.goal_noise_std)))
+                 if v is not None}  # unset: the env's own default
+        return dict(history=e.history, reward=self.reward, **noise, **e.overrides)
 
     def __post_init__(self) -> None:
         _at_least("", self, 1, "threads")
