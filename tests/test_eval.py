@@ -295,3 +295,16 @@ def test_collision_forensics_tell_who_closed_in_and_whether_the_lidar_saw_it():
     ahead, c = episode((12.0, 10.0, 0.0, 0.0), 0.8)
     assert ahead["robot_closed_in_share"] == 1.0 and ahead["unseen_last_1s_share"] == 0.0
     assert abs(float(c["bearing"][0])) < 0.1 and ahead["abs_bearing_mean_deg"] < 6
+
+
+def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
+    """`trl-nav eval RECIPE --workers 2`: cells in spawned processes, stored by the parent; equal to serial."""
+    path, tmp, _ = tiny_recipe
+    serial = Harness(load_recipe(path), tmp / "serial").run()
+    parallel = Harness(load_recipe(path), tmp / "parallel").run(workers=2)
+    assert set(serial["cells"]) == set(parallel["cells"]) and len(serial["cells"]) == 4
+    for k, c in serial["cells"].items():
+        p = parallel["cells"][k]
+        assert {f: v for f, v in c.items() if f != "wall_s"} == {f: v for f, v in p.items() if f != "wall_s"}, k
+    stored = json.loads((tmp / "parallel" / "results.json").read_text())
+    assert set(stored["cells"]) == set(serial["cells"])

@@ -86,6 +86,8 @@ def cmd_eval_recipe(args) -> None:
     from trl_nav.eval.harness import Harness, load_recipe
 
     recipe = load_recipe(args.recipe, args.overrides)  # dotted recipe overrides: applied, or a named error
+    if args.workers < 1:
+        raise SystemExit(f"error: --workers must be >= 1, got {args.workers}")
     out = args.out or f"outputs/eval/{recipe.name}"
     h = Harness(recipe, out, checkpoint=args.checkpoint)  # --checkpoint: the weights of models naming none
     if args.episode:
@@ -97,7 +99,7 @@ def cmd_eval_recipe(args) -> None:
         path, outcome = h.replay(cell, model, index, args.gif or f"{out}/{cell}_{model}_{index}.gif")
         print(f"{cell} / {model} / episode {index}: {outcome} -> {path}")
         return
-    h.run()
+    h.run(workers=args.workers)
     print((Path(out) / "table.md").read_text())
 
 
@@ -299,6 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("recipe", nargs="?", default=None, help="eval recipe YAML (recipes/eval_*.yaml)")
     e.add_argument("--out", default=None, help="recipe mode: output folder (default outputs/eval/<name>)")
     e.add_argument("--episode", default=None, help="recipe mode: CELL:MODEL:INDEX to re-play one episode (--gif)")
+    e.add_argument("--workers", type=int, default=1,
+                   help="recipe mode: cells in this many processes, one torch thread each (same per-cell results)")
     e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
                    help="policy weights (recipe mode: of every model that names no checkpoint)")
     e.add_argument("--scenario", default=None)

@@ -233,8 +233,51 @@ class Harness:
                        history=cfg.env.history, **ov)
         return with_strategy(env, _strategy_names(model), policy=actor, tracker=tracker, **model.params), actor
 
-    def run(self) -> dict:
-        """Run every missing cell, then write the tables."""
+    def compute_cell(self, s: str, m: str, t: str) -> dict:
+        """One cell's results (scenario ``s``, model ``m``, tracker ``t``): its own env and seed, so it is the
+        same whichever process or order computes it."""
+        r = self.recipe
+        t0 = time.perf_counter()
+        env, actor = self.env_for(r.scenarios[s], r.models[m], t)
+        res = run_first_episodes(env, actor)
+        base = env.base_env
+        dt = base.cfg.dt
+        shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
+        return {
+            "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
+            "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
+            "spec": self._cell_spec(s, m, t),
+            **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
+                        res.path_length.tolist(), res.min_agent_dist.tolist(),
+                        {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
+                        res.dv_sum.tolist(), res.dw_sum.tolist(),
+                        {k: v.tolist() for k, v in res.contact.items()}),
+            "outcomes": res.outcome.tolist(), "collision_agent": res.collision_agent.tolist(),
+            "path_m": [round(v, 3) for v in res.path_length.tolist()],
+            "shortest_m": [round(v, 3) if math.isfinite(v) else None for v in shortest.tolist()],
+        }
+
+    def _store(self, s: str, m: str, t: str, cell: dict) -> None:
+        """Keep one finished cell (``results.json`` rewritten atomically: a killed run loses no finished cell)."""
+        self.results["cells"]["/".join((s, m, t))] = cell
+        atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
+
+    def _run_parallel(self, todo: list[tuple[str, str, str]], workers: int) -> None:
+        """Cells in ``workers`` processes (spawned, one torch thread each); this process stores each cell as it
+        finishes, so the results are those of a serial run (each cell has its own env and seed)."""
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        args = (self.recipe, str(self.out), self.default_checkpoint)
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                    initializer=_worker_init, initargs=args) as pool:
+            futures = {pool.submit(_worker_cell, *c): c for c in todo}
+            for fut in tqdm(cf.as_completed(futures), total=len(futures), desc=f"{self.recipe.name} cells",
+                            unit="cell"):
+                self._store(*futures[fut], fut.result())
+
+    def run(self, workers: int = 1) -> dict:
+        """Run every missing cell (in ``workers`` processes when > 1), then write the tables."""
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
         done = self.results["cells"]
@@ -244,27 +287,11 @@ class Harness:
         stale = sum("/".join(c) in done for c in todo)
         if stale:
             log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
-        for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
-            t0 = time.perf_counter()
-            env, actor = self.env_for(r.scenarios[s], r.models[m], t)
-            res = run_first_episodes(env, actor)
-            base = env.base_env
-            dt = base.cfg.dt
-            shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
-            self.results["cells"]["/".join((s, m, t))] = {
-                "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
-                "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
-                "spec": self._cell_spec(s, m, t),
-                **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
-                            res.path_length.tolist(), res.min_agent_dist.tolist(),
-                            {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
-                            res.dv_sum.tolist(), res.dw_sum.tolist(),
-                            {k: v.tolist() for k, v in res.contact.items()}),
-                "outcomes": res.outcome.tolist(), "collision_agent": res.collision_agent.tolist(),
-                "path_m": [round(v, 3) for v in res.path_length.tolist()],
-                "shortest_m": [round(v, 3) if math.isfinite(v) else None for v in shortest.tolist()],
-            }
-            atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
+        if workers > 1 and len(todo) > 1:
+            self._run_parallel(todo, workers)
+        else:
+            for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
+                self._store(s, m, t, self.compute_cell(s, m, t))
         self.write_tables()
         return self.results
 
@@ -339,3 +366,18 @@ class Harness:
 
 def _recipe_dict(recipe: EvalRecipe) -> dict:
     return json.loads(json.dumps(asdict(recipe)))
+
+
+_WORKER: Harness | None = None
+
+
+def _worker_init(recipe: EvalRecipe, out_dir: str, checkpoint: str) -> None:
+    """A cell worker: its own :class:`Harness` on the recipe, one torch thread; only the parent writes."""
+    global _WORKER
+    _WORKER = Harness(recipe, out_dir, threads=1, checkpoint=checkpoint)
+
+
+def _worker_cell(s: str, m: str, t: str) -> dict:
+    if _WORKER is None:
+        raise RuntimeError("harness worker used before _worker_init")
+    return _WORKER.compute_cell(s, m, t)
