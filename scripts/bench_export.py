@@ -13,7 +13,7 @@ from pathlib import Path
 import torch
 
 from trl_nav.io.export import DeployableActor, export_actor
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 
 
 def timeit(fn, obs, calls: int) -> float:

@@ -16,7 +16,7 @@ import torch
 from trl_nav.envs.scenarios import make_env
 from trl_nav.planners import DWAPlanner
 from trl_nav.train.checkpoint import default_checkpoint
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 
 
 def main() -> None:

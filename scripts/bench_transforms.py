@@ -15,7 +15,7 @@ import torch
 from torchrl.envs.utils import step_mdp
 
 from trl_nav.envs.scenarios import make_env
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 from trl_nav.transforms.strategy import with_strategy
 
 CASES = [("op_ddpg", "gt", {}), ("hybrid", "gt", {}), ("app", "gt", {}), ("at", "gt", {}), ("app_at", "gt", {}),

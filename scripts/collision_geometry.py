@@ -13,7 +13,7 @@ import torch
 from torchrl.envs.utils import step_mdp
 
 from trl_nav.envs.scenarios import make_env
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 
 
 @torch.no_grad()

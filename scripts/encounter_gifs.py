@@ -12,7 +12,7 @@ import torch
 
 from trl_nav.envs.recording import record_episode_gif
 from trl_nav.envs.scenarios import make_env
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 from trl_nav.transforms.strategy import with_strategy
 
 # Robot at (4, 10) facing +x, goal (13, 10); one CVM agent at 1 m/s.

@@ -21,7 +21,7 @@ from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
 from trl_nav.eval.difficulty import difficulty_groups, episode_difficulty
 from trl_nav.eval.metrics import outcome_rates, sr_cr_tr
-from trl_nav.train.ddpg import load_actor
+from trl_nav.train.policy import load_actor
 
 
 def main() -> None:

@@ -313,3 +313,23 @@ def test_recipe_noise_defaults_are_the_env_s_own():
     env_cfg, wrapper = scenario_config("train", **set_cfg.env_options())
     assert env_cfg.actuator_noise_std == 0.1 and env_cfg.goal_noise_std == (0.1, 0.1)
     assert wrapper["lidar_noise_std"] == 0.2
+
+
+def test_loading_a_policy_needs_no_trainer():
+    """trl_nav.train.policy loads the shipped actor without importing the trainer (TorchRL's collectors and
+    losses) and without building an env."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import trl_nav.envs.nav_env as ne\n"
+            "def boom(*a, **k): raise AssertionError('an env was built')\n"
+            "ne.NavEnv.__init__ = boom\n"
+            "from trl_nav.train.policy import load_actor\n"
+            "actor, cfg, _ = load_actor('checkpoints/op_ddpg.pt')\n"
+            "heavy = [m for m in ('torchrl.collectors', 'torchrl.objectives', 'trl_nav.train.ddpg')\n"
+            "         if m in sys.modules]\n"
+            "assert not heavy, heavy; print(cfg.env.scenario)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "mixed"

@@ -75,7 +75,7 @@ def cmd_train(args) -> None:
 
 
 def _load_policy(path):
-    from trl_nav.train.ddpg import load_actor
+    from trl_nav.train.policy import load_actor
 
     actor, cfg, ckpt = load_actor(path)
     return actor, cfg

@@ -189,7 +189,7 @@ class Harness:
                                       "tracker": tracker, "seed": r.seed, "episodes": r.episodes}))
 
     def _actor(self, ckpt: str | None):
-        from trl_nav.train.ddpg import load_actor
+        from trl_nav.train.policy import load_actor
 
         key = ckpt or self.default_checkpoint
         if key not in self._actors:

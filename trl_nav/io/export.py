@@ -62,7 +62,7 @@ def export_actor(checkpoint: str | Path, fmt: str, out: str | Path) -> tuple[Pat
     """Write the actor of ``checkpoint`` as ``fmt`` to ``out`` plus ``out + '.json'``; returns both paths."""
     from trl_nav.envs.config import NavEnvConfig
     from trl_nav.envs.scenarios import scenario_config
-    from trl_nav.train.ddpg import load_actor
+    from trl_nav.train.policy import load_actor
 
     if fmt not in FORMATS:
         raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
@@ -150,7 +150,7 @@ def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, s
     """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar;
     ``obstacle``: the hybrid model's static-obstacle term (keys of :func:`obstacle_force`; default off)."""
     from trl_nav.envs.scenarios import scenario_config
-    from trl_nav.train.ddpg import load_actor
+    from trl_nav.train.policy import load_actor
 
     actor_mod, cfg, _ = load_actor(checkpoint)
     if cfg.env.history != 1:

@@ -26,7 +26,6 @@ from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.config import ENV_VERSION
 from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
-from trl_nav.models import make_actor, make_critic
 from trl_nav.train.checkpoint import (
     FORMAT,
     CheckpointError,
@@ -37,6 +36,7 @@ from trl_nav.train.checkpoint import (
 )
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.nstep import NStepTargets
+from trl_nav.train.policy import build_models, env_config, load_actor  # noqa: F401 (re-exported)
 from trl_nav.typed_config import from_dict, to_dict
 
 log = logging.getLogger(__name__)
@@ -50,24 +50,6 @@ def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None 
     """The training (or evaluation) env of a recipe."""
     return make_env(scenario or cfg.env.scenario, batch_size=batch_size or cfg.env.batch_size,
                     seed=cfg.seed if seed is None else seed, device=cfg.device, **cfg.env_options())
-
-
-def env_config(cfg: TrainConfig):
-    """The training env's :class:`~trl_nav.envs.config.NavEnvConfig` of a recipe, without building the env."""
-    from trl_nav.envs.scenarios import scenario_config
-
-    return scenario_config(cfg.env.scenario, **cfg.env_options())[0]
-
-
-def build_models(cfg: TrainConfig, env=None):
-    """Actor and critic sized from the env (beams, θ_n, action bounds); without an env, from the recipe's
-    env config (no map is loaded)."""
-    c = env.base_env.cfg if env is not None else env_config(cfg)
-    kw = dict(num_beams=c.num_beams, history=cfg.env.history, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max),
-              range_max=c.range_max)
-    actor = make_actor(hidden=cfg.network.actor_hidden, **kw).to(cfg.device)
-    critic = make_critic(obs_hidden=cfg.network.critic_obs, joint_hidden=cfg.network.critic_joint, **kw).to(cfg.device)
-    return actor, critic
 
 
 def build_exploration(cfg: TrainConfig, env):
@@ -396,17 +378,4 @@ def export_policy(trainer_ckpt: dict, out: str | Path) -> Path:
                                           "history", "metrics", "actor", "init_source") if k in trainer_ckpt}
     return atomic_torch_save(small, out)
 
-
-def load_actor(path: str | Path, device: str = "cpu"):
-    """The deterministic actor of a checkpoint (shipped or resumable), validated against this env version."""
-    ckpt = load_checkpoint(path)
-    cfg = from_dict(TrainConfig, ckpt["config"])
-    cfg = replace(cfg, device=device)
-    actor, _ = build_models(cfg)  # sized from the recipe: loading a policy builds no env (no map, no pool)
-    try:
-        actor.load_state_dict(ckpt["actor"])
-    except RuntimeError as err:
-        raise CheckpointError(f"{path}: actor weights do not match the network of its config ({err})") from None
-    actor.eval()
-    return actor, cfg, ckpt
 
