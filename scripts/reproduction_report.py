@@ -29,9 +29,16 @@ EXPERIMENTS = {  # name -> (recipe, title)
     "speed_sweep": ("recipes/eval_speed.yaml", "Speed sweep (E5): forced CVM crossings, agent speed 1-6 m/s"),
 }
 FILES = ("results.json", "table.md", "cells.csv", "sweep.png")
-#: Rows of the map-based NS-DWA on the same episodes, merged into the table of the same name as more columns.
-EXTRA_COLUMNS = {"table1": ("table1_dwa", "recipes/eval_table1_dwa.yaml"),
-                 "table3": ("table3_dwa", "recipes/eval_table3_dwa.yaml")}
+#: Columns measured by recipes of their own on the same episodes, merged into the table of the same name: the
+#: map-based NS-DWA and the crowd-trained policy (alone and with APP).
+_DWA_NOTE = "map-based; ground-truth tracks only, — under lidar"
+_CROWD_NOTE = "the crowd-trained policy `checkpoints/op_ddpg_crowd.pt`, alone and with APP"
+EXTRA_COLUMNS = {"table1": [("table1_dwa", "recipes/eval_table1_dwa.yaml", "NS-DWA", _DWA_NOTE)],
+                 "table2": [("table2_dwa", "recipes/eval_table2_dwa.yaml", "NS-DWA", _DWA_NOTE),
+                            ("table2_crowd", "recipes/eval_table2_crowd.yaml", "crowd-trained", _CROWD_NOTE)],
+                 "table3": [("table3_dwa", "recipes/eval_table3_dwa.yaml", "NS-DWA", _DWA_NOTE),
+                            ("table3_crowd", "recipes/eval_table3_crowd.yaml", "crowd-trained", _CROWD_NOTE)]}
+EXTRA_NAMES = [n for cols in EXTRA_COLUMNS.values() for n, *_ in cols]
 #: Further experiments, each rendered by its own section writer below.
 SECTIONS = {
     "encounters": ("recipes/eval_encounters.yaml", "Table 4 (E6): frontal and perpendicular encounter"),
@@ -156,7 +163,7 @@ def main() -> None:
     args = ap.parse_args()
     root = Path(args.root)
     if args.collect:
-        for name in [*EXPERIMENTS, *SECTIONS, *(n for n, _ in EXTRA_COLUMNS.values())]:
+        for name in [*EXPERIMENTS, *SECTIONS, *EXTRA_NAMES]:
             src = Path(args.collect) / name
             if (src / "results.json").exists():
                 (root / name).mkdir(parents=True, exist_ok=True)
@@ -187,12 +194,13 @@ def main() -> None:
         rec, cells = res["recipe"], dict(res["cells"])
         models, trackers = list(rec["models"]), rec["trackers"]
         extra_note = ""
-        if name in EXTRA_COLUMNS and (root / EXTRA_COLUMNS[name][0] / "results.json").exists():
-            ex = json.loads((root / EXTRA_COLUMNS[name][0] / "results.json").read_text())
+        for ex_name, ex_recipe, label, ex_note in EXTRA_COLUMNS.get(name, []):
+            if not (root / ex_name / "results.json").exists():
+                continue
+            ex = json.loads((root / ex_name / "results.json").read_text())
             cells.update(ex["cells"])
             models += [m for m in ex["recipe"]["models"] if m not in models]
-            extra_note = (f" NS-DWA columns: `trl-nav eval {EXTRA_COLUMNS[name][1]} --out outputs/eval/"
-                          f"{EXTRA_COLUMNS[name][0]}` (map-based; ground-truth tracks only, — under lidar).")
+            extra_note += f" {label} columns: `trl-nav eval {ex_recipe} --out outputs/eval/{ex_name}` ({ex_note})."
         pols = {_policy(c) for c in cells.values() if "policy" in c and c["policy"].get("frames") is not None}
         policies |= pols
         shas = {c["policy"]["sha256"] for c in cells.values()
@@ -232,13 +240,14 @@ def main() -> None:
                 f"Policies: {', '.join(sorted(pols)) or '—'}. Command: {cmd}.", ""] + _section(name, res) + [""]
         timing.append(f"| {name} | {len(res['cells'])} | {sum(c['episodes'] for c in res['cells'].values())} | "
                       f"{_minutes(res['cells']):.1f} | {_time_split(res['cells'], 'model')} | {cmd} |")
-    for name, _ in EXTRA_COLUMNS.values():
+    for name in EXTRA_NAMES:
         path = root / name / "results.json"
         if path.exists():
             cells = json.loads(path.read_text())["cells"]
+            table = name.rsplit("_", 1)[0]
             timing.append(f"| {name} | {len(cells)} | {sum(c['episodes'] for c in cells.values())} | "
-                          f"{_minutes(cells):.1f} | {_time_split(cells, 'model')} | (columns of {name[:-4]}) |")
-    names = [*EXPERIMENTS, *SECTIONS, *(n for n, _ in EXTRA_COLUMNS.values())]
+                          f"{_minutes(cells):.1f} | {_time_split(cells, 'model')} | (columns of {table}) |")
+    names = [*EXPERIMENTS, *SECTIONS, *EXTRA_NAMES]
     total = sum(_minutes(json.loads((root / n / "results.json").read_text())["cells"])
                 for n in names if (root / n / "results.json").exists())
     timing += ["", f"Total: {total:.1f} min of single-core compute (target of the issue: the whole set in ≤ 30 min)."]
