@@ -77,7 +77,8 @@ def main() -> None:
     ap.add_argument("--lidar-chunk", type=int, default=0, help="time one ray cast (plain) vs blocks of N rows")
     ap.add_argument("--sfm-chunk", type=int, default=0, help="time one pedestrian step (plain) vs blocks of N rows")
     ap.add_argument("--lidar-trim", action="store_true",
-                    help="time every row over the padded candidate lists (plain) vs sorted blocks over their own")
+                    help="time every row over the padded candidate lists (plain) vs sorted blocks over their own "
+                         "(the ray cast and the pedestrians' wall distances)")
     args = ap.parse_args()
     if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0,
             args.sfm_chunk > 0, args.lidar_trim)) > 1:
