@@ -55,7 +55,7 @@ class NavEnv(EnvBase):
         self.cfg = cfg = config or NavEnvConfig()
         if cfg.flush_denormal:
             # exp(−d/B) of far pedestrian pairs and walls underflows to float32 subnormals, which this CPU
-            # handles ~100× slower; flushing them to zero changes no sum they enter (they lie far below
+            # handles far more slowly; flushing them to zero changes no sum they enter (they lie far below
             # one ulp of it). Process-wide, like every torch float mode.
             torch.set_flush_denormal(True)
         self.version = ENV_VERSION

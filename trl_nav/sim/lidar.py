@@ -110,7 +110,7 @@ def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torc
 
 
 def make_ray_caster(compile: bool = False):
-    """:func:`cast_rays`, optionally fused by ``torch.compile`` (CPU: inductor C++; ~15× at B = 1024).
+    """:func:`cast_rays`, optionally fused by ``torch.compile`` (CPU: inductor C++; figures in docs/performance.md).
 
     The compiled kernel specialises on shapes (one compilation per batch size, ~30 s each on CPU),
     so callers use it for full-batch steps and the eager kernel for odd-sized partial resets.

@@ -166,7 +166,7 @@ class TrainConfig:
     logger: LoggerSection = field(default_factory=LoggerSection)
     seed: int = 0
     device: str = "cpu"
-    threads: int = 1  # torch threads for this process (1 avoids 10× slow-downs on a shared 2-core box)
+    threads: int = 1  # torch threads for this process (1: two busy processes on 2 cores do not oversubscribe)
     # Start from the weights of another run (fine-tuning): a resumable checkpoint.pt gives actor, critic and
     # their targets; a shipped policy (actor only) gives the actor and its target, the critic starts fresh.
     # Frames, optimisers, exploration schedule and replay buffer start anew. null = random initialisation.

@@ -65,8 +65,8 @@ class RobotPedestrianPropagation(Transform):
         gated: only override when the roll-out predicts a collision or a clearance below R_r + 0.3 m.
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
-        compile: fuse the roll-out's ray casting with ``torch.compile(dynamic=True)`` (ARP step 5× faster at
-            B = 1024 on CPU, slower at B = 1; ~25 s to compile once). Ranges differ from eager by ~1e-5 m, so
+        compile: fuse the roll-out's ray casting with ``torch.compile(dynamic=True)`` (faster at large B on
+            CPU, slower at B = 1; compiles once, see docs/performance.md). Ranges differ from eager by ~1e-5 m, so
             not bit-identical: where two roll-out steps tie in clearance the chosen step (the action) can differ.
     """
 
