@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import CatFrames, Transform
+from torchrl.envs.transforms.utils import _get_reset
 
 
 def derived_seed(env_seed: int, tag: str) -> int:
@@ -51,6 +52,17 @@ def env_generator(transform: Transform, fallback: torch.Generator, device) -> to
         transform.env_rng = derived_generator(rng, type(transform).__name__)
         return transform.env_rng
     return fallback
+
+
+def reset_rows(transform: Transform, tensordict: TensorDictBase | None, batch: int, device) -> torch.Tensor:
+    """``(batch,)`` bool: the rows a reset call resets, read the way TorchRL's own transforms read it
+    (``_get_reset`` on the parent env's reset key; every row when there is no ``_reset`` entry, e.g. a full
+    reset or a transform used outside an env)."""
+    if tensordict is None:
+        return torch.ones(batch, dtype=torch.bool, device=device)
+    parent = transform.parent
+    key = parent.reset_keys[0] if parent is not None and parent.reset_keys else "_reset"
+    return _get_reset(key, tensordict).reshape(batch).to(device)
 
 
 class _SensorTransform(Transform):
@@ -188,8 +200,7 @@ class LidarArtifacts(_SensorTransform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         r = tensordict_reset.get(self.in_keys[0])
-        mask = tensordict.get("_reset", None) if tensordict is not None else None
-        rows = None if mask is None else mask.reshape(-1).nonzero().squeeze(-1)
+        rows = reset_rows(self, tensordict, r.shape[0], r.device).nonzero().squeeze(-1)
         self._draw_std(r.shape[0], r.device, rows)
         return self._call(tensordict_reset)
 

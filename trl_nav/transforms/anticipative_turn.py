@@ -15,7 +15,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
-from trl_nav.envs.observation import env_generator
+from trl_nav.envs.observation import env_generator, reset_rows
 from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_points
 from trl_nav.sim.lidar import beam_angles
 
@@ -126,8 +126,7 @@ class AnticipativeTurn(Transform):
         b = tensordict_reset.batch_size[0]
         dev = tensordict_reset.device or self.angles.device
         self._ensure(b, dev)
-        mask = tensordict.get("_reset", None) if tensordict is not None else None
-        rows = torch.ones(b, dtype=torch.bool, device=dev) if mask is None else mask.reshape(b)
+        rows = reset_rows(self, tensordict, b, dev)
         self.phase = torch.where(rows, 0, self.phase)
         self.restarts = torch.where(rows, 0, self.restarts)
         return tensordict_reset

@@ -16,7 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
-from trl_nav.envs.observation import env_generator
+from trl_nav.envs.observation import env_generator, reset_rows
 from trl_nav.sim.people_tracking import TrackerCore, cluster_scan  # noqa: F401 (re-export)
 
 
@@ -87,8 +87,7 @@ class LidarTracker(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         b = tensordict_reset.batch_size[0]
-        mask = tensordict.get("_reset", None) if tensordict is not None else None
-        fresh = torch.ones(b, dtype=torch.bool, device=tensordict_reset.device) if mask is None else mask.reshape(b)
+        fresh = reset_rows(self, tensordict, b, tensordict_reset.device)
         core = self.core
         # Rows not being reset keep their state untouched: update, then merge the old state back.
         keep = {n: getattr(core, n).clone() for n in core.STATE} if core.x.shape[0] == b else None
