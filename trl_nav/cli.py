@@ -99,7 +99,7 @@ def cmd_eval_recipe(args) -> None:
         path, outcome = h.replay(cell, model, index, args.gif or f"{out}/{cell}_{model}_{index}.gif")
         print(f"{cell} / {model} / episode {index}: {outcome} -> {path}")
         return
-    h.run(workers=args.workers)
+    h.run(workers=args.workers, ray=args.ray or args.ray_address is not None, ray_address=args.ray_address)
     print((Path(out) / "table.md").read_text())
 
 
@@ -303,6 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--episode", default=None, help="recipe mode: CELL:MODEL:INDEX to re-play one episode (--gif)")
     e.add_argument("--workers", type=int, default=1,
                    help="recipe mode: cells in this many processes, one torch thread each (same per-cell results)")
+    e.add_argument("--ray", action="store_true",
+                   help="recipe mode: cells as Ray tasks (a local cluster of --workers CPUs, or --ray-address)")
+    e.add_argument("--ray-address", default=None, help="an existing Ray cluster, e.g. ray://head:10001 or auto")
     e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
                    help="policy weights (recipe mode: of every model that names no checkpoint)")
     e.add_argument("--scenario", default=None)

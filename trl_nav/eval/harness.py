@@ -262,6 +262,29 @@ class Harness:
         self.results["cells"]["/".join((s, m, t))] = cell
         atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
 
+    def _run_ray(self, todo: list[tuple[str, str, str]], workers: int, address: str | None) -> None:
+        """Cells as Ray tasks (one CPU each, retried when their worker dies); stored here as they finish."""
+        import ray
+
+        started = not ray.is_initialized()
+        if started:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
+        try:
+            task = ray.remote(num_cpus=1, max_retries=3)(_ray_cell)
+            pending = {task.remote(self.recipe, str(self.out), self.default_checkpoint, *c): c for c in todo}
+            with tqdm(total=len(pending), desc=f"{self.recipe.name} cells (ray)", unit="cell") as bar:
+                while pending:
+                    ready, _ = ray.wait(list(pending), num_returns=1)
+                    for ref in ready:
+                        self._store(*pending.pop(ref), ray.get(ref))
+                        bar.update()
+        finally:
+            if started:
+                ray.shutdown()
+
     def _run_parallel(self, todo: list[tuple[str, str, str]], workers: int) -> None:
         """Cells in ``workers`` processes (spawned, one torch thread each); this process stores each cell as it
         finishes, so the results are those of a serial run (each cell has its own env and seed)."""
@@ -276,8 +299,12 @@ class Harness:
                             unit="cell"):
                 self._store(*futures[fut], fut.result())
 
-    def run(self, workers: int = 1) -> dict:
-        """Run every missing cell (in ``workers`` processes when > 1), then write the tables."""
+    def run(self, workers: int = 1, ray: bool = False, ray_address: str | None = None) -> dict:
+        """Run every missing cell (in ``workers`` processes when > 1, or as Ray tasks with ``ray``: on a local
+        cluster of ``workers`` CPUs, or on the cluster at ``ray_address``), then write the tables.
+
+        Resumable either way: only finished cells are stored, a re-run computes the missing ones; a Ray task
+        whose worker dies is run again by Ray (each cell is deterministic, so nothing is counted twice)."""
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
         done = self.results["cells"]
@@ -287,7 +314,9 @@ class Harness:
         stale = sum("/".join(c) in done for c in todo)
         if stale:
             log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
-        if workers > 1 and len(todo) > 1:
+        if ray and todo:
+            self._run_ray(todo, workers, ray_address)
+        elif workers > 1 and len(todo) > 1:
             self._run_parallel(todo, workers)
         else:
             for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
@@ -380,4 +409,22 @@ def _worker_init(recipe: EvalRecipe, out_dir: str, checkpoint: str) -> None:
 def _worker_cell(s: str, m: str, t: str) -> dict:
     if _WORKER is None:
         raise RuntimeError("harness worker used before _worker_init")
+    return _WORKER.compute_cell(s, m, t)
+
+
+def _ray_cell(recipe: EvalRecipe, out_dir: str, checkpoint: str, s: str, m: str, t: str) -> dict:
+    """One cell as a Ray task; the worker keeps its :class:`Harness` (and the loaded policies) across tasks.
+
+    ``TRL_NAV_FAULT_ONCE`` (a file path, for tests of the retry path): the first task to find the file
+    missing creates it and kills its own worker process.
+    """
+    import os
+
+    fault = os.environ.get("TRL_NAV_FAULT_ONCE")
+    if fault and not os.path.exists(fault):
+        open(fault, "w").close()
+        os._exit(1)
+    global _WORKER
+    if _WORKER is None or _WORKER.recipe != recipe or _WORKER.default_checkpoint != checkpoint:
+        _WORKER = Harness(recipe, out_dir, threads=1, checkpoint=checkpoint)
     return _WORKER.compute_cell(s, m, t)
