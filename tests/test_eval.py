@@ -313,7 +313,7 @@ def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
 def test_ray_cells_survive_a_killed_worker_and_equal_the_serial_run(tiny_recipe, tmp_path, monkeypatch):
     """`trl-nav eval RECIPE --ray`: cells as Ray tasks on a local 2-CPU cluster started here; one worker dies
     during its first cell (TRL_NAV_FAULT_ONCE), Ray runs that cell again, nothing is lost or counted twice."""
-    pytest.importorskip("ray")  # a dev dependency: installed with the project's dev extra
+    import ray  # noqa: F401 (a dev dependency: a missing ray is a failure, not a skip)
     path, tmp, _ = tiny_recipe
     serial = Harness(load_recipe(path), tmp / "serial_for_ray").run()
     marker = tmp_path / "killed_once"
