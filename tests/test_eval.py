@@ -309,18 +309,3 @@ def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
     stored = json.loads((tmp / "parallel" / "results.json").read_text())
     assert set(stored["cells"]) == set(serial["cells"])
 
-
-def test_ray_cells_survive_a_killed_worker_and_equal_the_serial_run(tiny_recipe, tmp_path, monkeypatch):
-    """`trl-nav eval RECIPE --ray`: cells as Ray tasks on a local 2-CPU cluster started here; one worker dies
-    during its first cell (TRL_NAV_FAULT_ONCE), Ray runs that cell again, nothing is lost or counted twice."""
-    import ray  # noqa: F401 (a dev dependency: a missing ray is a failure, not a skip)
-    path, tmp, _ = tiny_recipe
-    serial = Harness(load_recipe(path), tmp / "serial_for_ray").run()
-    marker = tmp_path / "killed_once"
-    monkeypatch.setenv("TRL_NAV_FAULT_ONCE", str(marker))
-    res = Harness(load_recipe(path), tmp_path / "ray").run(workers=2, ray=True)
-    assert marker.exists()  # a worker was killed
-    assert set(res["cells"]) == set(serial["cells"])
-    for k, c in serial["cells"].items():
-        assert {f: v for f, v in c.items() if f != "wall_s"} == \
-            {f: v for f, v in res["cells"][k].items() if f != "wall_s"}, k

@@ -1,5 +1,6 @@
 """DDPG training: loss isolation, recipe smoke run, checkpoints, config validation, SIGKILL resume."""
 
+import json
 import os
 import signal
 import subprocess
@@ -333,3 +334,48 @@ def test_loading_a_policy_needs_no_trainer():
                          cwd=Path(__file__).resolve().parents[1])
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "mixed"
+
+
+def _tiny_sweep(tmp_path, grid):
+    import yaml
+
+    from trl_nav.train.sweep import load_sweep
+
+    root = Path(__file__).resolve().parents[1]
+    recipe = {"name": "tiny", "base": str(root / "recipes" / "train_ddpg.yaml"), "out": str(tmp_path / "sweep"),
+              "grid": grid, "seeds": [0],
+              "overrides": ["env.scenario=train", "env.batch_size=2", "env.curriculum=[]",
+                            "collector.total_frames=512", "collector.frames_per_batch=256",
+                            "collector.init_random_frames=256", "buffer.batch_size=32", "optim.updates_per_batch=4",
+                            "eval.every_frames=512", "eval.episodes=2", "logger.tensorboard=false",
+                            "logger.checkpoint_every_frames=256", "logger.log_every_frames=256"]}
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    return load_sweep(path)
+
+
+def test_sweep_runs_every_grid_point_once_and_resumes(tmp_path):
+    from trl_nav.train.sweep import run_sweep, runs
+
+    sweep = _tiny_sweep(tmp_path, {"reward.col": [-40.0, -80.0]})
+    assert [n for n, _ in runs(sweep)] == ["reward.col=-40.0,seed=0", "reward.col=-80.0,seed=0"]
+    res = run_sweep(sweep)
+    assert len(res["runs"]) == 2 and all(r["frames"] == 512 and r["last_eval"] for r in res["runs"].values())
+    table = (tmp_path / "sweep" / "table.md").read_text()
+    assert "| -40.0 | 0 | 512 |" in table and "| -80.0 | 0 | 512 |" in table
+    # The two runs differ only by the swept weight
+    cfgs = [json.loads((tmp_path / "sweep" / n / "summary.json").read_text())["overrides"] for n, _ in runs(sweep)]
+    assert cfgs == [["reward.col=-40.0", "seed=0"], ["reward.col=-80.0", "seed=0"]]
+    # Finished runs are not run again (their checkpoints are untouched)
+    ck = tmp_path / "sweep" / "reward.col=-40.0,seed=0" / "checkpoint.pt"
+    before = ck.stat().st_mtime_ns
+    run_sweep(sweep)
+    assert ck.stat().st_mtime_ns == before
+
+
+def test_sweep_refuses_a_bad_grid_key_before_running(tmp_path):
+    from trl_nav.typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="reward.bogus"):
+        _tiny_sweep(tmp_path, {"reward.bogus": [1.0]})
+    assert not (tmp_path / "sweep").exists()

@@ -74,6 +74,18 @@ def cmd_train(args) -> None:
         print(f"policy written to {args.export}")
 
 
+def cmd_sweep(args) -> None:
+    """``trl-nav sweep RECIPE``: a grid of training runs (reward weights, seeds) to one results table."""
+    from trl_nav.train.sweep import load_sweep, run_sweep
+
+    if args.workers < 1:
+        raise SystemExit(f"error: --workers must be >= 1, got {args.workers}")
+    sweep = load_sweep(args.recipe, args.overrides)
+    run_sweep(sweep, ray=args.ray or args.ray_address is not None, workers=args.workers,
+              ray_address=args.ray_address)
+    print((Path(sweep.out) / "table.md").read_text())
+
+
 def _load_policy(path):
     from trl_nav.train.policy import load_actor
 
@@ -296,6 +308,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --resume: start a fresh run when <logger.dir> holds no checkpoint (e.g. restart loops)")
     t.add_argument("--export", default=None, help="also write the small policy checkpoint here")
     t.set_defaults(func=cmd_train)
+
+    w = sub.add_parser("sweep", help="a grid of training recipes (reward weights, seeds) -> one results table")
+    w.add_argument("recipe", help="sweep recipe YAML (recipes/sweep_*.yaml)")
+    w.add_argument("overrides", nargs="*", help="dotted overrides of the sweep recipe, e.g. out=runs/s2")
+    w.add_argument("--ray", action="store_true", help="runs as Ray tasks (a local cluster of --workers CPUs)")
+    w.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray cluster (one run each)")
+    w.add_argument("--ray-address", default=None, help="an existing Ray cluster, e.g. ray://head:10001 or auto")
+    w.set_defaults(func=cmd_sweep)
 
     e = sub.add_parser("eval", help="an eval recipe (tables), or SR-CR-TR of a checkpoint on one scenario")
     e.add_argument("recipe", nargs="?", default=None, help="eval recipe YAML (recipes/eval_*.yaml)")
