@@ -24,5 +24,6 @@ models:
   shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
   stage 4 (shipped before): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_stage4.pt}
   stage 3: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_nstep10.pt}
+  crowd-trained: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}
   NS-DWA (map-based): {strategy: dwa}
 baseline: stage 4 (shipped before)

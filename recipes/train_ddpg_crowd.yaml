@@ -38,7 +38,9 @@ reward:                      # θ of SPEC §1.8 [SEED §4.5], progress in the ge
   path_inflation_cost: 3.0
   smooth: 0.5                # r_smooth = -0.5 |ω_t - ω_{t-1}|: a hard-left-to-hard-right flip costs 1.0
 collector:
-  total_frames: 1400832      # env steps, as the shipped recipe
+  total_frames: 1100800      # env steps: the shipped crowd policy is this run's checkpoint at 1,100,800 frames
+                             # (stopped there for time: held-out SR 46-52 % since 2e5 frames; the shipped
+                             # recipe runs 1,400,832)
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:
