@@ -204,6 +204,25 @@ def test_shipped_policy_loads_and_matches_its_recipe():
         load_checkpoint(ROOT / "checkpoints" / state)
 
 
+def test_crowd_trained_policy_loads_and_matches_its_recipe():
+    from trl_nav.typed_config import to_dict
+
+    actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg_crowd.pt")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_crowd.yaml")
+    assert ckpt["frames"] == recipe.collector.total_frames and cfg.init_from is None
+    a, b = to_dict(recipe), to_dict(cfg)
+    a["logger"]["dir"] = b["logger"]["dir"] = None
+    assert a == b
+    assert list(cfg.env.overrides["agent_density_range"]) == [0.0, 15.0] and cfg.env.overrides["num_agents"] == 40
+    # the same recipe as the shipped policy's, but for the crowd and the run's length
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
+    for k in ("agent_model", "num_agents", "agent_density_range"):
+        a["env"]["overrides"].pop(k)
+    a["collector"]["total_frames"] = shipped["collector"]["total_frames"]
+    shipped["logger"]["dir"] = None
+    assert a == shipped
+
+
 def test_resume_accepts_a_new_run_folder_and_refuses_a_changed_recipe(tmp_path):
     from trl_nav.train.ddpg import resume_or_start
 
