@@ -5,13 +5,12 @@ import json
 import pytest
 import torch
 import yaml
+from conftest import write_tiny_eval_recipe
 
 from trl_nav import make_env
 from trl_nav.eval.harness import Harness, load_recipe
 from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
-from trl_nav.train.config import TrainConfig
-from trl_nav.train.ddpg import Trainer, export_policy
-from trl_nav.typed_config import ConfigError, from_dict
+from trl_nav.typed_config import ConfigError
 
 
 def test_wilson_interval_known_values():
@@ -82,17 +81,7 @@ def test_smooth_straight_driving_scores_high_and_bang_bang_steering_low():
 @pytest.fixture(scope="module")
 def tiny_recipe(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("eval")
-    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2},
-                                  "logger": {"dir": str(tmp / "run"), "tensorboard": False}})
-    torch.manual_seed(0)
-    ckpt = export_policy(Trainer(cfg).state_dict(), tmp / "policy.pt")
-    recipe = {"name": "tiny", "episodes": 4, "seed": 5, "trackers": ["gt"],
-              "scenarios": {"empty-6": {"scenario": "empty_ed_35", "overrides": {"num_agents": 6}},
-                            "train": {"scenario": "train"}},
-              "models": {"op": {"strategy": "op_ddpg", "checkpoint": str(ckpt)},
-                         "hyb": {"strategy": ["sfm_delta"], "checkpoint": str(ckpt)}}}
-    path = tmp / "tiny.yaml"
-    path.write_text(yaml.safe_dump(recipe))
+    path, recipe = write_tiny_eval_recipe(tmp)
     return path, tmp, recipe
 
 

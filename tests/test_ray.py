@@ -5,13 +5,9 @@ import json
 
 import pytest
 import ray
-import torch
-import yaml
+from conftest import write_tiny_eval_recipe
 
 from trl_nav.eval.harness import Harness, load_recipe
-from trl_nav.train.config import TrainConfig
-from trl_nav.train.ddpg import Trainer, export_policy
-from trl_nav.typed_config import from_dict
 
 
 @pytest.fixture(scope="module")
@@ -26,17 +22,7 @@ def cluster(tmp_path_factory):
 
 
 def test_eval_cells_survive_a_killed_worker_and_equal_the_serial_run(cluster, tmp_path):
-    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2},
-                                  "logger": {"dir": str(tmp_path / "run"), "tensorboard": False}})
-    torch.manual_seed(0)
-    ckpt = export_policy(Trainer(cfg).state_dict(), tmp_path / "policy.pt")
-    recipe = {"name": "tiny", "episodes": 4, "seed": 5, "trackers": ["gt"],
-              "scenarios": {"empty-6": {"scenario": "empty_ed_35", "overrides": {"num_agents": 6}},
-                            "train": {"scenario": "train"}},
-              "models": {"op": {"strategy": "op_ddpg", "checkpoint": str(ckpt)},
-                         "hyb": {"strategy": ["sfm_delta"], "checkpoint": str(ckpt)}}}
-    path = tmp_path / "tiny.yaml"
-    path.write_text(yaml.safe_dump(recipe))
+    path, _ = write_tiny_eval_recipe(tmp_path)
     serial = Harness(load_recipe(path), tmp_path / "serial").run()
     res = Harness(load_recipe(path), tmp_path / "ray").run(ray=True)  # the cluster of the fixture
     assert cluster.exists()  # a worker was killed during its cell, and Ray ran the cell again

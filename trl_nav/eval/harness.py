@@ -264,26 +264,13 @@ class Harness:
 
     def _run_ray(self, todo: list[tuple[str, str, str]], workers: int, address: str | None) -> None:
         """Cells as Ray tasks (one CPU each, retried when their worker dies); stored here as they finish."""
-        import ray
+        from trl_nav.distributed import run_tasks
 
-        started = not ray.is_initialized()
-        if started:
-            if address:
-                ray.init(address=address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
-        try:
-            task = ray.remote(num_cpus=1, max_retries=3)(_ray_cell)
-            pending = {task.remote(self.recipe, str(self.out), self.default_checkpoint, *c): c for c in todo}
-            with tqdm(total=len(pending), desc=f"{self.recipe.name} cells (ray)", unit="cell") as bar:
-                while pending:
-                    ready, _ = ray.wait(list(pending), num_returns=1)
-                    for ref in ready:
-                        self._store(*pending.pop(ref), ray.get(ref))
-                        bar.update()
-        finally:
-            if started:
-                ray.shutdown()
+        calls = ((c, (self.recipe, str(self.out), self.default_checkpoint, *c)) for c in todo)
+        with tqdm(total=len(todo), desc=f"{self.recipe.name} cells (ray)", unit="cell") as bar:
+            for (s, m, t), cell in run_tasks(_ray_cell, calls, workers, address):
+                self._store(s, m, t, cell)
+                bar.update()
 
     def _run_parallel(self, todo: list[tuple[str, str, str]], workers: int) -> None:
         """Cells in ``workers`` processes (spawned, one torch thread each); this process stores each cell as it

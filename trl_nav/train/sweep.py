@@ -114,25 +114,11 @@ def run_sweep(sweep: SweepRecipe, ray: bool = False, workers: int = 1, ray_addre
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict] = {}
     if ray:
-        import ray as ray_mod
+        from trl_nav.distributed import run_tasks
 
-        started = not ray_mod.is_initialized()
-        if started:
-            if ray_address:
-                ray_mod.init(address=ray_address, log_to_driver=False)
-            else:
-                ray_mod.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
-        try:
-            task = ray_mod.remote(num_cpus=1, max_retries=3)(run_one)
-            pending = {task.remote(sweep, name, over): name for name, over in todo}
-            while pending:
-                ready, _ = ray_mod.wait(list(pending), num_returns=1)
-                for ref in ready:
-                    results[pending.pop(ref)] = ray_mod.get(ref)
-                    _write(sweep, results)
-        finally:
-            if started:
-                ray_mod.shutdown()
+        for name, summary in run_tasks(run_one, ((n, (sweep, n, o)) for n, o in todo), workers, ray_address):
+            results[name] = summary
+            _write(sweep, results)
     else:
         for name, over in todo:
             log.info("sweep %s: run %s", sweep.name, name)
