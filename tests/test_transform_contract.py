@@ -150,3 +150,23 @@ class TestTransformContract:
         assert set(sd) == set(sd2)
         for k in sd:
             assert torch.equal(sd[k], sd2[k]), k
+
+    def test_reads_only_the_keys_it_declares(self, name):
+        """Given only its declared ``in_keys`` (and ``in_keys_inv``), a transform computes what it computes on
+        the full TensorDict: every key it reads is declared."""
+        factory, kind = TRANSFORMS[name]
+        env = _env()
+        td = env.reset()
+        for a in _actions(4):  # mid-episode: agents in view, velocities non-zero
+            td = env.step(td.set("action", a))["next"]
+        td.set("action", _actions(1, seed=5)[0])
+        declared = [*factory(env).in_keys, *(factory(env).in_keys_inv if kind == "action" else [])]
+        assert declared, "a transform declares what it reads"
+        full, only = factory(env), factory(env)
+        if kind == "action":
+            a, b = full.inv(td.clone()), only.inv(td.select(*declared, strict=False))
+            assert torch.equal(a["action"], b["action"])
+        else:
+            a, b = full(td.clone()), only(td.select(*declared, strict=False))
+            for key in full.out_keys:
+                assert torch.equal(a[key], b[key]), key

@@ -14,6 +14,14 @@ from tensordict import TensorDictBase
 from torchrl.envs import CatFrames, Transform
 from torchrl.envs.transforms.utils import _get_reset
 
+#: The fields of the tracked-agents observation (``agents`` in the env's observation spec, SPEC §2.3).
+AGENT_FIELDS = ("rel_pos", "rel_vel", "mask")
+
+
+def agent_keys(root: str = "agents") -> list[tuple[str, str]]:
+    """The nested keys of the tracked-agents observation under ``root``, as transforms declare them."""
+    return [(root, f) for f in AGENT_FIELDS]
+
 
 def derived_seed(env_seed: int, tag: str) -> int:
     """A seed for the stream ``tag`` (e.g. a transform's class name) of an env seeded with ``env_seed``."""
@@ -100,7 +108,8 @@ class LidarNoise(_SensorTransform):
         if std_m < 0:
             raise ValueError(f"lidar_noise_std must be >= 0 [m], got {std_m}")
         in_keys = list(in_keys)
-        super().__init__(in_keys=in_keys, out_keys=list(in_keys))
+        out_keys = list(in_keys) + ([keep_clean_key] if keep_clean_key is not None else [])
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.register_buffer("std_m", torch.tensor(float(std_m)))
         self.range_max = float(range_max)
         self.keep_clean_key = keep_clean_key

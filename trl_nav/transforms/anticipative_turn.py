@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.envs import Transform
 
-from trl_nav.envs.observation import env_generator, reset_rows
+from trl_nav.envs.observation import agent_keys, env_generator, reset_rows
 from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_points
 from trl_nav.sim.lidar import beam_angles
+from trl_nav.transforms.action_transform import ActionTransform
 
 
 def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, radius: float) -> torch.Tensor:
@@ -27,7 +27,7 @@ def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, rad
     return ((d < radius) & valid).any(-1)
 
 
-class AnticipativeTurn(Transform):
+class AnticipativeTurn(ActionTransform):
     """Anticipative Turn on top of the hybrid action.
 
     Args:
@@ -50,7 +50,10 @@ class AnticipativeTurn(Transform):
     def __init__(self, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, turn_range=(0.5, 1.0), min_linear: float = 0.1,
                  moving_speed: float = 0.1, exclude_margin: float = 0.15, margin: float = 0.0, seed: int = 0) -> None:
-        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        # Reads the scan (the real one under ``lidar_real`` where APP left it), the tracked agents and the robot's
+        # velocity (to leave moving people out of the static points); writes only the action (inv).
+        super().__init__(in_keys=["lidar", "lidar_real", *agent_keys(), "robot_vel"], out_keys=[],
+                         in_keys_inv=["action"], out_keys_inv=["action"])
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.turn_range, self.min_linear, self.moving_speed = tuple(turn_range), min_linear, moving_speed
         self.exclude_margin, self.margin = exclude_margin, margin

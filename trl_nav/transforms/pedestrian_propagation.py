@@ -15,6 +15,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
+from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.geometry import absolute_agent_velocity
 from trl_nav.sim.lidar import beam_angles, beam_directions, cast_rays, disc_hits
 
@@ -69,7 +70,7 @@ class PedestrianPropagation(Transform):
     def __init__(self, steps=(5, 10, 15, 20), sigma: float = 0.01, dt: float = 0.2, agent_radius: float = 0.3,
                  robot_radius: float = 0.3, range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0,
                  min_speed: float = 0.1) -> None:
-        super().__init__(in_keys=["lidar"], out_keys=["lidar", "lidar_real", "app_circles"])
+        super().__init__(in_keys=["lidar", *agent_keys(), "robot_vel"], out_keys=["lidar", "lidar_real", "app_circles"])
         self.steps = tuple(int(s) for s in steps)
         self.sigma, self.dt, self.agent_radius, self.robot_radius = float(sigma), float(dt), agent_radius, robot_radius
         self.range_max, self.min_speed = float(range_max), float(min_speed)

@@ -15,12 +15,13 @@ from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.envs import Transform
 
+from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
 from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.transforms.action_transform import ActionTransform
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
 
@@ -54,7 +55,7 @@ def _compact(x: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
     return x.gather(1, order[..., None].expand(-1, -1, x.shape[-1]))
 
 
-class RobotPedestrianPropagation(Transform):
+class RobotPedestrianPropagation(ActionTransform):
     """ARP on top of the hybrid action (needs the policy to roll the virtual robot forward).
 
     Args:
@@ -77,7 +78,12 @@ class RobotPedestrianPropagation(Transform):
                  gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
                  range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
                  moving_speed: float = 0.1, compile: bool = False) -> None:
-        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        # Reads what the policy reads (its roll-out restarts from the current observation), the scan (the real one
+        # under ``lidar_real`` where APP left it), the tracked agents, the robot's velocity and the goal; writes
+        # only the action (inv).
+        policy_keys = [k for k in getattr(policy, "in_keys", []) if k not in ("lidar", "goal")]
+        super().__init__(in_keys=["lidar", "lidar_real", *agent_keys(), "robot_vel", "goal", *policy_keys], out_keys=[],
+                         in_keys_inv=["action"], out_keys_inv=["action"])
         if min_over not in ("any", "moving_only"):
             raise ValueError(f"min_over must be 'any' or 'moving_only', got {min_over!r}")
         self.policy = policy

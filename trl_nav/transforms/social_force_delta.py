@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.envs import Transform
 
+from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.geometry import unit_vector
 from trl_nav.sim.lidar import beam_angles
+from trl_nav.transforms.action_transform import ActionTransform
 
 CONVERSIONS = ("iri_projection", "geometric", "no_dt")
 AGGREGATIONS = ("beams", "nearest")
@@ -133,7 +134,7 @@ def force_to_delta(force: torch.Tensor, action: torch.Tensor, dt: float, convers
     return torch.stack((dvl, ang), -1)
 
 
-class SocialForceDelta(Transform):
+class SocialForceDelta(ActionTransform):
     """Add the SFM collision-prediction velocity change to the action on its way into the env (hybrid model).
 
     Args:
@@ -162,7 +163,11 @@ class SocialForceDelta(Transform):
                  obstacle_d_max: float = 1.0, obstacle_aggregation: str = "beams", obstacle_nearest: int = 3,
                  obstacle_theta_ref: float = 1.0, robot_radius: float = 0.3, num_beams: int = 64,
                  fov_deg: float = 220.0) -> None:
-        super().__init__(in_keys=[], out_keys=[], in_keys_inv=["action"], out_keys_inv=["action"])
+        # Reads the tracked agents and the robot's velocity; with the obstacle term also the scan (the real
+        # one under ``lidar_real`` where APP left it, else ``lidar``). Writes only the action (inv).
+        scan_keys = ["lidar", "lidar_real"] if obstacle_a > 0 else []
+        super().__init__(in_keys=[*agent_keys(agents_key), "robot_vel", *scan_keys], out_keys=[],
+                         in_keys_inv=["action"], out_keys_inv=["action"])
         if conversion not in CONVERSIONS:
             raise ValueError(f"conversion must be one of {CONVERSIONS}, got {conversion!r}")
         if obstacle_aggregation not in AGGREGATIONS:

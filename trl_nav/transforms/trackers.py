@@ -16,7 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
-from trl_nav.envs.observation import env_generator, reset_rows
+from trl_nav.envs.observation import agent_keys, env_generator, reset_rows
 from trl_nav.sim.people_tracking import TrackerCore, cluster_scan  # noqa: F401 (re-export)
 
 
@@ -32,7 +32,7 @@ class NoisyTracker(Transform):
     """Ground-truth tracks with noise: σ_pos [m], σ_vel [m/s] and a per-agent, per-step dropout probability."""
 
     def __init__(self, pos_std: float = 0.1, vel_std: float = 0.1, dropout: float = 0.1, seed: int = 0) -> None:
-        super().__init__(in_keys=[], out_keys=[])
+        super().__init__(in_keys=agent_keys(), out_keys=agent_keys())
         if not 0.0 <= dropout <= 1.0:
             raise ValueError(f"dropout must be a probability in [0, 1], got {dropout}")
         self.pos_std, self.vel_std, self.dropout = float(pos_std), float(vel_std), float(dropout)
@@ -72,7 +72,7 @@ class LidarTracker(Transform):
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
                  meas_std: float = 0.1, accel_std: float = 1.0, scan_key: str = "lidar") -> None:
-        super().__init__(in_keys=[], out_keys=[])
+        super().__init__(in_keys=[scan_key, "robot_vel"], out_keys=agent_keys())
         self.core = TrackerCore(capacity, dt, range_max, num_beams, fov_deg, gate_m, max_misses, confirm_hits,
                                 meas_std, accel_std)
         self.scan_key = scan_key
