@@ -5,6 +5,7 @@ import json
 
 import pytest
 import ray
+import torch
 from conftest import write_tiny_eval_recipe
 
 from trl_nav.eval.harness import Harness, load_recipe
@@ -45,3 +46,57 @@ def test_sweep_runs_as_ray_tasks(cluster, tmp_path):
     for name in res["runs"]:
         assert (tmp_path / "sweep" / name / "checkpoint.pt").exists()
     assert "| -80.0 | 0 | 512 |" in (tmp_path / "sweep" / "table.md").read_text()
+
+
+def test_training_collects_on_ray_workers(cluster, tmp_path):
+    """``collector.backend: ray``: two RayCollector workers; the run's frame count, updates and checkpoint
+    are those of the recipe; the curriculum reached the workers' envs."""
+    from test_train import _tiny
+
+    from trl_nav.train.checkpoint import load_checkpoint
+    from trl_nav.train.ddpg import Trainer
+
+    cfg = _tiny(tmp_path, collector={"backend": "ray", "workers": 2, "total_frames": 1024},
+                env={"curriculum": [[0, 1.5, 3.0], [512, 3.0, 6.0]]})
+    tr = Trainer(cfg)
+    tr.train()
+    assert tr.frames == 1024 and tr.updates == tr.scheduled_updates(1024) > 0
+    assert tr._stage == (3.0, 6.0)
+    ckpt = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert ckpt["frames"] == 1024 and ckpt["config"]["collector"]["backend"] == "ray"
+    assert [h["frames"] for h in ckpt["history"]] == [512, 1024]
+    rows = (tmp_path / "run" / "progress.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [256, 512, 768, 1024]
+    # collector.sync: the same seed gives the same run, bit for bit
+    again = Trainer(cfg, tmp_path / "again")
+    again.train()
+    for (n, p), (_, q) in zip(tr.actor.named_parameters(), again.actor.named_parameters(), strict=True):
+        assert torch.equal(p, q), n
+
+
+def test_ray_workers_get_the_weights_noise_scale_and_curriculum(cluster, tmp_path):
+    from test_train import _tiny
+
+    from trl_nav.train.collection import flatten_workers, make_collector, set_goal_distance_range
+    from trl_nav.train.ddpg import Trainer
+
+    cfg = _tiny(tmp_path, collector={"backend": "ray", "workers": 2, "init_random_frames": 0})
+    tr = Trainer(cfg)
+    col = make_collector(cfg, tr.env, tr.explore, 512, 0)
+    try:
+        set_goal_distance_range(col, tr.env, 2.0, 2.5)
+        assert col.get_distant_attr("env.base_env.goals.dist_range") == [(2.0, 2.5), (2.0, 2.5)]
+        with torch.no_grad():
+            for p in tr.actor.parameters():
+                p.add_(0.5)
+        tr.noise.step(10_000)
+        it = iter(col)
+        batch = flatten_workers(next(it))  # the weights are pushed before the batch is collected
+        assert batch.batch_size == (2 * 4, 32)  # 2 workers x 4 robots, 256 / 2 / 4 = 32 steps
+        first = next(iter(tr.actor.parameters()))
+        remote = col.get_distant_attr("policy.module.0.module.body.0.weight")
+        assert all(torch.equal(r, first) for r in remote)
+        eps = col.get_distant_attr("policy.module.1.eps")
+        assert all(torch.equal(e, tr.noise.eps) for e in eps) and float(tr.noise.eps) < 1.0
+    finally:
+        col.shutdown()

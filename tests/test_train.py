@@ -398,3 +398,27 @@ def test_sweep_refuses_a_bad_grid_key_before_running(tmp_path):
     with pytest.raises(ConfigError, match="reward.bogus"):
         _tiny_sweep(tmp_path, {"reward.bogus": [1.0]})
     assert not (tmp_path / "sweep").exists()
+
+
+def test_ray_recipe_is_the_shipped_recipe_collected_on_ray():
+    from trl_nav.typed_config import to_dict
+
+    ray_cfg = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_ray.yaml"))
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
+    assert ray_cfg["collector"]["backend"] == "ray" and ray_cfg["collector"]["workers"] == 2
+    for k in ("backend", "workers", "ray_address", "sync"):
+        ray_cfg["collector"][k] = shipped["collector"][k]
+    ray_cfg["logger"]["dir"] = shipped["logger"]["dir"]
+    assert ray_cfg == shipped
+
+
+@pytest.mark.parametrize("collector, match", [
+    ({"backend": "spark"}, "collector.backend must be 'local' or 'ray'"),
+    ({"workers": 2}, "unless collector.backend is 'ray'"),
+    ({"backend": "ray", "workers": 3}, "collector.frames_per_batch must be a multiple of collector.workers = 3"),
+    ({"backend": "ray", "workers": 2, "frames_per_batch": 260}, "a multiple of env.batch_size = 4"),
+    ({"backend": "ray", "workers": 0}, "collector.workers must be an integer >= 1"),
+])
+def test_collector_backend_is_validated(tmp_path, collector, match):
+    with pytest.raises(ConfigError, match=match):
+        _tiny(tmp_path, collector=collector)

@@ -126,6 +126,13 @@ class NavEnv(EnvBase):
         flag = lambda: Binary(n=1, shape=(*b, 1), device=dev, dtype=torch.bool)
         self.done_spec = Composite(done=flag(), terminated=flag(), truncated=flag(), shape=b, device=dev)
 
+    def set_goal_distance_range(self, low_m: float, high_m: float) -> None:
+        """Draw the next episodes' goals at a distance in ``[low_m, high_m]`` (Euclidean for ED goals, along
+        the path for PD goals): a training curriculum; the scenario's own range otherwise."""
+        if not 0 < low_m <= high_m:
+            raise ValueError(f"goal distance range must satisfy 0 < low <= high [m], got ({low_m}, {high_m})")
+        self.goals.dist_range = (float(low_m), float(high_m))
+
     def _set_seed(self, seed: int | None) -> None:
         self.rng.manual_seed(int(seed) if seed is not None else 0)
 

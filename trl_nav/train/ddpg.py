@@ -14,10 +14,8 @@ from typing import Any
 
 import torch
 from tensordict.nn import TensorDictSequential
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers import RandomSampler
-from torchrl.envs import Compose, InitTracker, TransformedEnv
 from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 from tqdm import tqdm
@@ -33,6 +31,13 @@ from trl_nav.train.checkpoint import (
     file_sha256,
     git_commit,
     load_checkpoint,
+)
+from trl_nav.train.collection import (
+    collection_session,
+    flatten_workers,
+    make_collector,
+    set_goal_distance_range,
+    training_env,
 )
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.nstep import NStepTargets
@@ -85,8 +90,7 @@ class Trainer:
             f.unlink(missing_ok=True)
         if orphans:
             log.info("removed %d orphaned temp file(s) of killed writes in %s", len(orphans), self.run_dir)
-        env = build_env(cfg)
-        self.env = TransformedEnv(env, Compose(InitTracker()))
+        self.env = env = training_env(cfg)
         self.nav_env = env.base_env  # the NavEnv under the transforms (owner of the env generator)
         self.actor, self.critic = build_models(cfg, env)
         init = self._init_weights(cfg.init_from) if cfg.init_from else None
@@ -120,6 +124,7 @@ class Trainer:
         self.history: list[dict] = []
         self.timing = {"collect": 0.0, "sample": 0.0, "update": 0.0, "eval": 0.0}
         self.refill_frames = 0  # after a resume: frames to collect before learning continues
+        self._stage: tuple[float, float] | None = None  # the curriculum stage the collected envs are at
 
     def _init_weights(self, path: str) -> dict:
         """Load ``init_from`` weights into the actor (and return the checkpoint for the critic/targets)."""
@@ -165,14 +170,25 @@ class Trainer:
         """Write the resumable checkpoint atomically."""
         return atomic_torch_save(self.state_dict(), self.run_dir / name)
 
-    def apply_curriculum(self) -> None:
-        """Set the training env's goal-distance range for the current frame count."""
+    def curriculum_stage(self) -> tuple[float, float] | None:
+        """The goal-distance range of the recipe's curriculum at the current frame count (None: no stage yet)."""
         stage = None
         for frame, lo, hi in self.cfg.env.curriculum:
             if self.frames >= frame:
-                stage = (lo, hi)
-        if stage is not None:
-            self.nav_env.goals.dist_range = stage
+                stage = (float(lo), float(hi))
+        return stage
+
+    def apply_curriculum(self, collector=None) -> None:
+        """Set the goal-distance range of the env(s) the collector steps for the current frame count (the
+        local training env when ``collector`` is None or local; every worker's env with Ray)."""
+        stage = self.curriculum_stage()
+        if stage is None or stage == self._stage:
+            return
+        if collector is None:
+            self.nav_env.set_goal_distance_range(*stage)
+        else:
+            set_goal_distance_range(collector, self.env, *stage)
+        self._stage = stage
 
     def scheduled_updates(self, frames: int) -> int:
         """Gradient steps an uninterrupted run has made after ``frames`` frames: ``updates_per_batch`` per
@@ -224,11 +240,13 @@ class Trainer:
         remaining = c.total_frames - self.frames
         if remaining <= 0:
             return self.history[-1] if self.history else {}
-        fpb = c.frames_per_batch
         random_frames = max(0, c.init_random_frames - self.frames)
-        collector = Collector(self.env, self.explore, frames_per_batch=fpb,
-                              total_frames=int(math.ceil(remaining / fpb) * fpb),
-                              init_random_frames=random_frames or None, device=cfg.device)
+        with collection_session(cfg):
+            collector = make_collector(cfg, self.env, self.explore, remaining, random_frames, self.frames)
+            return self._train(collector)
+
+    def _train(self, collector) -> dict:
+        cfg, c = self.cfg, self.cfg.collector
         csv_path = self.run_dir / "progress.csv"
         self._truncate_progress(csv_path)
         new_csv = not csv_path.exists()
@@ -246,15 +264,17 @@ class Trainer:
         next_eval = (self.frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
         next_ckpt = (self.frames // cfg.logger.checkpoint_every_frames + 1) * cfg.logger.checkpoint_every_frames
         stats = {"loss_actor": float("nan"), "loss_value": float("nan")}
-        self.apply_curriculum()
+        self._stage = None
+        self.apply_curriculum(collector)
         try:
             t_c = time.perf_counter()
             for batch in collector:
                 self.timing["collect"] += time.perf_counter() - t_c
+                batch = flatten_workers(batch)
                 n = batch.numel()
                 self.frames += n
-                self.noise.step(n)
-                self.apply_curriculum()
+                self.noise.step(n)  # pushed to Ray workers with the weights before their next batch
+                self.apply_curriculum(collector)
                 done = batch["next", "done"].reshape(-1)
                 ep_count += int(done.sum())
                 ep_success += int(batch["next", "events", "success"].reshape(-1).sum())

@@ -1,0 +1,99 @@
+"""Where the training frames come from: TorchRL's ``Collector`` in this process, or its ``RayCollector``
+over Ray workers (``collector.backend`` of the recipe).
+
+With Ray, every worker builds its own batched NavEnv (seeded from the recipe's seed and its index) and a copy
+of the exploration policy; before each batch the driver pushes the policy's weights *and buffers* (the
+exploration noise's annealed scale travels with them), and the goal-distance curriculum is set on every
+worker's env by a remote call. The learner (buffer, loss, optimisers) stays in the driver.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+from typing import Any
+
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs import Compose, InitTracker, TransformedEnv
+
+from trl_nav.envs.observation import derived_seed
+from trl_nav.envs.scenarios import make_env
+from trl_nav.train.config import TrainConfig
+
+
+def worker_seed(cfg: TrainConfig, index: int, start_frames: int = 0) -> int:
+    """The env and torch seed of Ray worker ``index`` in a run (re)started at ``start_frames``: worker 0 of a
+    fresh run uses the recipe's seed, like a local run; a resumed run's workers draw new episodes."""
+    if index == 0 and start_frames == 0:
+        return cfg.seed
+    return derived_seed(cfg.seed, f"collector_worker_{index}_from_{start_frames}")
+
+
+def training_env(cfg: TrainConfig, seed: int | None = None) -> TransformedEnv:
+    """The training env of a recipe as the collector steps it (``InitTracker`` marks first steps)."""
+    env = make_env(cfg.env.scenario, batch_size=cfg.env.batch_size, seed=cfg.seed if seed is None else seed,
+                   device=cfg.device, **cfg.env_options())
+    return TransformedEnv(env, Compose(InitTracker()))
+
+
+def _worker_env(cfg: TrainConfig, index: int, start_frames: int) -> TransformedEnv:
+    """Built inside a Ray worker: one torch thread, torch's generator seeded (exploration noise and the
+    random-action phase draw from it), then the env."""
+    torch.set_num_threads(max(1, cfg.threads))
+    torch.set_flush_denormal(True)
+    seed = worker_seed(cfg, index, start_frames)
+    torch.manual_seed(seed)
+    return training_env(cfg, seed)
+
+
+def collection_session(cfg: TrainConfig):
+    """The context a run's collector lives in: a Ray session for ``collector.backend: ray`` (the cluster at
+    ``collector.ray_address``, or a local one of ``collector.workers`` CPUs, shut down after), else nothing."""
+    c = cfg.collector
+    if c.backend == "local":
+        return contextlib.nullcontext()
+    from trl_nav.distributed import ray_session
+
+    return ray_session(c.workers, c.ray_address)
+
+
+def make_collector(cfg: TrainConfig, env: TransformedEnv, policy, total_frames: int, random_frames: int,
+                   start_frames: int = 0):
+    """The collector of a run's remaining ``total_frames`` (rounded up to whole batches), of which the first
+    ``random_frames`` are uniform random actions; ``start_frames`` were collected before (a resume).
+
+    ``env`` is the driver's own training env: the local collector steps it; with Ray it stays idle.
+    """
+    c = cfg.collector
+    fpb = c.frames_per_batch
+    total = int(math.ceil(total_frames / fpb) * fpb)
+    if c.backend == "local":
+        return Collector(env, policy, frames_per_batch=fpb, total_frames=total,
+                         init_random_frames=random_frames or None, device=cfg.device)
+    from torchrl.collectors.distributed import RayCollector
+
+    # Ray must be running (collection_session); each worker is one actor of one CPU.
+    collector = RayCollector([functools.partial(_worker_env, cfg, i, start_frames) for i in range(c.workers)],
+                             policy, frames_per_batch=fpb, total_frames=total, init_random_frames=random_frames,
+                             collector_class=Collector, sync=c.sync, update_after_each_batch=True,
+                             remote_configs={"num_cpus": 1, "num_gpus": 1 if cfg.device.startswith("cuda") else 0,
+                                             "memory": 2 * 1024**3},
+                             device=cfg.device)
+    collector.update_policy_weights_()  # the workers start from the driver's weights (then before every batch)
+    return collector
+
+
+def set_goal_distance_range(collector: Any, env: TransformedEnv, low_m: float, high_m: float) -> None:
+    """Apply a curriculum stage to the env(s) the collector steps: the local env, or every Ray worker's."""
+    if isinstance(collector, Collector):
+        env.base_env.set_goal_distance_range(low_m, high_m)
+        return
+    n = collector.num_workers
+    collector.map_fn("env.base_env.set_goal_distance_range", [(low_m, high_m)] * n)
+
+
+def flatten_workers(batch):
+    """A collected batch as ``(envs, time)``: Ray's sync collector stacks its workers in front."""
+    return batch.reshape(-1, batch.shape[-1]) if batch.batch_dims > 2 else batch
