@@ -17,7 +17,7 @@ demo: $(STAMP)  ## short evaluation of the shipped policy, prints SR-CR-TR, writ
 test: $(STAMP)  ## lint + type check + the default (non-slow) test suite
 	$(VENV)/bin/ruff check trl_nav tests scripts
 	$(VENV)/bin/mypy
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -rs
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow

@@ -310,8 +310,8 @@ def test_fused_adam_matches_the_per_parameter_loop_on_a_fixed_batch(tmp_path):
         stats = tr.update(5)
         runs[fused] = (stats, {k: v.detach().clone() for k, v in tr.loss.state_dict().items()})
     (s0, w0), (s1, w1) = runs[False], runs[True]
-    assert s0["loss_value"] == pytest.approx(s1["loss_value"], rel=1e-4)
-    assert s0["loss_actor"] == pytest.approx(s1["loss_actor"], rel=1e-4)
+    assert float(s0["loss_value"]) == pytest.approx(float(s1["loss_value"]), rel=1e-4)
+    assert float(s0["loss_actor"]) == pytest.approx(float(s1["loss_actor"]), rel=1e-4)
     assert w0.keys() == w1.keys()
     assert all(torch.allclose(w0[k], w1[k], atol=1e-5) for k in w0)
 

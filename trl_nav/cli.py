@@ -62,7 +62,7 @@ def cmd_train(args) -> None:
     from trl_nav.train.ddpg import export_policy, resume_or_start
     from trl_nav.typed_config import load_config
 
-    cfg = load_config(TrainConfig, args.recipe, args.overrides)
+    cfg = load_config(TrainConfig, args.recipe, [*args.overrides, *([f"device={args.device}"] if args.device else [])])
     trainer = resume_or_start(cfg, args.resume, fresh_if_missing=args.fresh_if_missing)
     metrics = trainer.train()
     # The run's own frame count; the last held-out evaluation may be older (its frames kept apart).
@@ -97,7 +97,7 @@ def cmd_eval_recipe(args) -> None:
     """``trl-nav eval RECIPE``: run an evaluation recipe's cells and write its tables."""
     from trl_nav.eval.harness import Harness, load_recipe
 
-    recipe = load_recipe(args.recipe, args.overrides)  # dotted recipe overrides: applied, or a named error
+    recipe = load_recipe(args.recipe, [*args.overrides, *([f"device={args.device}"] if args.device else [])])
     if args.workers < 1:
         raise SystemExit(f"error: --workers must be >= 1, got {args.workers}")
     out = args.out or f"outputs/eval/{recipe.name}"
@@ -137,18 +137,24 @@ def cmd_eval(args) -> None:
 
     torch.set_num_threads(1)
     actor, cfg = _load_policy(args.checkpoint)
+    device = args.device or "cpu"
+    from trl_nav.typed_config import require_device
+
+    require_device("--device", device)
+    actor = actor.to(device)
     overrides = _tuplify(_kv(args.overrides))
     overrides.setdefault("history", cfg.env.history)
     from trl_nav.transforms.strategy import with_strategy
 
     def build(batch):
-        return with_strategy(make_env(args.scenario, batch_size=batch, seed=args.seed, **overrides), args.strategy,
+        return with_strategy(make_env(args.scenario, batch_size=batch, seed=args.seed, device=device, **overrides),
+                             args.strategy,
                              policy=actor, tracker=args.tracker)
 
     env = build(args.episodes)
     res = run_first_episodes(env, actor)
     base = env.base_env
-    shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
+    shortest = shortest_path_m(base.world, res.start.cpu().numpy(), res.goal.cpu().numpy(), base.cfg.robot_radius)
     quality = driving_quality(res.outcome.tolist(), res.steps.tolist(), res.path_length.tolist(), shortest.tolist(),
                               res.dv_sum.tolist(), res.dw_sum.tolist())
     rates = {**res.rates(), **quality}
@@ -307,6 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--fresh-if-missing", action="store_true",
                    help="with --resume: start a fresh run when <logger.dir> holds no checkpoint (e.g. restart loops)")
     t.add_argument("--export", default=None, help="also write the small policy checkpoint here")
+    t.add_argument("--device", default=None, help="cpu | cuda | cuda:N (the recipe's `device`; default: the recipe's)")
     t.set_defaults(func=cmd_train)
 
     w = sub.add_parser("sweep", help="a grid of training recipes (reward weights, seeds) -> one results table")
@@ -336,6 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--strategy", default="op_ddpg",
                    help="op_ddpg | hybrid | at | arp | app | app_at (transform stacks of SPEC §4-5)")
     e.add_argument("--tracker", default="gt", help="gt (simulator truth) | noisy | lidar (lidar-only tracker)")
+    e.add_argument("--device", default=None, help="cpu | cuda | cuda:N: where env, transforms and policy run "
+                   "(recipe mode: the recipe's `device`)")
     e.add_argument("overrides", nargs="*", help="env overrides key=value (e.g. lidar_noise_std=0.2)")
     e.set_defaults(func=cmd_eval)
 

@@ -103,6 +103,23 @@ def check_types(obj, prefix: str = "") -> None:
         setattr(obj, f.name, _coerce(getattr(obj, f.name), hints[f.name], key))
 
 
+def require_device(key: str, value: str) -> None:
+    """A torch device name that exists here: ``cpu``, or ``cuda`` / ``cuda:N`` where CUDA is available."""
+    import torch
+
+    try:
+        dev = torch.device(value)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"{key} must be a torch device (cpu, cuda, cuda:N), got {value!r}") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"{key} = {value!r}: no CUDA device on this machine (torch.cuda.is_available() is "
+                          "False; torch " + torch.__version__ + ")")
+    if dev.type == "cuda" and dev.index is not None and dev.index >= torch.cuda.device_count():
+        raise ConfigError(f"{key} = {value!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    if dev.type not in ("cpu", "cuda"):
+        raise ConfigError(f"{key} must be cpu or cuda[:N], got {value!r}")
+
+
 def require(ok: bool, key: str, expected: str, value) -> None:
     """Raise :class:`ConfigError` ``"<key> must be <expected>, got <value>"`` unless ``ok``."""
     if not ok:

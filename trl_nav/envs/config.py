@@ -77,10 +77,10 @@ class NavEnvConfig:
     crossing_model: str = "cvm"  # "cvm": crossing agents keep their velocity (E5); "sfm": social-force people
     # who keep to their crossing velocity unless pushed off it (walls, others, the robot if agents_see_robot)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
-    lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call)
+    lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call; CPU only)
     lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks
     # sorted by list length, each over its own longest list (bit-identical; False: the padded lists)
-    sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call)
+    sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call; CPU only)
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
     @property

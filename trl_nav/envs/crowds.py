@@ -22,6 +22,7 @@ import torch
 
 from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.crossings import E5_CASES, crossing_states
+from trl_nav.sim.device import host_reads_ok
 from trl_nav.sim.geometry import heading_velocity, unit_vector
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, nearest_walls_sorted, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
@@ -249,19 +250,24 @@ class SocialForceCrowd(Crowd):
         robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
         direction, arrived = self.field.direction(self.pos, self.target)
         # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
-        if bool(arrived.any()):
+        # (On an accelerator: a dense draw merged in, no host read; trl_nav.sim.device.)
+        if not host_reads_ok(arrived):
+            self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
+        elif bool(arrived.any()):
             idx = arrived.nonzero(as_tuple=True)
             self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
+        sorted_walls = self._sorted_walls and host_reads_ok(pos)
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
             act = active[r]
-            walls = functools.partial(nearest_walls_sorted, index=self.walls, mask=act) if self._sorted_walls \
+            walls = functools.partial(nearest_walls_sorted, index=self.walls, mask=act) if sorted_walls \
                 else self.walls.candidates(pos[r])
             return self._sfm(pos[r], vel[r], direction[r], v0[r], act, walls,
                              self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]))
 
-        self.pos, self.vel = in_row_blocks(block, pos.shape[0], self.cfg.sfm_chunk)
+        chunk = self.cfg.sfm_chunk if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
+        self.pos, self.vel = in_row_blocks(block, pos.shape[0], chunk)
 
 
 class ReplayCrowd(Crowd):

@@ -17,6 +17,7 @@ from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
 from trl_nav.envs.crowds import make_crowd
 from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
+from trl_nav.sim.device import host_reads_ok
 from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.sim.geometry import heading_velocity, point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
@@ -90,6 +91,8 @@ class NavEnv(EnvBase):
             self.path_dist = torch.zeros(b, device=self.device)
         self.rng = torch.Generator(device=self.device)
         self._cast = make_ray_caster(cfg.compile)
+        # Row blocks keep a CPU core's caches warm; on an accelerator they would only add kernel launches.
+        self._lidar_chunk = cfg.lidar_chunk if self.device.type == "cpu" else 0
         self._swept = torch.compile(swept_wall_distance, dynamic=False) if cfg.compile else swept_wall_distance
         self.ranges = torch.full((b, cfg.num_beams), cfg.range_max, device=self.device)  # last noise-free scan
         self._make_spec()
@@ -260,13 +263,13 @@ class NavEnv(EnvBase):
                 (self.crowd.pos[rows], self.crowd.active[rows])
             r = torch.where(active, cfg.agent_radius, 0.0)
             circles = torch.cat((pos, r[..., None]), -1)
-        if not self._trim:  # the fused kernel specialises on shapes: every cell's full (padded) list
+        if not (self._trim and host_reads_ok(pose)):  # fused kernel / accelerator: every cell's full list
             segs = self.far_index.candidates(pose[:, :2])
             cast = self._cast if rows is None else cast_rays
             return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs,
-                                     circles, cfg.lidar_chunk)
+                                     circles, self._lidar_chunk)
         return cast_rays_sorted(pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, self.far_index, circles,
-                                cfg.lidar_chunk)
+                                self._lidar_chunk)
 
     def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Up to K active agents inside range and FOV, nearest first, in the robot frame."""

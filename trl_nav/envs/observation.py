@@ -23,6 +23,21 @@ def agent_keys(root: str = "agents") -> list[tuple[str, str]]:
     return [(root, f) for f in AGENT_FIELDS]
 
 
+def _refresh_host_values(module: Transform, incompatible_keys) -> None:
+    """After ``load_state_dict``: the host copies of a transform's scalar buffers follow the loaded values
+    (the copies are read per step; reading the buffers would be a device sync on an accelerator)."""
+    for buffer, attr in module.host_copies.items():
+        setattr(module, attr, float(getattr(module, buffer)))
+
+
+def keep_host_copies(module: Transform, **copies: str) -> None:
+    """Keep host (Python float) copies of scalar buffers: ``attr=buffer`` pairs, set now and after every
+    ``load_state_dict``."""
+    module.host_copies = {buffer: attr for attr, buffer in copies.items()}
+    _refresh_host_values(module, None)
+    module.register_load_state_dict_post_hook(_refresh_host_values)
+
+
 def derived_seed(env_seed: int, tag: str) -> int:
     """A seed for the stream ``tag`` (e.g. a transform's class name) of an env seeded with ``env_seed``."""
     return (int(env_seed) * 1_000_003 + zlib.crc32(tag.encode())) % (2**63 - 1)
@@ -111,6 +126,8 @@ class LidarNoise(_SensorTransform):
         out_keys = list(in_keys) + ([keep_clean_key] if keep_clean_key is not None else [])
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.register_buffer("std_m", torch.tensor(float(std_m)))
+        self.std_host: float = 0.0  # the buffer's value on the host: read per step without a device sync
+        keep_host_copies(self, std_host="std_m")
         self.range_max = float(range_max)
         self.keep_clean_key = keep_clean_key
         self._gen = torch.Generator().manual_seed(seed)
@@ -120,7 +137,7 @@ class LidarNoise(_SensorTransform):
             clean = td.get(key)
             if self.keep_clean_key is not None:
                 td.set(self.keep_clean_key, clean.clone())
-            if float(self.std_m) > 0:
+            if self.std_host > 0:
                 noise = torch.randn(clean.shape, generator=self._generator(clean.device), device=clean.device)
                 td.set(key, (clean + self.std_m * noise).clamp(0.0, self.range_max))
         return td

@@ -40,7 +40,7 @@ from trl_nav.eval.difficulty import shortest_path_m
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import default_checkpoint, file_sha256
 from trl_nav.transforms.strategy import PLANNER_PRESETS, PRESETS, TRACKERS, validate_strategy, with_strategy
-from trl_nav.typed_config import ConfigError, load_config
+from trl_nav.typed_config import ConfigError, load_config, require_device
 
 DEFAULT_CHECKPOINT = str(default_checkpoint())
 
@@ -77,6 +77,10 @@ class EvalRecipe:
     models: dict[str, ModelSpec] = field(default_factory=dict)
     baseline: str | None = None  # model the paired tests compare against (default: the first)
     x_label: str | None = None  # a sweep: every scenario has ``x``; writes sweep.png (SR against x)
+    # Where the learned models' cells run (``cuda``: env, transforms and policy on the GPU). The env's
+    # random draws come from a generator on that device, so a CUDA cell draws other episodes than a CPU
+    # cell: the device is part of the cell's spec (CPU cells keep theirs). Planner (DWA) cells run on CPU.
+    device: str = "cpu"
 
 
 def _fmt(value, spec: str) -> str:
@@ -106,6 +110,7 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
         raise ConfigError(f"{path}: needs at least one scenario and one model")
     if recipe.episodes < 1:
         raise ConfigError(f"{path}: episodes must be an integer >= 1, got {recipe.episodes}")
+    require_device(f"{path}: device", recipe.device)
     for key, s in recipe.scenarios.items():
         try:
             scenario_config(s.scenario, **{k: tuple(v) if isinstance(v, list) else v for k, v in s.overrides.items()})
@@ -185,15 +190,17 @@ class Harness:
         r = self.recipe
         if scenario not in r.scenarios or model not in r.models or tracker not in r.trackers:
             return None
+        device = {} if r.device == "cpu" or _is_planner(r.models[model]) else {"device": r.device}
         return json.loads(json.dumps({"scenario": asdict(r.scenarios[scenario]), "model": asdict(r.models[model]),
-                                      "tracker": tracker, "seed": r.seed, "episodes": r.episodes}))
+                                      "tracker": tracker, "seed": r.seed, "episodes": r.episodes, **device}))
 
     def _actor(self, ckpt: str | None):
         from trl_nav.train.policy import load_actor
 
         key = ckpt or self.default_checkpoint
         if key not in self._actors:
-            self._actors[key] = load_actor(key)
+            actor, cfg, ckpt = load_actor(key)
+            self._actors[key] = (actor.to(self.recipe.device), cfg, ckpt)
         return self._actors[key]
 
     def _model_id(self, model: ModelSpec) -> dict:
@@ -230,7 +237,7 @@ class Harness:
             return env, DWAPlanner(env, model.params.get("dwa", {}))
         actor, cfg, _ = self._actor(model.checkpoint)
         env = make_env(scen.scenario, batch_size=batch or self.recipe.episodes, seed=self.recipe.seed,
-                       history=cfg.env.history, **ov)
+                       history=cfg.env.history, device=self.recipe.device, **ov)
         return with_strategy(env, _strategy_names(model), policy=actor, tracker=tracker, **model.params), actor
 
     def compute_cell(self, s: str, m: str, t: str) -> dict:
@@ -242,7 +249,7 @@ class Harness:
         res = run_first_episodes(env, actor)
         base = env.base_env
         dt = base.cfg.dt
-        shortest = shortest_path_m(base.world, res.start.numpy(), res.goal.numpy(), base.cfg.robot_radius)
+        shortest = shortest_path_m(base.world, res.start.cpu().numpy(), res.goal.cpu().numpy(), base.cfg.robot_radius)
         return {
             "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
             "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
@@ -381,7 +388,10 @@ class Harness:
 
 
 def _recipe_dict(recipe: EvalRecipe) -> dict:
-    return json.loads(json.dumps(asdict(recipe)))
+    d = json.loads(json.dumps(asdict(recipe)))
+    if d.get("device") == "cpu":  # the default: results stored before the field existed stay valid
+        d.pop("device")
+    return d
 
 
 _WORKER: Harness | None = None

@@ -20,6 +20,8 @@ import numpy as np
 import torch
 from scipy import ndimage
 
+from trl_nav.sim.device import host_reads_ok
+
 #: Index of the padding segment (a degenerate segment far outside any map).
 FAR_AWAY_M = 1.0e6
 
@@ -76,6 +78,8 @@ class SegmentIndex:
             if xy is None:
                 raise ValueError("trimmed_candidates needs points xy or their cells")
             cells = self.cell_of(xy)
+        if not host_reads_ok(cells):  # the full lists: no host read of the longest (trl_nav.sim.device)
+            return self.segments[self.cells[cells]]
         k = int(self.counts[cells].max()) if cells.numel() else 1
         k = min(self.cells.shape[1], max(multiple, -(-k // multiple) * multiple))
         return self.segments[self.cells[cells, :k]]

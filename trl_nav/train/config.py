@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from trl_nav.sim.reward import RewardWeights
-from trl_nav.typed_config import require
+from trl_nav.typed_config import require, require_device
 
 
 def _at_least(section: str, obj, low: int, *names: str) -> None:
@@ -202,6 +202,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         _at_least("", self, 1, "threads")
+        require_device("device", self.device)
         c = self.collector
         if c.backend == "ray":
             share = c.frames_per_batch // c.workers if c.sync else c.frames_per_batch

@@ -201,8 +201,9 @@ class Trainer:
 
     # ---------------------------------------------------------------- steps
     def update(self, n: int) -> dict:
-        """``n`` gradient steps on critic and actor (each loss only reaches its own network)."""
-        stats = {"loss_actor": 0.0, "loss_value": 0.0}
+        """``n`` gradient steps on critic and actor (each loss only reaches its own network). Returns the mean
+        losses as 0-d tensors on the learner's device (read on the host only when logged: no device sync)."""
+        stats: dict[str, Any] = {"loss_actor": 0.0, "loss_value": 0.0}
         params = list(self.loss.parameters())
         for _ in range(n):
             t0 = time.perf_counter()
@@ -217,8 +218,8 @@ class Trainer:
             self.opt_actor.step()
             self.target_updater.step()
             self.updates += 1
-            stats["loss_actor"] += float(out["loss_actor"].detach()) / n
-            stats["loss_value"] += float(out["loss_value"].detach()) / n
+            stats["loss_actor"] = stats["loss_actor"] + out["loss_actor"].detach() / n
+            stats["loss_value"] = stats["loss_value"] + out["loss_value"].detach() / n
             t2 = time.perf_counter()
             self.timing["sample"] += t1 - t0
             self.timing["update"] += t2 - t1
@@ -297,7 +298,7 @@ class Trainer:
                     row = {"frames": self.frames, "updates": self.updates, "fps": round(fps, 1),
                            "train_success": round(ep_success / max(1, ep_count), 4),
                            "train_return": round(ep_ret / max(1, ep_count), 3),
-                           **{k: round(v, 5) for k, v in stats.items()},
+                           **{k: round(float(v), 5) for k, v in stats.items()},
                            "wall_s": round(now - t_start, 1)}
                     ep_success, ep_count, ep_ret = 0, 0, 0.0
                     next_log += cfg.logger.log_every_frames

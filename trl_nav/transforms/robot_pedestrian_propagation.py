@@ -18,6 +18,7 @@ from tensordict import TensorDict, TensorDictBase
 
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
+from trl_nav.sim.device import host_reads_ok
 from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays
@@ -49,7 +50,10 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
 def _compact(x: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
     """Move the kept entries of ``x`` ``(B, M, F)`` to the front (stable) and drop the columns no row keeps
     (at least one stays). The dropped ones are absent padding, so every hit and distance is unchanged;
-    the roll-out then casts against the few isolated returns instead of all N beams (one host sync)."""
+    the roll-out then casts against the few isolated returns instead of all N beams (one host read: on an
+    accelerator all columns stay, trl_nav.sim.device)."""
+    if not host_reads_ok(keep):  # the absent entries are already far away / of radius 0
+        return x
     n = max(int(keep.sum(-1).max()), 1) if keep.numel() else 1
     order = torch.argsort((~keep).to(torch.int8), dim=1, stable=True)[:, :n]
     return x.gather(1, order[..., None].expand(-1, -1, x.shape[-1]))

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from tensordict import TensorDictBase
 
-from trl_nav.envs.observation import agent_keys
+from trl_nav.envs.observation import agent_keys, keep_host_copies
 from trl_nav.sim.geometry import unit_vector
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
@@ -182,6 +182,8 @@ class SocialForceDelta(ActionTransform):
         self.register_buffer("a", torch.tensor(float(a)))
         self.register_buffer("b", torch.tensor(float(b)))
         self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
+        self.a_host, self.b_host = 0.0, 0.0  # host copies of a, b (read per step without a device sync)
+        keep_host_copies(self, a_host="a", b_host="b")
         self.register_buffer("high", torch.tensor(high, dtype=torch.float32))
         self.lam, self.t_floor, self.d_floor = float(lam), float(t_floor), float(d_floor)
         self.cp_time, self.speed_source, self.conversion, self.dt = cp_time, speed_source, conversion, float(dt)
@@ -191,7 +193,7 @@ class SocialForceDelta(ActionTransform):
         """(Δv_l, Δv_φ) ``(B, 2)`` for the agents in ``td``."""
         ag = td.get(self.agents_key)
         force = collision_prediction_force(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"][..., 0],
-                                           float(self.a), float(self.b), self.lam, self.t_floor, self.d_floor,
+                                           self.a_host, self.b_host, self.lam, self.t_floor, self.d_floor,
                                            self.cp_time, self.speed_source)
         if self.obstacle["a"] > 0:
             scan = td.get("lidar_real", None)

@@ -132,5 +132,6 @@ def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: st
         parts.extend(list(build_strategy(list(names), env, policy=policy, planner=planner, **params)))
     base = env.base_env if hasattr(env, "base_env") else env
     for p in parts:  # each randomised transform draws from a stream of its own, fixed by the env seed (CRN)
+        p.to(base.device)  # its buffers where the env runs
         p.env_rng = derived_generator(base.rng, type(p).__name__)
     return TransformedEnv(env, Compose(*parts)) if parts else env

@@ -1,0 +1,125 @@
+"""CUDA end to end (issue 16): runs where a GPU exists; elsewhere every case is reported as skipped.
+
+- no host synchronisation inside a step (every strategy preset) or a training update, checked by CUDA
+  itself (``torch.cuda.set_sync_debug_mode("error")``);
+- a CPU and a CUDA env stepped from the same state with the same actions agree within float tolerance;
+- a short training run and an evaluation cell on ``device: cuda``.
+
+The CPU-side check of the same sync-free paths runs everywhere (``tests/test_host_syncs.py``).
+"""
+
+from contextlib import contextmanager
+
+import pytest
+import torch
+
+from trl_nav import make_env
+from trl_nav.train.policy import load_actor
+from trl_nav.transforms.strategy import with_strategy
+
+pytestmark = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+
+OBSTACLES = {"sfm_delta": {"obstacle_a": 8.0, "obstacle_b": 0.4}}
+
+
+@contextmanager
+def sync_errors():
+    torch.cuda.synchronize()
+    torch.cuda.set_sync_debug_mode("error")
+    try:
+        yield
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
+
+
+@pytest.fixture(scope="module")
+def actor():
+    return load_actor("checkpoints/op_ddpg.pt")[0].to("cuda")
+
+
+@pytest.mark.parametrize("scenario, preset, tracker", [
+    ("empty_ed_35", "op_ddpg", "gt"), ("empty_ed_35", "hybrid", "noisy"), ("empty_ed_35", "app_at", "gt"),
+    ("empty_ed_35", "arp", "gt"), ("empty_ed_35", "app", "lidar"), ("building2_pd_20", "hybrid", "gt"),
+    ("mixed", "op_ddpg", "gt")])
+def test_a_cuda_step_makes_no_host_sync(actor, scenario, preset, tracker):
+    params = OBSTACLES if preset != "op_ddpg" else {}
+    env = with_strategy(make_env(scenario, batch_size=64, seed=0, device="cuda"), preset, policy=actor,
+                        tracker=tracker, **params)
+    td = env.reset()
+    with torch.no_grad():
+        for _ in range(2):
+            td = env.step(actor(td))["next"]
+        with sync_errors():
+            for _ in range(5):
+                td = env.step(actor(td))["next"]
+    assert td["lidar"].device.type == "cuda" and bool(torch.isfinite(td["lidar"]).all())
+
+
+def test_a_cuda_training_update_makes_no_host_sync(tmp_path):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_train import _tiny
+
+    from trl_nav.train.ddpg import BUFFER_KEYS, Trainer
+
+    tr = Trainer(_tiny(tmp_path, device="cuda"))
+    with torch.no_grad():
+        td = tr.env.rollout(40, tr.explore, break_when_any_done=False)
+    tr.buffer.extend(td.reshape(-1).select(*BUFFER_KEYS))
+    tr.update(2)
+    with sync_errors():
+        stats = tr.update(3)
+    assert all(v.device.type == "cuda" for v in stats.values())
+
+
+def _copy_state(src, dst):
+    for name in ("pose", "goal_pos", "vel", "commanded", "steps", "goal_dist", "ranges", "v_cap"):
+        getattr(dst, name).copy_(getattr(src, name).to(getattr(dst, name).device))
+
+
+@pytest.mark.parametrize("scenario", ["train", "building2"])
+def test_cpu_and_cuda_agree_from_the_same_state(scenario):
+    """The generators of the two devices draw other episodes; from the same state, with the same actions and
+    no noise, the kernels give the same trajectories and scans within float tolerance."""
+    opts = {"lidar_noise_std": 0.0}
+    cpu = make_env(scenario, batch_size=32, seed=0, **opts)
+    gpu = make_env(scenario, batch_size=32, seed=0, device="cuda", **opts)
+    cpu.reset()
+    gpu.reset()
+    _copy_state(cpu.base_env, gpu.base_env)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(15):
+        a = torch.stack((torch.rand(32, generator=g) * 0.8, torch.rand(32, generator=g) * 2 - 1), -1)
+        oc = cpu.step(_obs(cpu, a))["next"]
+        og = gpu.step(_obs(gpu, a.cuda()))["next"]
+        torch.testing.assert_close(og["lidar"].cpu(), oc["lidar"], atol=1e-4, rtol=0)
+        torch.testing.assert_close(og["goal"].cpu(), oc["goal"], atol=1e-4, rtol=1e-5)
+        torch.testing.assert_close(gpu.base_env.pose.cpu(), cpu.base_env.pose, atol=1e-5, rtol=0)
+
+
+def _obs(env, action):
+    from tensordict import TensorDict
+
+    return TensorDict({"action": action}, batch_size=env.batch_size, device=env.device)
+
+
+def test_training_and_an_eval_cell_run_on_cuda(tmp_path):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from conftest import write_tiny_eval_recipe
+    from test_train import _tiny
+
+    from trl_nav.eval.harness import Harness, load_recipe
+    from trl_nav.train.ddpg import Trainer
+
+    tr = Trainer(_tiny(tmp_path, device="cuda", collector={"total_frames": 512}))
+    tr.train()
+    assert tr.frames == 512 and next(tr.actor.parameters()).device.type == "cuda"
+    path, _ = write_tiny_eval_recipe(tmp_path)
+    res = Harness(load_recipe(path, ["device=cuda"]), tmp_path / "eval").run()
+    assert res["cells"] and all(c["spec"]["device"] == "cuda" for c in res["cells"].values()
+                                if "dwa" not in c["model"].lower())

@@ -1,0 +1,34 @@
+"""Where a kernel may read a tensor's values on the host to shrink its own work.
+
+On CPU, reading a value (``int(t.max())``, ``t.nonzero()``, ``if t.any()``) is free, and the kernels use it to
+skip padding (trimmed wall lists, compacted roll-out obstacles) or to draw only what changed (targets of the
+pedestrians that arrived). On an accelerator each such read is a host synchronisation that stalls the stream,
+so there the kernels take their dense paths instead: the same results for the trims (the padding they skip
+is never hit), a dense draw merged with ``torch.where`` for the redraws. :func:`no_host_syncs` forces the
+dense paths on CPU too (tests check that a step then makes no host-syncing call).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import torch
+
+_forced = 0
+
+
+def host_reads_ok(t: torch.Tensor) -> bool:
+    """Whether a kernel may read values of ``t`` on the host (CPU tensors, outside :func:`no_host_syncs`)."""
+    return t.device.type == "cpu" and not _forced
+
+
+@contextmanager
+def no_host_syncs() -> Iterator[None]:
+    """Take the accelerator's sync-free paths on every device inside the block."""
+    global _forced
+    _forced += 1
+    try:
+        yield
+    finally:
+        _forced -= 1
