@@ -4,7 +4,10 @@ Updates are timed for the fused learner (``optim.fused: true``: fused Adam, fore
 per-parameter loops (``optim.fused: false``) on the same replay buffer, interleaved in ``--rounds``
 rounds so that load noise hits both alike; the ratio is the same-run speed-up.
 
-Usage: python scripts/bench_train.py [--recipe recipes/train_ddpg.yaml] [--batches 64 256] [--threads 1]
+``--compile`` adds the compiled learner (``optim.compile: true``: the loss and its backward through
+``torch.compile``, fused Adam) to the same rounds.
+
+Usage: python scripts/bench_train.py [--recipe recipes/train_ddpg.yaml] [--batches 64 256] [--threads 1] [--compile]
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=4096)
     ap.add_argument("--updates", type=int, default=100)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--compile", action="store_true", help="also time optim.compile (torch.compile'd loss+backward)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}", f"threads={args.threads}",
@@ -51,14 +55,20 @@ def main() -> None:
         loop = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/loop", f"threads={args.threads}",
                                                                "logger.tensorboard=false", "optim.fused=false"]))
         loop.buffer = tr.buffer
+        learners = {"fused": tr, "loop": loop}
+        if args.compile:
+            comp = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/comp", f"threads={args.threads}",
+                                                                   "logger.tensorboard=false", "optim.compile=true"]))
+            comp.buffer = tr.buffer
+            learners["compiled"] = comp
         for b in args.batches:
             tr.buffer._batch_size = b
             rate = {}
-            for name, t in (("fused", tr), ("loop", loop)):
-                t.update(5)  # warm-up
+            for name, t in learners.items():
+                t.update(5)  # warm-up (the compiled learner compiles here, once per batch size)
                 rate[name] = []
             for _ in range(args.rounds):
-                for name, t in (("fused", tr), ("loop", loop)):
+                for name, t in learners.items():
                     t.timing.update(sample=0.0, update=0.0)
                     t0 = time.perf_counter()
                     t.update(args.updates)
@@ -69,6 +79,9 @@ def main() -> None:
                   f"(fused/loop {best['fused'] / best['loop']:.2f}x; best of {args.rounds}); fused: "
                   f"{best['fused'] * b:,.0f} samples/s, sample {100 * s / (s + u):.0f} %, loss+step "
                   f"{100 * u / (s + u):.0f} %")
+            if "compiled" in best:
+                print(f"            compiled {best['compiled']:7.1f} updates/s (compiled/fused "
+                      f"{best['compiled'] / best['fused']:.2f}x, compiled/loop {best['compiled'] / best['loop']:.2f}x)")
             dt = args.updates / best["fused"]
         fpb, upb = cfg.collector.frames_per_batch, cfg.optim.updates_per_batch
         print(f"recipe ({fpb} frames then {upb} updates per batch): collect {fpb / (n / t_col):.2f} s + "

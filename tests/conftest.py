@@ -1,4 +1,5 @@
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -6,6 +7,9 @@ import torch
 
 torch.set_num_threads(1)
 os.environ.setdefault("TQDM_DISABLE", "1")
+# The PD pair cache of the test session lives in a fresh folder (never the user's ~/.cache); spawned and Ray
+# workers inherit it.
+os.environ["TRL_NAV_CACHE"] = tempfile.mkdtemp(prefix="trl_nav_test_cache_")
 
 DATA = Path(__file__).resolve().parent / "data"  # real maps and a real scan, with origins: data/README.md
 

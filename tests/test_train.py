@@ -422,3 +422,25 @@ def test_ray_recipe_is_the_shipped_recipe_collected_on_ray():
 def test_collector_backend_is_validated(tmp_path, collector, match):
     with pytest.raises(ConfigError, match=match):
         _tiny(tmp_path, collector=collector)
+
+
+def test_compiled_learner_matches_eager_on_a_fixed_batch(tmp_path):
+    """``optim.compile``: the same losses and weights as the eager learner (float tolerance) from the same
+    batches, and a checkpoint the eager learner loads."""
+    from trl_nav.train.ddpg import BUFFER_KEYS
+
+    runs = {}
+    for compiled in (False, True):
+        torch.manual_seed(0)
+        tr = Trainer(_tiny(tmp_path / str(compiled), optim={"updates_per_batch": 4, "compile": compiled}))
+        with torch.no_grad():
+            td = tr.env.rollout(40, tr.explore, break_when_any_done=False)
+        tr.buffer.extend(td.reshape(-1).select(*BUFFER_KEYS))
+        torch.manual_seed(1)  # the same sampled batches for both
+        stats = tr.update(4)
+        runs[compiled] = (stats, {k: v.detach().clone() for k, v in tr.loss.state_dict().items()}, tr)
+    (s0, w0, eager), (s1, w1, comp) = runs[False], runs[True]
+    for k in ("loss_value", "loss_actor"):
+        assert float(s0[k]) == pytest.approx(float(s1[k]), rel=1e-4, abs=1e-6)
+    assert w0.keys() == w1.keys() and all(torch.allclose(w0[k], w1[k], atol=1e-5) for k in w0)
+    eager.load_state_dict(comp.state_dict())  # checkpoints are interchangeable

@@ -81,6 +81,9 @@ class NavEnvConfig:
     lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks
     # sorted by list length, each over its own longest list (bit-identical; False: the padded lists)
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call; CPU only)
+    # PD start/goal pairs cached on disk ($TRL_NAV_CACHE or ~/.cache/trl_nav; trl_nav.envs.pd_cache): a hit is
+    # bit-identical to planning them again.
+    pd_cache: bool = True
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
     @property

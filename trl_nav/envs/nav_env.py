@@ -15,6 +15,7 @@ from torchrl.envs import EnvBase
 
 from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
 from trl_nav.envs.crowds import make_crowd
+from trl_nav.envs.pd_cache import DiskPairStore
 from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
 from trl_nav.sim.device import host_reads_ok
@@ -70,7 +71,8 @@ class NavEnv(EnvBase):
         k = self.far_index.cells.shape[1]
         self._trim = cfg.lidar_trim and not cfg.compile and k > 128 and k > 2 * float(counts.mean())
         self.near_index = self.world.segment_index(cfg.robot_radius + step_reach + 0.5).to(self.device)
-        self.goals = GoalSampler(self.world, cfg, self.device)
+        store = DiskPairStore(version=ENV_VERSION) if cfg.pd_cache and cfg.goal_mode == "pd" else None
+        self.goals = GoalSampler(self.world, cfg, self.device, store=store)
         self.crowd = make_crowd(cfg, self.world, batch_size, self.device)
         b = batch_size
         self.pose = torch.zeros(b, 3, device=self.device)

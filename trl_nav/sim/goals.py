@@ -20,9 +20,12 @@ class GoalSampler:
         world: the map.
         cfg: an object with ``goal_mode``, ``goal_dist_range``, ``start_clearance``, ``robot_radius``.
         device: device of the returned tensors.
+        store: optional persistent store of PD answers (``load(request, state, n)`` / ``save(request, state,
+            pairs, state_after)``, e.g. :class:`trl_nav.envs.pd_cache.DiskPairStore`), asked on a memory miss.
     """
 
-    def __init__(self, world: WorldMap, cfg, device: torch.device | str = "cpu") -> None:
+    def __init__(self, world: WorldMap, cfg, device: torch.device | str = "cpu", store=None) -> None:
+        self.store = store
         self.mode = cfg.goal_mode
         self.dist_range = tuple(cfg.goal_dist_range)
         self.sampler = FreeSpaceSampler(world, cfg.start_clearance, cfg.robot_radius + 0.05, device)
@@ -49,13 +52,34 @@ class GoalSampler:
         key = (n, tuple(self.dist_range), self.sampler.clearance_m, planner.clearance_m, str(gen.device),
                bytes(gen.get_state().cpu().numpy()))
         if key not in cache:
-            pairs = self._sample_pd(n, gen)
+            hit = None
+            if self.store is not None:
+                request = self._request(n, gen)
+                state = gen.get_state()
+                hit = self.store.load(request, state, n)
+            if hit is not None:
+                (s, g), after = hit
+                pairs = (s.to(self.sampler.device), g.to(self.sampler.device))
+                gen.set_state(after.to(state.device))
+            else:
+                pairs = self._sample_pd(n, gen)
+                if self.store is not None:
+                    self.store.save(request, state, pairs, gen.get_state())
             cache[key] = (pairs, gen.get_state())
             while len(cache) > 16:
                 cache.pop(next(iter(cache)))
         (start, goal), state = cache[key]
         gen.set_state(state)
         return start.clone(), goal.clone()
+
+    def _request(self, n: int, gen: torch.Generator, rounds: int = 48, per_row: int = 4) -> dict:
+        """Everything a PD answer depends on but the generator state (the key of a persistent store)."""
+        p, s = self._pd_planner(), self.sampler
+        return {"kind": "pd_pairs", "map": s.world.fingerprint(), "n": n,
+                "dist_range": [float(v) for v in self.dist_range],
+                "sampler": [float(s.clearance_m), float(s._component_clearance_m)],
+                "planner": [float(p.clearance_m), float(p.step), float(p.goal_bias), int(p.max_iters), float(p.margin)],
+                "rounds": rounds, "per_row": per_row, "generator": str(gen.device)}
 
     def _sample_pd(self, n: int, gen: torch.Generator, rounds: int = 48, per_row: int = 4):
         lo, hi = self.dist_range

@@ -186,6 +186,22 @@ class WorldMap:
     description: str = ""
     _cache: dict = field(default_factory=dict, repr=False)
 
+    def fingerprint(self) -> str:
+        """sha256 of the map's content: segments, free raster, resolution, origin and bounds (cached)."""
+        fp = self._cache.get("fingerprint")
+        if fp is None:
+            import hashlib
+            import json
+
+            h = hashlib.sha256()
+            for arr in (np.ascontiguousarray(self.segments, dtype=np.float64), np.ascontiguousarray(self.free)):
+                h.update(str(arr.shape).encode())
+                h.update(arr.tobytes())
+            h.update(json.dumps([float(self.raster_res_m), [float(v) for v in self.raster_origin],
+                                 [float(v) for v in self.bounds]]).encode())
+            fp = self._cache["fingerprint"] = h.hexdigest()
+        return fp
+
     @property
     def size_m(self) -> tuple[float, float]:
         """Width and height of the map bounds [m]."""

@@ -107,6 +107,9 @@ class OptimSection:
     max_grad_norm: float = 10.0
     n_steps: int = 1  # TD(0) over n-step windows (1 = one-step, SPEC §2.2); trl_nav.train.nstep
     fused: bool = True  # fused Adam + foreach gradient clipping (false: the per-parameter loops of torch's default)
+    # torch.compile the loss and its backward (TorchRL's DDPG example does the same; the networks, optimisers
+    # and checkpoints are those of the eager learner). The first update compiles (~30 s on CPU).
+    compile: bool = False
 
     def __post_init__(self) -> None:
         _at_least("optim", self, 1, "n_steps")

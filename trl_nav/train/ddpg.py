@@ -117,6 +117,8 @@ class Trainer:
                                           **adam)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
                                            weight_decay=o.critic_weight_decay, **adam)
+        # optim.compile: the loss and its backward as one compiled graph (the optimiser steps stay eager).
+        self._loss_backward = torch.compile(self._loss_and_backward) if o.compile else self._loss_and_backward
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer.size, device=cfg.device),
                                              sampler=RandomSampler(), batch_size=cfg.buffer.batch_size)
         self.frames = 0
@@ -200,6 +202,12 @@ class Trainer:
         return max(0, frames // fpb - first + 1) * self.cfg.optim.updates_per_batch
 
     # ---------------------------------------------------------------- steps
+    def _loss_and_backward(self, batch):
+        """DDPG's actor and critic losses on ``batch``, their gradients accumulated (detached losses returned)."""
+        out = self.loss(batch)
+        (out["loss_actor"] + out["loss_value"]).backward()
+        return out["loss_actor"].detach(), out["loss_value"].detach()
+
     def update(self, n: int) -> dict:
         """``n`` gradient steps on critic and actor (each loss only reaches its own network). Returns the mean
         losses as 0-d tensors on the learner's device (read on the host only when logged: no device sync)."""
@@ -209,17 +217,16 @@ class Trainer:
             t0 = time.perf_counter()
             batch = self.buffer.sample()
             t1 = time.perf_counter()
-            out = self.loss(batch)
             self.opt_actor.zero_grad(set_to_none=True)
             self.opt_critic.zero_grad(set_to_none=True)
-            (out["loss_actor"] + out["loss_value"]).backward()
+            loss_actor, loss_value = self._loss_backward(batch)
             torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm, foreach=self.cfg.optim.fused)
             self.opt_critic.step()
             self.opt_actor.step()
             self.target_updater.step()
             self.updates += 1
-            stats["loss_actor"] = stats["loss_actor"] + out["loss_actor"].detach() / n
-            stats["loss_value"] = stats["loss_value"] + out["loss_value"].detach() / n
+            stats["loss_actor"] = stats["loss_actor"] + loss_actor / n
+            stats["loss_value"] = stats["loss_value"] + loss_value / n
             t2 = time.perf_counter()
             self.timing["sample"] += t1 - t0
             self.timing["update"] += t2 - t1

@@ -20,11 +20,14 @@ from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
 
 
-def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, radius: float) -> torch.Tensor:
-    """Whether a disc moving from the origin to ``end`` ``(B, 2)`` comes within ``radius`` of a valid point."""
+def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, radius: float,
+               min_points: int = 1) -> torch.Tensor:
+    """Whether a disc moving from the origin to ``end`` ``(B, 2)`` comes within ``radius`` of at least
+    ``min_points`` valid points."""
     seg = torch.cat((torch.zeros_like(end), end), -1)[:, None, :].expand(-1, points.shape[1], -1)
     d = point_segment_distance(points, seg)[0]
-    return ((d < radius) & valid).any(-1)
+    inside = (d < radius) & valid
+    return inside.any(-1) if min_points <= 1 else inside.sum(-1) >= min_points
 
 
 class AnticipativeTurn(ActionTransform):
@@ -37,6 +40,13 @@ class AnticipativeTurn(ActionTransform):
         moving_speed: agents faster than this are moving; their scan points are ignored (SPEC O-13) [m/s].
         exclude_margin: points within R_p + this of a moving agent are attributed to it [m].
         margin: extra clearance of the collision test [m].
+        min_points: scan points that must lie in the swept disc for a threat [PROP]. 1 is SPEC §5.1's rule (any
+            return); more makes the trigger robust to lidar noise: an isolated noisy beam cannot fire it, while
+            a real obstacle in the disc returns on many beams (3.5° apart: ~2 cm at 0.3 m).
+        confirm_steps: consecutive steps a threat must be predicted on before the turn starts [PROP]. 1 is
+            SPEC §5.1's rule; more is a debounce against noise (independent per scan; an obstacle persists):
+            while a threat waits for confirmation the robot stands still (ω as commanded), so the debounce
+            never drives into what it is confirming.
         seed: seed of the fallback generator (outside a NavEnv).
     """
 
@@ -46,22 +56,28 @@ class AnticipativeTurn(ActionTransform):
         turn_rate: torch.Tensor
         lin_speed: torch.Tensor
         restarts: torch.Tensor
+        threat_run: torch.Tensor
 
     def __init__(self, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, turn_range=(0.5, 1.0), min_linear: float = 0.1,
-                 moving_speed: float = 0.1, exclude_margin: float = 0.15, margin: float = 0.0, seed: int = 0) -> None:
+                 moving_speed: float = 0.1, exclude_margin: float = 0.15, margin: float = 0.0, min_points: int = 1,
+                 confirm_steps: int = 1, seed: int = 0) -> None:
+        if int(min_points) < 1 or int(confirm_steps) < 1:
+            raise ValueError(f"min_points and confirm_steps must be integers >= 1, got {min_points}, {confirm_steps}")
         # Reads the scan (the real one under ``lidar_real`` where APP left it), the tracked agents and the robot's
         # velocity (to leave moving people out of the static points); writes only the action (inv).
         super().__init__(in_keys=["lidar", "lidar_real", *agent_keys(), "robot_vel"], out_keys=[],
                          in_keys_inv=["action"], out_keys_inv=["action"])
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.turn_range, self.min_linear, self.moving_speed = tuple(turn_range), min_linear, moving_speed
-        self.exclude_margin, self.margin = exclude_margin, margin
+        self.exclude_margin, self.margin, self.min_points = exclude_margin, margin, int(min_points)
+        self.confirm_steps = int(confirm_steps)
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("phase", torch.zeros(0, dtype=torch.long))
         self.register_buffer("turn_rate", torch.zeros(0))
         self.register_buffer("lin_speed", torch.zeros(0))
         self.register_buffer("restarts", torch.zeros(0, dtype=torch.long))
+        self.register_buffer("threat_run", torch.zeros(0, dtype=torch.long))  # consecutive idle steps with a threat
         self._gen = torch.Generator().manual_seed(seed)
 
     def _generator(self, device) -> torch.Generator:
@@ -73,6 +89,7 @@ class AnticipativeTurn(ActionTransform):
             self.turn_rate = torch.zeros(b, device=device)
             self.lin_speed = torch.zeros(b, device=device)
             self.restarts = torch.zeros(b, dtype=torch.long, device=device)
+            self.threat_run = torch.zeros(b, dtype=torch.long, device=device)
 
     def _static_points(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         ranges = td.get("lidar_real", None)
@@ -104,21 +121,27 @@ class AnticipativeTurn(ActionTransform):
         v, w = action[:, 0], action[:, 1]
         end = torch.stack((v * self.dt * torch.cos(w * self.dt / 2), v * self.dt * torch.sin(w * self.dt / 2)), -1)
         idle = self.phase == 0
-        start = idle & swept_hits(pts, valid, end, r)
+        threat = idle & swept_hits(pts, valid, end, r, self.min_points)
+        self.threat_run = torch.where(threat, self.threat_run + 1, 0)
+        start = threat & (self.threat_run >= self.confirm_steps)
+        self.threat_run = torch.where(start, 0, self.threat_run)
         fresh = self._new_turn(b, dev)
         turn_rate = torch.where(start, fresh, self.turn_rate)
         phase = torch.where(start, torch.ones_like(self.phase), self.phase)
         # First linear step: check both linear steps before moving; restart the turn if they would collide.
         first_lin = phase == 5
         lin_v = torch.where(first_lin, v.clamp_min(self.min_linear), self.lin_speed)
-        blocked = first_lin & swept_hits(pts, valid, torch.stack((2 * self.dt * lin_v, torch.zeros_like(lin_v)), -1), r)
+        blocked = first_lin & swept_hits(pts, valid, torch.stack((2 * self.dt * lin_v, torch.zeros_like(lin_v)), -1), r,
+                                         self.min_points)
         restart_rate = self._new_turn(b, dev)
         turn_rate = torch.where(blocked, restart_rate, turn_rate)
         phase = torch.where(blocked, torch.ones_like(phase), phase)
         self.restarts = self.restarts + blocked.long()
         turning = (phase >= 1) & (phase <= 4)
         linear = phase >= 5
-        cmd_v = torch.where(turning, 0.0, torch.where(linear, lin_v, v))
+        # A threat not yet confirmed (confirm_steps > 1): stand still for the step, turning as the policy asks.
+        pending = threat & ~start
+        cmd_v = torch.where(turning | pending, 0.0, torch.where(linear, lin_v, v))
         cmd_w = torch.where(turning, turn_rate, torch.where(linear, 0.0, w))
         self.turn_rate, self.lin_speed = turn_rate, lin_v
         self.phase = torch.where(phase >= 6, 0, torch.where(phase >= 1, phase + 1, phase))
@@ -132,11 +155,12 @@ class AnticipativeTurn(ActionTransform):
         rows = reset_rows(self, tensordict, b, dev)
         self.phase = torch.where(rows, 0, self.phase)
         self.restarts = torch.where(rows, 0, self.restarts)
+        self.threat_run = torch.where(rows, 0, self.threat_run)
         return tensordict_reset
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
         # The per-row state is sized by the batch it last saw: take the saved size.
-        for name in ("phase", "turn_rate", "lin_speed", "restarts"):
+        for name in ("phase", "turn_rate", "lin_speed", "restarts", "threat_run"):
             saved = state_dict.get(prefix + name)
             if saved is not None:
                 setattr(self, name, torch.zeros_like(saved))
