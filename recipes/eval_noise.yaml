@@ -2,6 +2,9 @@
 # recipes/eval_table1.yaml (fixed by the training-map sweep).
 # Noise study (E4): Building 2, 20 pedestrians, PD goals, lidar sigma 0.1 / 0.2 / 0.4 / 0.8 m.
 # Writes sweep.png (SR against sigma).
+# APP+AT (robust): AT's noise-robustness options (min_points 3: three returns in the swept disc; confirm_steps 3:
+# three threatened steps in a row, standing still while confirming), chosen on the training pool (mixed, 10 SFM
+# pedestrians, sigma 0.1 / 0.4 / 0.8; docs/evaluation.md), not on this map.
 name: noise
 episodes: 100
 seed: 2024
@@ -18,3 +21,4 @@ models:
   ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP+AT (robust): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3}}}

@@ -5,8 +5,9 @@ batches after one warm-up batch:
 
 - ``collect``: frames/s of collection alone (the exploration policy stepping the envs, nothing learnt):
   the local ``Collector`` in this process, and ``RayCollector`` with 1 and 2 workers (one CPU each).
-- ``train`` (with ``--train``): frames/s of the whole training loop (collection + ``updates_per_batch``
-  updates per batch), local vs Ray with 2 workers, sync and async (async: collection overlaps the updates).
+- ``train`` (with ``--train``): frames/s of the training loop (collection + ``updates_per_batch`` updates
+  per batch, start-up and the random-action batch left out), local vs Ray with 2 workers, sync and async
+  (async: one worker collects while the driver learns from the other's batch).
 
 On a 2-core machine 2 Ray workers and the driver share the cores; run it on an idle machine.
 
@@ -49,11 +50,15 @@ def collect_rate(cfg: TrainConfig, batches: int) -> float:
 
 
 def train_rate(cfg: TrainConfig) -> float:
-    """Frames/s of a whole (short) training run after its random-action phase."""
+    """Frames/s of a short training run's loop (collection + updates, after the collector and its Ray
+    workers are up: the loop clock of ``progress.csv``), the first (random-action) batch left out."""
+    import csv
+
     tr = Trainer(cfg)
-    t0 = time.perf_counter()
     tr.train()
-    return cfg.collector.total_frames / (time.perf_counter() - t0)
+    rows = list(csv.DictReader(open(tr.run_dir / "progress.csv")))
+    first, last = rows[0], rows[-1]
+    return (int(last["frames"]) - int(first["frames"])) / (float(last["wall_s"]) - float(first["wall_s"]))
 
 
 def main() -> None:
@@ -81,7 +86,8 @@ def main() -> None:
                 print(f"{key}: {out[key]:,.0f} frames/s ({out[key] / out['collect local']:.2f}x local)", flush=True)
             if args.train:
                 short = [f"collector.total_frames={(args.batches + 1) * fpb}", f"collector.init_random_frames={fpb}",
-                         f"eval.every_frames={10 ** 9}", f"logger.checkpoint_every_frames={10 ** 9}"]
+                         f"eval.every_frames={10 ** 9}", f"logger.checkpoint_every_frames={10 ** 9}",
+                         f"logger.log_every_frames={fpb}"]
                 runs = {"train local": short, "train ray x2 sync": [*short, "collector.backend=ray",
                                                                     "collector.workers=2"],
                         "train ray x2 async": [*short, "collector.backend=ray", "collector.workers=2",

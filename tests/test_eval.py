@@ -298,3 +298,37 @@ def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
     stored = json.loads((tmp / "parallel" / "results.json").read_text())
     assert set(stored["cells"]) == set(serial["cells"])
 
+
+
+def test_killing_a_parallel_eval_leaves_no_worker_behind(tiny_recipe):
+    """SIGKILL of a `trl-nav eval --workers 2` driver: its cell workers notice and exit (no orphans)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path, tmp, _ = tiny_recipe
+    driver = subprocess.Popen([sys.executable, "-m", "trl_nav.cli", "eval", str(path), "--out", str(tmp / "killed"),
+                               "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def children(pid):
+        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+        return [int(p) for p in out]
+
+    workers: list[int] = []
+    deadline = time.time() + 120
+    while time.time() < deadline and len(workers) < 2:
+        workers = [c for c in children(driver.pid)
+                   if "spawn_main" in open(f"/proc/{c}/cmdline").read().replace("\0", " ")]
+        time.sleep(0.2)
+    assert len(workers) >= 2, "the driver started no cell workers"
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
+    deadline = time.time() + 60
+    alive = workers
+    while alive and time.time() < deadline:
+        alive = [w for w in workers if os.path.exists(f"/proc/{w}") and
+                 open(f"/proc/{w}/stat").read().split()[2] != "Z"]
+        time.sleep(0.5)
+    assert not alive, f"workers {alive} outlived their driver"

@@ -142,6 +142,29 @@ def test_anticipative_turn_overrides_a_colliding_command_and_resets_per_row():
     assert at.phase.tolist() == [0, 0]
 
 
+def test_anticipative_turn_robustness_options():
+    """min_points: an isolated return in the swept disc does not fire AT, a wall (many returns) does;
+    confirm_steps: the first threatened step stands still, the second starts the turn."""
+    from trl_nav.transforms import AnticipativeTurn
+
+    lidar = torch.full((2, 64), 5.0)
+    lidar[0, 32] = 0.2  # one spurious short return ahead of row 0
+    lidar[1, 28:36] = 0.45  # a wall 0.45 m ahead of row 1
+    td = TensorDict({"lidar": lidar, "robot_vel": torch.zeros(2, 2), "action": torch.tensor([[0.8, 0.3]] * 2)},
+                    batch_size=[2])
+    literal = AnticipativeTurn(seed=0).inv(td.clone())["action"]
+    assert literal[0, 0] == 0.0 and literal[1, 0] == 0.0  # the literal rule fires on both
+    robust = AnticipativeTurn(seed=0, min_points=3).inv(td.clone())["action"]
+    assert torch.equal(robust[0], torch.tensor([0.8, 0.3])) and robust[1, 0] == 0.0
+    at = AnticipativeTurn(seed=0, confirm_steps=2)
+    first = at.inv(td.clone())["action"]
+    assert torch.equal(first, torch.tensor([[0.0, 0.3]] * 2)) and at.phase.tolist() == [0, 0]  # stand, confirm
+    second = at.inv(td.clone())["action"]
+    assert at.phase.tolist() == [2, 2] and abs(float(second[0, 1])) >= 0.5  # confirmed: the turn runs
+    with pytest.raises(ValueError, match="min_points and confirm_steps"):
+        AnticipativeTurn(min_points=0)
+
+
 def test_strategy_builder_validates_order_and_combination():
     from trl_nav.transforms.strategy import build_strategy, validate_strategy, with_strategy
 

@@ -284,8 +284,9 @@ class Harness:
         finishes, so the results are those of a serial run (each cell has its own env and seed)."""
         import concurrent.futures as cf
         import multiprocessing as mp
+        import os
 
-        args = (self.recipe, str(self.out), self.default_checkpoint)
+        args = (self.recipe, str(self.out), self.default_checkpoint, os.getpid())
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                     initializer=_worker_init, initargs=args) as pool:
             futures = {pool.submit(_worker_cell, *c): c for c in todo}
@@ -397,9 +398,27 @@ def _recipe_dict(recipe: EvalRecipe) -> dict:
 _WORKER: Harness | None = None
 
 
-def _worker_init(recipe: EvalRecipe, out_dir: str, checkpoint: str) -> None:
+def _exit_when_orphaned(parent: int, period_s: float = 1.0) -> None:
+    """Leave this worker process when its parent is gone (a killed ``trl-nav eval --workers`` driver, even by
+    SIGKILL, must not leave workers computing cells nobody stores)."""
+    import os
+    import threading
+    import time as _time
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            _time.sleep(period_s)
+
+    threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
+
+
+def _worker_init(recipe: EvalRecipe, out_dir: str, checkpoint: str, parent: int | None = None) -> None:
     """A cell worker: its own :class:`Harness` on the recipe, one torch thread; only the parent writes."""
     global _WORKER
+    if parent is not None:
+        _exit_when_orphaned(parent)
     _WORKER = Harness(recipe, out_dir, threads=1, checkpoint=checkpoint)
 
 
