@@ -3,7 +3,8 @@
 Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid action → AT check):
 ``app`` (observation) → ``sfm_delta`` (hybrid action) → ``at`` (override). ``[]`` is OP-DDPG,
 ``[sfm_delta]`` the hybrid model, ``[sfm_delta, at]`` AT, ``[app, sfm_delta]`` APP,
-``[app, sfm_delta, at]`` APP+AT.
+``[app, sfm_delta, at]`` APP+AT. Beyond the paper, ``global_path`` (first: it rewrites the goal the policy
+sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the others.
 """
 
 from __future__ import annotations
@@ -12,13 +13,14 @@ from torchrl.envs import Compose, EnvBase, Transform, TransformedEnv
 
 from trl_nav.envs.observation import derived_generator
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
+from trl_nav.transforms.global_path import GlobalPathGoal
 from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
 from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
-FACTORIES = {"app": PedestrianPropagation, "sfm_delta": SocialForceDelta, "arp": RobotPedestrianPropagation,
-             "at": AnticipativeTurn}
-PIPELINE_ORDER = ("app", "sfm_delta", "arp", "at")
+FACTORIES = {"global_path": GlobalPathGoal, "app": PedestrianPropagation, "sfm_delta": SocialForceDelta,
+             "arp": RobotPedestrianPropagation, "at": AnticipativeTurn}
+PIPELINE_ORDER = ("global_path", "app", "sfm_delta", "arp", "at")
 WHY = {
     ("sfm_delta", "app"): "APP changes the lidar the policy sees, so it must come before the hybrid action",
     ("at", "sfm_delta"): "AT overrides the hybrid action, so it must come after sfm_delta",
@@ -26,10 +28,14 @@ WHY = {
     ("arp", "sfm_delta"): "ARP rolls the hybrid policy forward, so sfm_delta must come first",
     ("at", "arp"): "AT is the last safety check on the action ARP picked",
     ("arp", "app"): "ARP reads the scan APP leaves under lidar_real, so APP must come first",
+    **{(n, "global_path"): "global_path rewrites the goal every other stage and the policy read, so it comes first"
+       for n in ("app", "sfm_delta", "arp", "at")},
 }
 
 PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "arp": ["sfm_delta", "arp"],
-           "app": ["app", "sfm_delta"], "app_at": ["app", "sfm_delta", "at"]}
+           "app": ["app", "sfm_delta"], "app_at": ["app", "sfm_delta", "at"],
+           # beyond the paper: the learned policy following a global path on the map (map-based, like NS-DWA)
+           "op_ddpg_path": ["global_path"], "app_path": ["global_path", "app", "sfm_delta"]}
 #: Map-based planners that replace the learned policy (:mod:`trl_nav.planners`), with the transforms
 #: around them: DWA alone, and DWA with APP's circles in its scan (its local costmap; SPEC §6.4).
 PLANNER_PRESETS = {"dwa": [], "dwa_app": ["app"]}
@@ -89,8 +95,8 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
         if n == "arp":
             kw = {"policy": policy, "sfm": made.get("sfm_delta"), **kw}
         made[n] = FACTORIES[n](**kw)
-    obs = [made[n] for n in names if n == "app"]
-    act = [made[n] for n in reversed(names) if n != "app"]  # inverse runs last-to-first
+    obs = [made[n] for n in names if n in ("global_path", "app")]
+    act = [made[n] for n in reversed(names) if n not in ("global_path", "app")]  # inverse runs last-to-first
     return Compose(*obs, *act)
 
 

@@ -1,0 +1,54 @@
+"""global_path: the polar goal along the shortest free path (map-based; beyond the paper)."""
+
+import math
+
+import pytest
+import torch
+from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs.utils import check_env_specs
+
+from trl_nav import make_env
+from trl_nav.sim.lidar import cast_rays
+from trl_nav.transforms.global_path import GlobalPathGoal
+from trl_nav.transforms.strategy import validate_strategy, with_strategy
+
+
+def _pair(scenario, seed=3, **kw):
+    plain = make_env(scenario, batch_size=32, seed=seed, goal_noise_std=(0.0, 0.0))
+    path = TransformedEnv(make_env(scenario, batch_size=32, seed=seed, goal_noise_std=(0.0, 0.0)),
+                          Compose(GlobalPathGoal(**kw)))
+    return plain.reset(), path.reset(), path
+
+
+def test_in_open_space_it_points_at_the_goal():
+    straight, along, _ = _pair("empty_ed_35")
+    d0, b0 = straight["goal"].unbind(-1)
+    d1, b1 = along["goal"].unbind(-1)
+    # the path distance is the straight one up to the 8-neighbour grid's metric (at most 8 % longer)
+    assert bool((d1 >= d0 - 0.2).all() and (d1 <= 1.09 * d0 + 0.2).all())
+    assert float((torch.remainder(b1 - b0 + math.pi, 2 * math.pi) - math.pi).abs().max()) < math.pi / 32 + 1e-3
+
+
+def test_behind_a_wall_it_points_along_a_clear_path():
+    straight, along, env = _pair("building2_ed")
+    nav = env.base_env
+    xy, yaw = along["truth", "robot_pose"][:, :2], along["truth", "robot_pose"][:, 2]
+    d0, b0 = straight["goal"].unbind(-1)
+    segs = nav.far_index.candidates(xy)
+    seen = cast_rays(xy, yaw + b0, torch.zeros(1), 5.0, segs)[:, 0]
+    hidden = seen < torch.clamp(d0, max=5.0) - 0.05  # rows whose goal is behind a wall
+    assert int(hidden.sum()) >= 5
+    d1, b1 = along["goal"].unbind(-1)
+    assert bool((d1[hidden] > d0[hidden] + 0.1).all())  # the path is longer than the straight line
+    ahead = cast_rays(xy, yaw + b1, torch.zeros(1), 5.0, segs)[:, 0]
+    assert bool((ahead[hidden] >= 1.5 - 1e-4).all())  # and its lookahead direction is free for 1.5 m
+
+
+def test_it_is_a_first_stage_of_any_strategy_and_keeps_the_specs():
+    assert validate_strategy(["global_path", "app", "sfm_delta", "at"])
+    with pytest.raises(ValueError, match="comes first"):
+        validate_strategy(["sfm_delta", "global_path"])
+    env = with_strategy(make_env("building1_ed", batch_size=2, seed=0), "op_ddpg_path")
+    check_env_specs(env, seed=0)
+    with pytest.raises(ValueError, match="lookahead_m > 0"):
+        GlobalPathGoal(lookahead_m=0)
