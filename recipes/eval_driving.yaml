@@ -26,4 +26,7 @@ models:
   stage 3: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_nstep10.pt}
   crowd-trained: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}
   NS-DWA (map-based): {strategy: dwa}
+  # beyond the paper: the shipped policy following a global path on the map (trl_nav/transforms/global_path.py;
+  # lookahead 1.5 m, fat ray 0.3 m: chosen on the training pool, docs/evaluation.md). Map-based, like NS-DWA.
+  shipped + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt}
 baseline: stage 4 (shipped before)

@@ -41,7 +41,7 @@ class GlobalPathGoal(Transform):
         env: the NavEnv whose map is used outside a TransformedEnv (inside one, its parent's).
     """
 
-    def __init__(self, lookahead_m: float = 1.5, candidates: int = 32, inflation_m: float = 0.8,
+    def __init__(self, lookahead_m: float = 1.5, candidates: int = 16, inflation_m: float = 0.8,
                  inflation_cost: float = 3.0, clearance_m: float | None = None,
                  straight_tolerance: float = 0.1, env=None) -> None:
         super().__init__(in_keys=[("truth", "robot_pose"), ("truth", "goal_pos"), "goal"], out_keys=["goal"])
@@ -81,8 +81,12 @@ class GlobalPathGoal(Transform):
         dirs = torch.stack((torch.cos(theta), torch.sin(theta)), -1)  # (K, 2)
         pts = xy[:, None, :] + look * dirs  # (B, K, 2)
         # Visibility of each candidate: three parallel rays robot_radius apart (a fat ray for the body).
-        segs = nav.far_index.candidates(xy)  # (B, S, 4), complete within the lidar's range of the robot
         half = nav.cfg.robot_radius if self.clearance_m is None else self.clearance_m
+        # The walls within the fat rays' reach of each robot (trimmed to the longest list on CPU).
+        index = nav.world.segment_index(look + half + 0.1)
+        if index.cells.device != xy.device:
+            index = index.to(xy.device)
+        segs = index.trimmed_candidates(xy, multiple=8)  # (B, S, 4)
         normal = torch.stack((-dirs[:, 1], dirs[:, 0]), -1) * half
         clear = torch.ones(b, k, dtype=torch.bool, device=xy.device)
         for side in (-1.0, 0.0, 1.0):
