@@ -52,3 +52,19 @@ def test_it_is_a_first_stage_of_any_strategy_and_keeps_the_specs():
     check_env_specs(env, seed=0)
     with pytest.raises(ValueError, match="lookahead_m > 0"):
         GlobalPathGoal(lookahead_m=0)
+
+
+def test_hold_keeps_the_lookahead_point_until_it_is_reached():
+    from tensordict import TensorDict
+
+    env = TransformedEnv(make_env("building2_ed", batch_size=8, seed=3, goal_noise_std=(0.0, 0.0)),
+                         Compose(GlobalPathGoal(hold=True)))
+    (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+    td = env.reset()
+    first = t.carrot.clone()
+    assert bool(t.has_carrot.any())
+    td = env.step(td.set("action", torch.zeros(8, 2)))["next"]  # standing: the point is not reached
+    held = t.has_carrot.clone()
+    assert torch.equal(t.carrot[held], first[held])
+    env.reset(TensorDict({"_reset": torch.tensor([[True]] + [[False]] * 7)}, batch_size=[8]))
+    assert torch.equal(t.carrot[1:][held[1:]], first[1:][held[1:]])  # the other rows keep theirs

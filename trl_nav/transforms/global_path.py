@@ -38,12 +38,14 @@ class GlobalPathGoal(Transform):
         clearance_m: half-width of the fat ray a lookahead direction must pass (default: the robot's radius) [m].
         straight_tolerance: the straight direction to the goal is taken when it is clear and its path distance is
             within this fraction of the lookahead of the best candidate's [PROP].
+        hold: keep the lookahead point (a fixed point on the map, a pure-pursuit carrot) while it stays clear,
+            ahead on the path and farther than half the lookahead, instead of choosing anew every step [PROP].
         env: the NavEnv whose map is used outside a TransformedEnv (inside one, its parent's).
     """
 
     def __init__(self, lookahead_m: float = 1.5, candidates: int = 16, inflation_m: float = 0.8,
                  inflation_cost: float = 3.0, clearance_m: float | None = None,
-                 straight_tolerance: float = 0.1, env=None) -> None:
+                 straight_tolerance: float = 0.1, hold: bool = False, env=None) -> None:
         super().__init__(in_keys=[("truth", "robot_pose"), ("truth", "goal_pos"), "goal"], out_keys=["goal"])
         if not (lookahead_m > 0 and candidates >= 4 and inflation_m >= 0 and inflation_cost >= 0):
             raise ValueError("global_path needs lookahead_m > 0, candidates >= 4 and inflation >= 0, got "
@@ -52,6 +54,9 @@ class GlobalPathGoal(Transform):
         self.inflation = (float(inflation_m), float(inflation_cost))
         self.clearance_m = None if clearance_m is None else float(clearance_m)
         self.straight_tolerance = float(straight_tolerance)
+        self.hold = bool(hold)
+        self.carrot: torch.Tensor | None = None  # (B, 2) the held lookahead point [m] (hold)
+        self.has_carrot: torch.Tensor | None = None  # (B,) whether a row holds one
         self.field: GeodesicDistance | None = None
         self._env = (env,)  # a tuple: the env is not registered as a submodule (nor saved with the state dict)
 
@@ -115,8 +120,26 @@ class GlobalPathGoal(Transform):
         f_straight = lookup(field.fields, (xy + look * unit)[:, None, :], field.origins, nav.world.raster_res_m)[:, 0]
         straight = goal_clear & torch.isfinite(f_straight) & (f_straight <= f.amin(-1) + self.straight_tolerance * look)
         way = torch.where((straight & ~use_goal)[:, None], xy + look * unit, way)
-        way = torch.where(use_goal[:, None], target, way)
         path_d = field(xy)
+        if self.hold:
+            if self.carrot is None or self.has_carrot is None or self.carrot.shape[0] != b:
+                self.carrot = torch.zeros(b, 2, device=xy.device)
+                self.has_carrot = torch.zeros(b, dtype=torch.bool, device=xy.device)
+            assert self.has_carrot is not None
+            to_c = self.carrot - xy
+            d_c = torch.linalg.vector_norm(to_c, dim=-1)
+            h_c = torch.atan2(to_c[:, 1], to_c[:, 0])
+            c_clear = torch.ones_like(d_c, dtype=torch.bool)
+            for side in (-1.0, 0.0, 1.0):
+                n = torch.stack((-torch.sin(h_c), torch.cos(h_c)), -1) * (side * half)
+                hit = cast_rays(xy + n, h_c, torch.zeros(1, device=xy.device), look + 0.05, segs)[:, 0]
+                c_clear &= hit >= d_c
+            f_c = lookup(field.fields, self.carrot[:, None, :], field.origins, nav.world.raster_res_m)[:, 0]
+            keep = self.has_carrot & c_clear & (d_c > 0.5 * look) & (d_c <= look + 0.05) & (f_c < path_d)
+            way = torch.where(keep[:, None], self.carrot, way)
+            self.carrot = way.clone()
+            self.has_carrot = ~use_goal
+        way = torch.where(use_goal[:, None], target, way)
         dist = torch.where(use_goal | ~torch.isfinite(path_d), d_goal, path_d)
         rel = way - xy
         bearing = wrap_angle(torch.atan2(rel[:, 1], rel[:, 0]) - pose[:, 2])
@@ -130,6 +153,8 @@ class GlobalPathGoal(Transform):
         idx = rows.nonzero().squeeze(-1)
         if idx.numel():
             field.set_goals(idx, tensordict_reset["truth", "goal_pos"][idx])
+        if self.has_carrot is not None and self.has_carrot.shape[0] == b:
+            self.has_carrot = self.has_carrot & ~rows
         return self._call(tensordict_reset)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
