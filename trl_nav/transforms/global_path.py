@@ -28,6 +28,19 @@ from trl_nav.sim.geometry import wrap_angle
 from trl_nav.sim.lidar import cast_rays
 
 
+def fat_ray_clear(origins: torch.Tensor, direction: torch.Tensor, reach: torch.Tensor, half_width: float,
+                  range_max: float, segments: torch.Tensor) -> torch.Tensor:
+    """``(B,)`` whether three parallel rays ``half_width`` apart, from ``origins`` ``(B, 2)`` along
+    ``direction`` ``(B, 2)``, run ``reach`` ``(B,)`` [m] without hitting ``segments`` ``(B, S, 4)``."""
+    heading = torch.atan2(direction[:, 1], direction[:, 0])
+    normal = torch.stack((-torch.sin(heading), torch.cos(heading)), -1) * half_width
+    clear = torch.ones_like(reach, dtype=torch.bool)
+    for side in (-1.0, 0.0, 1.0):  # three rays, not a loop over robots
+        hit = cast_rays(origins + side * normal, heading, torch.zeros(1, device=origins.device), range_max, segments)
+        clear &= hit[:, 0] >= reach
+    return clear
+
+
 class GlobalPathGoal(Transform):
     """Replace the polar ``goal`` by (path distance, bearing of a lookahead point on the shortest path).
 
@@ -106,12 +119,7 @@ class GlobalPathGoal(Transform):
         # The goal itself once in sight within the lookahead; the straight goal where no path direction is found.
         to_goal = target - xy
         d_goal = torch.linalg.vector_norm(to_goal, dim=-1)
-        heading = torch.atan2(to_goal[:, 1], to_goal[:, 0])
-        goal_clear = torch.ones_like(d_goal, dtype=torch.bool)
-        for side in (-1.0, 0.0, 1.0):
-            n = torch.stack((-torch.sin(heading), torch.cos(heading)), -1) * (side * half)
-            hit = cast_rays(xy + n, heading, torch.zeros(1, device=xy.device), look + 0.05, segs)[:, 0]
-            goal_clear &= hit >= torch.minimum(d_goal, torch.full_like(d_goal, look))
+        goal_clear = fat_ray_clear(xy, to_goal, torch.clamp(d_goal, max=look), half, look + 0.05, segs)
         use_goal = ((d_goal <= look) & goal_clear) | ~torch.isfinite(f.amin(-1))
         # Straight at the goal where that direction is clear and as good as the best one within the grid's own
         # bias (an 8-neighbour field's iso-lines are octagons: the best of the candidates can be ~20° off in
@@ -128,12 +136,7 @@ class GlobalPathGoal(Transform):
             assert self.has_carrot is not None
             to_c = self.carrot - xy
             d_c = torch.linalg.vector_norm(to_c, dim=-1)
-            h_c = torch.atan2(to_c[:, 1], to_c[:, 0])
-            c_clear = torch.ones_like(d_c, dtype=torch.bool)
-            for side in (-1.0, 0.0, 1.0):
-                n = torch.stack((-torch.sin(h_c), torch.cos(h_c)), -1) * (side * half)
-                hit = cast_rays(xy + n, h_c, torch.zeros(1, device=xy.device), look + 0.05, segs)[:, 0]
-                c_clear &= hit >= d_c
+            c_clear = fat_ray_clear(xy, to_c, d_c, half, look + 0.05, segs)
             f_c = lookup(field.fields, self.carrot[:, None, :], field.origins, nav.world.raster_res_m)[:, 0]
             keep = self.has_carrot & c_clear & (d_c > 0.5 * look) & (d_c <= look + 0.05) & (f_c < path_d)
             way = torch.where(keep[:, None], self.carrot, way)
