@@ -17,3 +17,5 @@ models:
   OP-DDPG: {strategy: op_ddpg}
   Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   AT: {strategy: at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # AT's noise-robustness options (min_points 3, confirm_steps 3), chosen on the training pool (docs/evaluation.md)
+  AT (robust): {strategy: at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3}}}

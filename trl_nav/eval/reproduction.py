@@ -48,6 +48,7 @@ PAPER = {
 CLAIMS = [
     ("table1", "Hybrid", "OP-DDPG", True),
     ("table1", "AT", "Hybrid", False),
+    ("table1", "AT (robust)", "Hybrid", False),  # the claim for AT with its noise-robustness options (ours)
     ("table2", "APP+AT", "OP-DDPG", True),
     ("table2", "APP+AT", "Hybrid", True),
     ("table2", "APP+AT", "ARP", True),
