@@ -53,6 +53,7 @@ CLAIMS = [
     ("table2", "APP+AT", "Hybrid", True),
     ("table2", "APP+AT", "ARP", True),
     ("table2", "APP+AT", "APP", True),
+    ("table2", "APP+AT (robust)", "APP", True),
     ("table3", "APP", "Hybrid", True),
     ("table3", "APP", "ARP", True),
 ]
