@@ -56,13 +56,18 @@ def cmd_map_show(args) -> None:
           f"free {100 * world.free.mean():.1f} % -> {out}")
 
 
+def _with_device(args) -> list[str]:
+    """The dotted recipe overrides of a command, with ``--device`` as the recipe's ``device`` when given."""
+    return [*args.overrides, *([f"device={args.device}"] if args.device else [])]
+
+
 def cmd_train(args) -> None:
     """``trl-nav train RECIPE``: train (or resume) a DDPG policy from a recipe."""
     from trl_nav.train.config import TrainConfig
     from trl_nav.train.ddpg import export_policy, resume_or_start
     from trl_nav.typed_config import load_config
 
-    cfg = load_config(TrainConfig, args.recipe, [*args.overrides, *([f"device={args.device}"] if args.device else [])])
+    cfg = load_config(TrainConfig, args.recipe, _with_device(args))
     trainer = resume_or_start(cfg, args.resume, fresh_if_missing=args.fresh_if_missing)
     metrics = trainer.train()
     # The run's own frame count; the last held-out evaluation may be older (its frames kept apart).
@@ -97,7 +102,7 @@ def cmd_eval_recipe(args) -> None:
     """``trl-nav eval RECIPE``: run an evaluation recipe's cells and write its tables."""
     from trl_nav.eval.harness import Harness, load_recipe
 
-    recipe = load_recipe(args.recipe, [*args.overrides, *([f"device={args.device}"] if args.device else [])])
+    recipe = load_recipe(args.recipe, _with_device(args))
     if args.workers < 1:
         raise SystemExit(f"error: --workers must be >= 1, got {args.workers}")
     out = args.out or f"outputs/eval/{recipe.name}"

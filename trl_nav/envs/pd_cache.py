@@ -33,8 +33,9 @@ def cache_root() -> Path:
 
 
 class DiskPairStore:
-    """``load(request, gen_state)`` / ``save(...)`` of PD pairs under ``root/pd_pairs``; ``request`` is a
-    JSON-able dict of everything the answer depends on but the generator state."""
+    """``load(request, state, n)`` / ``save(request, state, pairs, state_after)`` of PD pairs under
+    ``root/pd_pairs``; ``request`` is a JSON-able dict of everything the answer depends on but the generator
+    ``state``."""
 
     def __init__(self, root: str | Path | None = None, version: str = "") -> None:
         self.dir = Path(root or cache_root()) / "pd_pairs"

@@ -24,6 +24,9 @@ class GoalSampler:
             pairs, state_after)``, e.g. :class:`trl_nav.envs.pd_cache.DiskPairStore`), asked on a memory miss.
     """
 
+    #: PD planning: rounds of ``per_row`` candidate pairs per unresolved episode (part of a stored answer's key).
+    PD_ROUNDS, PD_PER_ROW = 48, 4
+
     def __init__(self, world: WorldMap, cfg, device: torch.device | str = "cpu", store=None) -> None:
         self.store = store
         self.mode = cfg.goal_mode
@@ -72,16 +75,17 @@ class GoalSampler:
         gen.set_state(state)
         return start.clone(), goal.clone()
 
-    def _request(self, n: int, gen: torch.Generator, rounds: int = 48, per_row: int = 4) -> dict:
+    def _request(self, n: int, gen: torch.Generator) -> dict:
         """Everything a PD answer depends on but the generator state (the key of a persistent store)."""
         p, s = self._pd_planner(), self.sampler
         return {"kind": "pd_pairs", "map": s.world.fingerprint(), "n": n,
                 "dist_range": [float(v) for v in self.dist_range],
                 "sampler": [float(s.clearance_m), float(s._component_clearance_m)],
                 "planner": [float(p.clearance_m), float(p.step), float(p.goal_bias), int(p.max_iters), float(p.margin)],
-                "rounds": rounds, "per_row": per_row, "generator": str(gen.device)}
+                "rounds": self.PD_ROUNDS, "per_row": self.PD_PER_ROW, "generator": str(gen.device)}
 
-    def _sample_pd(self, n: int, gen: torch.Generator, rounds: int = 48, per_row: int = 4):
+    def _sample_pd(self, n: int, gen: torch.Generator):
+        rounds, per_row = self.PD_ROUNDS, self.PD_PER_ROW
         lo, hi = self.dist_range
         dev = self.sampler.device
         start, goal = torch.zeros(n, 2, device=dev), torch.zeros(n, 2, device=dev)

@@ -31,11 +31,15 @@ def worker_seed(cfg: TrainConfig, index: int, start_frames: int = 0) -> int:
     return derived_seed(cfg.seed, f"collector_worker_{index}_from_{start_frames}")
 
 
+def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None = None, scenario: str | None = None):
+    """The training (or evaluation) env of a recipe."""
+    return make_env(scenario or cfg.env.scenario, batch_size=batch_size or cfg.env.batch_size,
+                    seed=cfg.seed if seed is None else seed, device=cfg.device, **cfg.env_options())
+
+
 def training_env(cfg: TrainConfig, seed: int | None = None) -> TransformedEnv:
     """The training env of a recipe as the collector steps it (``InitTracker`` marks first steps)."""
-    env = make_env(cfg.env.scenario, batch_size=cfg.env.batch_size, seed=cfg.seed if seed is None else seed,
-                   device=cfg.device, **cfg.env_options())
-    return TransformedEnv(env, Compose(InitTracker()))
+    return TransformedEnv(build_env(cfg, seed=seed), Compose(InitTracker()))
 
 
 def _worker_env(cfg: TrainConfig, index: int, start_frames: int) -> TransformedEnv:
@@ -86,8 +90,9 @@ def make_collector(cfg: TrainConfig, env: TransformedEnv, policy, total_frames: 
 
 
 def set_goal_distance_range(collector: Any, env: TransformedEnv, low_m: float, high_m: float) -> None:
-    """Apply a curriculum stage to the env(s) the collector steps: the local env, or every Ray worker's."""
-    if isinstance(collector, Collector):
+    """Apply a curriculum stage to the env(s) the collector steps: the local ``env`` (no collector, or a
+    local one), or every Ray worker's."""
+    if collector is None or isinstance(collector, Collector):
         env.base_env.set_goal_distance_range(low_m, high_m)
         return
     n = collector.num_workers

@@ -23,7 +23,6 @@ from tqdm import tqdm
 from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.config import ENV_VERSION
 from trl_nav.envs.episodes import run_first_episodes
-from trl_nav.envs.scenarios import make_env
 from trl_nav.train.checkpoint import (
     FORMAT,
     CheckpointError,
@@ -33,6 +32,7 @@ from trl_nav.train.checkpoint import (
     load_checkpoint,
 )
 from trl_nav.train.collection import (
+    build_env,
     collection_session,
     flatten_workers,
     make_collector,
@@ -49,12 +49,6 @@ log = logging.getLogger(__name__)
 #: Keys a transition needs in the replay buffer (the rest of the tensordict stays out).
 BUFFER_KEYS = ("lidar", "goal", "action", ("next", "lidar"), ("next", "goal"), ("next", "reward"),
                ("next", "done"), ("next", "terminated"), ("next", "truncated"))
-
-
-def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None = None, scenario: str | None = None):
-    """The training (or evaluation) env of a recipe."""
-    return make_env(scenario or cfg.env.scenario, batch_size=batch_size or cfg.env.batch_size,
-                    seed=cfg.seed if seed is None else seed, device=cfg.device, **cfg.env_options())
 
 
 def build_exploration(cfg: TrainConfig, env):
@@ -186,10 +180,7 @@ class Trainer:
         stage = self.curriculum_stage()
         if stage is None or stage == self._stage:
             return
-        if collector is None:
-            self.nav_env.set_goal_distance_range(*stage)
-        else:
-            set_goal_distance_range(collector, self.env, *stage)
+        set_goal_distance_range(collector, self.env, *stage)
         self._stage = stage
 
     def scheduled_updates(self, frames: int) -> int:

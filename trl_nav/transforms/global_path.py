@@ -26,15 +26,15 @@ from trl_nav.envs.observation import reset_rows
 from trl_nav.sim.geodesic import GeodesicDistance, lookup
 from trl_nav.sim.geometry import wrap_angle
 from trl_nav.sim.lidar import cast_rays
+from trl_nav.sim.world_map import SegmentIndex
 
 
-def fat_ray_clear(origins: torch.Tensor, direction: torch.Tensor, reach: torch.Tensor, half_width: float,
+def fat_ray_clear(origins: torch.Tensor, heading: torch.Tensor, reach: torch.Tensor | float, half_width: float,
                   range_max: float, segments: torch.Tensor) -> torch.Tensor:
     """``(B,)`` whether three parallel rays ``half_width`` apart, from ``origins`` ``(B, 2)`` along
-    ``direction`` ``(B, 2)``, run ``reach`` ``(B,)`` [m] without hitting ``segments`` ``(B, S, 4)``."""
-    heading = torch.atan2(direction[:, 1], direction[:, 0])
+    ``heading`` ``(B,)`` [rad], run ``reach`` [m] without hitting ``segments`` ``(B, S, 4)``."""
     normal = torch.stack((-torch.sin(heading), torch.cos(heading)), -1) * half_width
-    clear = torch.ones_like(reach, dtype=torch.bool)
+    clear = torch.ones(origins.shape[0], dtype=torch.bool, device=origins.device)
     for side in (-1.0, 0.0, 1.0):  # three rays, not a loop over robots
         hit = cast_rays(origins + side * normal, heading, torch.zeros(1, device=origins.device), range_max, segments)
         clear &= hit[:, 0] >= reach
@@ -71,6 +71,7 @@ class GlobalPathGoal(Transform):
         self.carrot: torch.Tensor | None = None  # (B, 2) the held lookahead point [m] (hold)
         self.has_carrot: torch.Tensor | None = None  # (B,) whether a row holds one
         self.field: GeodesicDistance | None = None
+        self._index: SegmentIndex | None = None  # walls within the fat rays' reach, on the env's device
         self._env = (env,)  # a tuple: the env is not registered as a submodule (nor saved with the state dict)
 
     def _nav(self):
@@ -101,17 +102,11 @@ class GlobalPathGoal(Transform):
         # Visibility of each candidate: three parallel rays robot_radius apart (a fat ray for the body).
         half = nav.cfg.robot_radius if self.clearance_m is None else self.clearance_m
         # The walls within the fat rays' reach of each robot (trimmed to the longest list on CPU).
-        index = nav.world.segment_index(look + half + 0.1)
-        if index.cells.device != xy.device:
-            index = index.to(xy.device)
-        segs = index.trimmed_candidates(xy, multiple=8)  # (B, S, 4)
-        normal = torch.stack((-dirs[:, 1], dirs[:, 0]), -1) * half
-        clear = torch.ones(b, k, dtype=torch.bool, device=xy.device)
-        for side in (-1.0, 0.0, 1.0):
-            origins = (xy[:, None, :] + side * normal).reshape(-1, 2)
-            hit = cast_rays(origins, theta.repeat(b), torch.zeros(1, device=xy.device), look + 0.05,
-                            segs.repeat_interleave(k, 0))
-            clear &= hit.reshape(b, k) >= look
+        if self._index is None or self._index.cells.device != xy.device:
+            self._index = nav.world.segment_index(look + half + 0.1).to(xy.device)
+        segs = self._index.trimmed_candidates(xy, multiple=8)  # (B, S, 4)
+        clear = fat_ray_clear(xy.repeat_interleave(k, 0), theta.repeat(b), look, half, look + 0.05,
+                              segs.repeat_interleave(k, 0)).reshape(b, k)
         f = lookup(field.fields, pts, field.origins, nav.world.raster_res_m)
         f = torch.where(clear & torch.isfinite(f), f, torch.full_like(f, float("inf")))
         best = f.argmin(-1)
@@ -119,7 +114,8 @@ class GlobalPathGoal(Transform):
         # The goal itself once in sight within the lookahead; the straight goal where no path direction is found.
         to_goal = target - xy
         d_goal = torch.linalg.vector_norm(to_goal, dim=-1)
-        goal_clear = fat_ray_clear(xy, to_goal, torch.clamp(d_goal, max=look), half, look + 0.05, segs)
+        heading = torch.atan2(to_goal[:, 1], to_goal[:, 0])
+        goal_clear = fat_ray_clear(xy, heading, torch.clamp(d_goal, max=look), half, look + 0.05, segs)
         use_goal = ((d_goal <= look) & goal_clear) | ~torch.isfinite(f.amin(-1))
         # Straight at the goal where that direction is clear and as good as the best one within the grid's own
         # bias (an 8-neighbour field's iso-lines are octagons: the best of the candidates can be ~20° off in
@@ -136,7 +132,7 @@ class GlobalPathGoal(Transform):
             assert self.has_carrot is not None
             to_c = self.carrot - xy
             d_c = torch.linalg.vector_norm(to_c, dim=-1)
-            c_clear = fat_ray_clear(xy, to_c, d_c, half, look + 0.05, segs)
+            c_clear = fat_ray_clear(xy, torch.atan2(to_c[:, 1], to_c[:, 0]), d_c, half, look + 0.05, segs)
             f_c = lookup(field.fields, self.carrot[:, None, :], field.origins, nav.world.raster_res_m)[:, 0]
             keep = self.has_carrot & c_clear & (d_c > 0.5 * look) & (d_c <= look + 0.05) & (f_c < path_d)
             way = torch.where(keep[:, None], self.carrot, way)

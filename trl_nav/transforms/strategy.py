@@ -21,6 +21,7 @@ from trl_nav.transforms.social_force_delta import SocialForceDelta
 FACTORIES = {"global_path": GlobalPathGoal, "app": PedestrianPropagation, "sfm_delta": SocialForceDelta,
              "arp": RobotPedestrianPropagation, "at": AnticipativeTurn}
 PIPELINE_ORDER = ("global_path", "app", "sfm_delta", "arp", "at")
+OBSERVATION_STAGES = ("global_path", "app")  # they rewrite what the policy sees; the others its action (inv)
 WHY = {
     ("sfm_delta", "app"): "APP changes the lidar the policy sees, so it must come before the hybrid action",
     ("at", "sfm_delta"): "AT overrides the hybrid action, so it must come after sfm_delta",
@@ -95,8 +96,8 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
         if n == "arp":
             kw = {"policy": policy, "sfm": made.get("sfm_delta"), **kw}
         made[n] = FACTORIES[n](**kw)
-    obs = [made[n] for n in names if n in ("global_path", "app")]
-    act = [made[n] for n in reversed(names) if n not in ("global_path", "app")]  # inverse runs last-to-first
+    obs = [made[n] for n in names if n in OBSERVATION_STAGES]
+    act = [made[n] for n in reversed(names) if n not in OBSERVATION_STAGES]  # inverse runs last-to-first
     return Compose(*obs, *act)
 
 
