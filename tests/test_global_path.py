@@ -68,3 +68,62 @@ def test_hold_keeps_the_lookahead_point_until_it_is_reached():
     assert torch.equal(t.carrot[held], first[held])
     env.reset(TensorDict({"_reset": torch.tensor([[True]] + [[False]] * 7)}, batch_size=[8]))
     assert torch.equal(t.carrot[1:][held[1:]], first[1:][held[1:]])  # the other rows keep theirs
+
+
+def test_it_reuses_the_env_s_own_path_field_with_the_same_result():
+    # Training with the geodesic progress reward: the env keeps the same field per row; the transform reads it
+    # instead of planning again, and the goals it gives are the ones it computes on its own.
+    reward = {"distg_mode": "geodesic", "path_inflation_m": 0.8, "path_inflation_cost": 3.0}
+    envs = [TransformedEnv(make_env("building2_ed", batch_size=6, seed=5, goal_noise_std=(0.0, 0.0), **kw),
+                           Compose(GlobalPathGoal())) for kw in ({"reward": reward}, {})]
+    shared, own = ([x for x in e.transform if isinstance(x, GlobalPathGoal)][0] for e in envs)
+    tds = [e.reset() for e in envs]
+    assert shared.field is envs[0].base_env.geodesic and own.field is not envs[1].base_env.geodesic
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(30):  # partial resets included: rows that arrive or collide start again
+        a = torch.rand(6, 2, generator=gen) * 2 - 1
+        tds = [e.step_and_maybe_reset(td.set("action", a.clone()))[1] for e, td in zip(envs, tds)]
+        assert torch.equal(tds[0]["goal"], tds[1]["goal"])
+
+
+def test_a_recipe_trains_with_the_path_goal_and_checks_its_options():
+    from trl_nav.train.collection import policy_env, training_env
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.typed_config import ConfigError, from_dict
+
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2, "global_path": {"lookahead_m": 2.0}}})
+    for env in (training_env(cfg), policy_env(cfg, batch_size=3)):
+        (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+        assert t.lookahead_m == 2.0
+    assert not [x for x in policy_env(from_dict(TrainConfig, {})).transform if isinstance(x, GlobalPathGoal)]
+    with pytest.raises(ConfigError, match="env.global_path: .*lookahed"):
+        from_dict(TrainConfig, {"env": {"global_path": {"lookahed": 2.0}}})
+    with pytest.raises(ConfigError, match="env.history must be 1 with env.global_path"):
+        from_dict(TrainConfig, {"env": {"history": 3, "global_path": {}}})
+
+
+def test_the_harness_gives_a_path_trained_policy_its_options_and_warns_without_them(tmp_path, caplog):
+    import logging
+
+    import yaml
+
+    from trl_nav.eval.harness import Harness, load_recipe
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.train.ddpg import Trainer, export_policy
+    from trl_nav.typed_config import from_dict
+
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "batch_size": 2, "global_path": {"lookahead_m": 2.0}},
+                                  "logger": {"dir": str(tmp_path / "run"), "tensorboard": False}})
+    ckpt = export_policy(Trainer(cfg).state_dict(), tmp_path / "policy.pt")
+    recipe = {"name": "p", "episodes": 2, "seed": 1, "trackers": ["gt"],
+              "scenarios": {"b2": {"scenario": "building2_ed"}},
+              "models": {"path": {"strategy": "op_ddpg_path", "checkpoint": str(ckpt)},
+                         "plain": {"strategy": "op_ddpg", "checkpoint": str(ckpt)}}}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(recipe))
+    h = Harness(load_recipe(tmp_path / "r.yaml"), tmp_path / "out")
+    env, _ = h.env_for(h.recipe.scenarios["b2"], h.recipe.models["path"], "gt")
+    (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+    assert t.lookahead_m == 2.0  # the trained options, not the transform's defaults
+    with caplog.at_level(logging.WARNING, logger="trl_nav.eval.harness"):
+        h.env_for(h.recipe.scenarios["b2"], h.recipe.models["plain"], "gt")
+    assert "trained with env.global_path" in caplog.text

@@ -37,9 +37,25 @@ def build_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None 
                     seed=cfg.seed if seed is None else seed, device=cfg.device, **cfg.env_options())
 
 
+def observation_transforms(cfg: TrainConfig) -> list:
+    """What the recipe puts between the env and the policy: the global path goal (``env.global_path``), or nothing."""
+    if cfg.env.global_path is None:
+        return []
+    from trl_nav.transforms.global_path import GlobalPathGoal
+
+    return [GlobalPathGoal(**cfg.env.global_path)]
+
+
+def policy_env(cfg: TrainConfig, batch_size: int | None = None, seed: int | None = None,
+               scenario: str | None = None) -> TransformedEnv:
+    """The env of a recipe as its policy sees it (:func:`build_env` and :func:`observation_transforms`): the
+    run's periodic evaluations use it."""
+    return TransformedEnv(build_env(cfg, batch_size, seed, scenario), Compose(*observation_transforms(cfg)))
+
+
 def training_env(cfg: TrainConfig, seed: int | None = None) -> TransformedEnv:
     """The training env of a recipe as the collector steps it (``InitTracker`` marks first steps)."""
-    return TransformedEnv(build_env(cfg, seed=seed), Compose(InitTracker()))
+    return TransformedEnv(build_env(cfg, seed=seed), Compose(*observation_transforms(cfg), InitTracker()))
 
 
 def _worker_env(cfg: TrainConfig, index: int, start_frames: int) -> TransformedEnv:

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from trl_nav.sim.reward import RewardWeights
-from trl_nav.typed_config import require, require_device
+from trl_nav.typed_config import ConfigError, require, require_device
 
 
 def _at_least(section: str, obj, low: int, *names: str) -> None:
@@ -40,9 +40,25 @@ class EnvSection:
     # Goal-distance curriculum: [[from_frame, low_m, high_m], ...] applied to the training env only
     # (evaluation always uses the scenario's own range). Empty = no curriculum.
     curriculum: list[tuple[int, float, float]] = field(default_factory=list)
+    # Beyond the paper (map-based): the polar goal the policy sees points along the shortest free path
+    # (trl_nav.transforms.global_path.GlobalPathGoal, these are its options; {} its defaults), in training and
+    # in the run's evaluations. null: the paper's straight-line goal. Evaluate such a policy with a
+    # strategy that has global_path (op_ddpg_path, app_path).
+    global_path: dict | None = None
 
     def __post_init__(self) -> None:
         _at_least("env", self, 1, "batch_size", "history")
+        if self.global_path is not None:
+            require(isinstance(self.global_path, dict), "env.global_path",
+                    "a mapping of GlobalPathGoal options ({} for its defaults) or null", self.global_path)
+            require(self.history == 1, "env.history", "1 with env.global_path (it rewrites a single polar goal)",
+                    self.history)
+            from trl_nav.transforms.global_path import GlobalPathGoal
+
+            try:
+                GlobalPathGoal(**self.global_path)
+            except (TypeError, ValueError) as err:
+                raise ConfigError(f"env.global_path: {err}") from None
         require(self.lidar_noise_std is None or (math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0),
                 "env.lidar_noise_std", "a finite number >= 0 [m] (or omitted: the env's default)", self.lidar_noise_std)
         frames = [c[0] for c in self.curriculum]

@@ -32,10 +32,10 @@ from trl_nav.train.checkpoint import (
     load_checkpoint,
 )
 from trl_nav.train.collection import (
-    build_env,
     collection_session,
     flatten_workers,
     make_collector,
+    policy_env,
     set_goal_distance_range,
     training_env,
 )
@@ -227,7 +227,7 @@ class Trainer:
         """SR/CR/TR of the deterministic actor on ``eval.episodes`` held-out episodes."""
         t0 = time.perf_counter()
         e = self.cfg.eval
-        env = build_env(self.cfg, batch_size=e.episodes, seed=e.seed, scenario=e.scenario)
+        env = policy_env(self.cfg, batch_size=e.episodes, seed=e.seed, scenario=e.scenario)
         res = run_first_episodes(env, self.actor)
         self.timing["eval"] += time.perf_counter() - t0
         return {**res.rates(), "mean_return": float(res.ret.mean()), "mean_steps": float(res.steps.float().mean())}

@@ -71,6 +71,7 @@ class GlobalPathGoal(Transform):
         self.carrot: torch.Tensor | None = None  # (B, 2) the held lookahead point [m] (hold)
         self.has_carrot: torch.Tensor | None = None  # (B,) whether a row holds one
         self.field: GeodesicDistance | None = None
+        self._shared = False  # the field is the env's own (its geodesic progress reward): the env sets its goals
         self._index: SegmentIndex | None = None  # walls within the fat rays' reach, on the env's device
         self._env = (env,)  # a tuple: the env is not registered as a submodule (nor saved with the state dict)
 
@@ -85,7 +86,12 @@ class GlobalPathGoal(Transform):
         nav = self._nav()
         if self.field is None or self.field.fields.shape[0] != b:
             margin = max(nav.cfg.robot_radius - 1.5 * nav.world.raster_res_m, 0.0)
-            self.field = GeodesicDistance(nav.world, b, margin, nav.device, *self.inflation)
+            own = getattr(nav, "geodesic", None)
+            # Training with the geodesic progress reward: the env already keeps this very field per row (same
+            # clearance and inflation), set at every reset before this transform runs; one Dijkstra, not two.
+            self._shared = (own is not None and own.fields.shape[0] == b and own.radius_m == margin
+                            and own.inflation == self.inflation)
+            self.field = own if self._shared else GeodesicDistance(nav.world, b, margin, nav.device, *self.inflation)
         return nav, self.field
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
@@ -150,7 +156,7 @@ class GlobalPathGoal(Transform):
         _, field = self._ensure(b)
         rows = reset_rows(self, tensordict, b, tensordict_reset.get(("truth", "goal_pos")).device)
         idx = rows.nonzero().squeeze(-1)
-        if idx.numel():
+        if idx.numel() and not self._shared:
             field.set_goals(idx, tensordict_reset["truth", "goal_pos"][idx])
         if self.has_carrot is not None and self.has_carrot.shape[0] == b:
             self.has_carrot = self.has_carrot & ~rows
