@@ -69,3 +69,17 @@ def test_impossible_request_fails_fast_with_a_clear_error():
     assert time.perf_counter() - t0 < 10.0
     with pytest.raises(SamplingError, match="clearance"):
         FreeSpaceSampler(world, 50.0, 0.35)
+
+
+def test_short_goals_on_a_pool_of_maps_are_found_in_the_ring_around_the_start():
+    # Over a pool, goal candidates drawn anywhere rarely land within 1.5-3 m of the start; with few rounds the
+    # first pass leaves rows open (it did in training by chance), the second draws them in the ring around the start.
+    from trl_nav.maps import load_pool
+
+    world = load_pool(("empty", "train", "building1", "building2", "building3"))
+    sampler = FreeSpaceSampler(world, 0.5, 0.35)
+    gen = torch.Generator().manual_seed(0)
+    s, g = sample_start_goal_ed(sampler, 64, gen, (1.5, 3.0), tries=16, rounds=4)
+    d = torch.linalg.vector_norm(g - s, dim=-1)
+    assert bool(((d >= 1.5) & (d <= 3.0)).all())
+    assert torch.equal(sampler.label_at(s), sampler.label_at(g))

@@ -77,6 +77,27 @@ class FreeSpaceSampler:
             self.world.raster_res_m
         return centre + jitter
 
+    def draw_ring(self, centre: torch.Tensor, lo: float, hi: float, k: int, gen: torch.Generator) -> torch.Tensor:
+        """``k`` points ``(n, k, 2)`` [m] per row, uniform over the ring ``lo <= |p - centre| <= hi`` around each
+        of ``centre`` ``(n, 2)`` (wherever they fall: :meth:`sampleable_label` says where that is)."""
+        u = torch.rand((centre.shape[0], k, 2), generator=gen, device=self.device)
+        r = torch.sqrt(lo ** 2 + u[..., 0] * (hi ** 2 - lo ** 2))
+        phi = u[..., 1] * (2 * math.pi)
+        return centre[:, None, :] + r[..., None] * torch.stack((torch.cos(phi), torch.sin(phi)), -1)
+
+    def sampleable_label(self, xy: torch.Tensor) -> torch.Tensor:
+        """Component label ``(...)`` of the sampleable cell under each point ``(..., 2)``; -1 where the point is
+        off the raster or its cell is not sampleable (too close to a wall)."""
+        if not hasattr(self, "_cell_label"):
+            grid = torch.full((self.world.free.size,), -1, dtype=torch.long, device=self.device)
+            self._cell_label = grid.index_put((self.cells,), self.labels)
+        nx, ny = self.world.free.shape
+        o, res = self.world.raster_origin, self.world.raster_res_m
+        fi, fj = (xy[..., 0] - o[0]) / res, (xy[..., 1] - o[1]) / res
+        inside = (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
+        i, j = self.world.world_to_cell(xy)
+        return torch.where(inside, self._cell_label[i * ny + j], torch.full_like(i, -1))
+
     def draw(self, shape: tuple[int, ...], gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``shape`` points ``(*shape, 2)`` [m] and their component labels ``shape``."""
         k = torch.randint(0, self.cells.numel(), shape, generator=gen, device=self.device)
@@ -89,8 +110,9 @@ def sample_start_goal_ed(sampler: FreeSpaceSampler, n: int, gen: torch.Generator
                          tries: int = 64, rounds: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
     """ED episodes: start and goal in the same component, Euclidean distance in ``dist_range_m``.
 
-    Each round draws one start and ``tries`` goal candidates per unresolved row; after ``rounds``
-    rounds the map is declared unable to host the request.
+    Each round draws one start and ``tries`` goal candidates per unresolved row, anywhere on the map; rows
+    left after ``rounds`` rounds get ``rounds`` more with the candidates drawn in the ring around the start;
+    then the map is declared unable to host the request.
 
     Returns:
         ``(start (n, 2), goal (n, 2))`` [m].
@@ -113,8 +135,26 @@ def sample_start_goal_ed(sampler: FreeSpaceSampler, n: int, gen: torch.Generator
         start[done] = s[has]
         goal[done] = g[has, first[has]]
         todo = todo[~has]
+    # Rows still open: goal candidates drawn in the ring around the start (uniform over its area), kept where they
+    # fall on a sampleable cell of the start's component: the same law as above, conditioned on the ring. Over a
+    # pool of maps (an atlas) a goal drawn anywhere rarely lands near a start, so a short range can miss every
+    # round above by chance (it did in training, 1.5-3 m on the 33-map pool); rows resolved above never get here,
+    # so their draws are unchanged.
+    for _ in range(rounds if todo.numel() else 0):
+        if todo.numel() == 0:
+            return start, goal
+        s, sl = sampler.draw((todo.numel(),), gen)
+        g = sampler.draw_ring(s, lo, hi, tries, gen)
+        ok = sampler.sampleable_label(g) == sl[:, None]
+        has = ok.any(-1)
+        first = ok.float().argmax(-1)
+        done = todo[has]
+        start[done] = s[has]
+        goal[done] = g[has, first[has]]
+        todo = todo[~has]
     if todo.numel():
         raise SamplingError(f"map {sampler.world.name!r}: could not find start/goal pairs {lo}-{hi} m apart in the "
-                            f"same free component after {rounds} rounds of {tries} tries "
+                            f"same free component after {rounds} rounds of {tries} tries anywhere and {rounds} in the "
+                            f"ring around the start "
                             f"(clearance {sampler.clearance_m} m); the map is too small or too fragmented")
     return start, goal
