@@ -29,4 +29,6 @@ models:
   # beyond the paper: the shipped policy following a global path on the map (trl_nav/transforms/global_path.py;
   # lookahead 1.5 m, fat ray 0.3 m: chosen on the training pool, docs/evaluation.md). Map-based, like NS-DWA.
   shipped + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt}
+  # the shipped policy fine-tuned to follow the global path (recipes/finetune_ddpg_path.yaml, 300k frames)
+  path-trained + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path_ft.pt}
 baseline: stage 4 (shipped before)

@@ -30,12 +30,15 @@ EXPERIMENTS = {  # name -> (recipe, title)
 }
 FILES = ("results.json", "table.md", "cells.csv", "sweep.png")
 #: Columns measured by recipes of their own on the same episodes, merged into the table of the same name: the
-#: map-based NS-DWA and the crowd-trained policy (alone and with APP).
+#: map-based NS-DWA, the crowd-trained policy (alone and with APP) and the path-trained policy (map-based).
 _DWA_NOTE = "map-based; ground-truth tracks only, — under lidar"
 _CROWD_NOTE = "the crowd-trained policy `checkpoints/op_ddpg_crowd.pt`, alone and with APP"
+_PATH_NOTE = ("map-based: the path-fine-tuned policy `checkpoints/op_ddpg_path_ft.pt` following a global path, alone "
+              "and with APP; ground-truth tracks only, — under lidar")
 EXTRA_COLUMNS = {"table1": [("table1_dwa", "recipes/eval_table1_dwa.yaml", "NS-DWA", _DWA_NOTE)],
                  "table2": [("table2_dwa", "recipes/eval_table2_dwa.yaml", "NS-DWA", _DWA_NOTE),
-                            ("table2_crowd", "recipes/eval_table2_crowd.yaml", "crowd-trained", _CROWD_NOTE)],
+                            ("table2_crowd", "recipes/eval_table2_crowd.yaml", "crowd-trained", _CROWD_NOTE),
+                            ("table2_path", "recipes/eval_table2_path.yaml", "path-trained", _PATH_NOTE)],
                  "table3": [("table3_dwa", "recipes/eval_table3_dwa.yaml", "NS-DWA", _DWA_NOTE),
                             ("table3_crowd", "recipes/eval_table3_crowd.yaml", "crowd-trained", _CROWD_NOTE)]}
 EXTRA_NAMES = [n for cols in EXTRA_COLUMNS.values() for n, *_ in cols]
