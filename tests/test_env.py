@@ -1,13 +1,17 @@
 """NavEnv: specs, partial resets, determinism, scenarios, the tunnelling case in the env."""
 
+from pathlib import Path
+
 import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
+import trl_nav
 from trl_nav import make_env
 from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
+from trl_nav.typed_config import ConfigError
 
 
 @pytest.mark.parametrize("scenario, kw", [("train", {}), ("empty_ed_35", {"num_agents": 5}),
@@ -134,3 +138,30 @@ def test_crossing_jitter_is_seeded_and_rows_cycle_through_cases():
         make_env("empty_crossing", crossing_speed=0.0)
     with pytest.raises(ValueError, match="fixed_start"):
         make_env("empty_ed_35", agent_model="crossing", num_agents=3)
+
+
+def test_lidar_subrays_see_a_post_between_two_beams(tmp_path):
+    # A 10 cm post 2 m straight ahead, half-way between two beams (5.6 deg apart: 20 cm at 2 m): one ray per beam
+    # misses it, the min over each beam's sector (what the deployed controller does with a dense scan) does not.
+    import json
+
+    data = json.loads((Path(trl_nav.__file__).parent / "maps" / "data" / "empty.geojson").read_text())
+    # 64 beams symmetric about the heading: the two central ones at +-2.8 deg, none straight ahead
+    c = (10.0, 10.0)
+    x, y = c[0] + 2.0, c[1]
+    post = [[x + dx, y + dy] for dx, dy in ((-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05), (-0.05, -0.05))]
+    data["features"].append({"type": "Feature", "properties": {"kind": "wall"},
+                             "geometry": {"type": "Polygon", "coordinates": [post]}})
+    path = tmp_path / "post.geojson"
+    path.write_text(json.dumps(data))
+    scans = {}
+    for s in (1, 3, 8):
+        env = NavEnv(NavEnvConfig(map=str(path), fixed_start=(c[0], c[1], 0.0), fixed_goal=(15.0, 10.0),
+                                  lidar_subrays=s), batch_size=1, seed=0)
+        scans[s] = env.reset()["lidar"][0]
+    assert float(scans[1].min()) > 4.9  # the post is invisible to single rays
+    for s in (3, 8):
+        assert 1.9 < float(scans[s].min()) < 2.0  # seen by the beams around it, at its distance
+    assert bool((scans[3] <= scans[1] + 1e-6).all())  # an odd count includes the centre ray: never farther
+    with pytest.raises(ConfigError, match="lidar_subrays"):
+        NavEnvConfig(lidar_subrays=0)

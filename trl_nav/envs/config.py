@@ -41,6 +41,11 @@ class NavEnvConfig:
     num_beams: int = 64  # SPEC §1.4
     fov_deg: float = 220.0
     range_max: float = 5.0  # [m]
+    # Rays cast per beam, min-pooled over the beam's sector (± half a beam spacing): what the deployed
+    # controller does with a dense real scan (trl_nav.robot.scan: each policy beam takes the minimum return
+    # within half a spacing). 1: one ray per beam (SPEC §1.4, the paper's simulator): an obstacle narrower than
+    # the spacing (5.6° at 64 beams over 220°: 10 cm at 1 m) can sit unseen between beams [PROP].
+    lidar_subrays: int = 1
     goal_mode: str = "ed"  # "ed" (Euclidean) or "pd" (RRT path length), SPEC §7.2
     goal_dist_range: tuple[float, float] = (5.0, 10.0)  # [m]
     start_clearance: float = 0.5  # [m] start and goal clearance from walls
@@ -113,7 +118,7 @@ class NavEnvConfig:
         require(finite(self.sfm_cutoff_m) and self.sfm_cutoff_m > 0, "sfm_cutoff_m", "a finite number > 0 [m]",
                 self.sfm_cutoff_m)
         for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1),
-                         ("sfm_neighbours", 0), ("lidar_chunk", 0),
+                         ("sfm_neighbours", 0), ("lidar_chunk", 0), ("lidar_subrays", 1),
                          ("sfm_chunk", 0)):
             v = getattr(self, key)
             require(v >= low, key, f"an integer >= {low}", v)

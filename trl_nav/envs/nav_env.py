@@ -63,6 +63,12 @@ class NavEnv(EnvBase):
         self.version = ENV_VERSION
         self.world = load_pool(cfg.map_names, unknown_is_free=cfg.unknown_is_free)
         self.beam_angles = beam_angles(cfg.num_beams, cfg.fov_deg).to(self.device)
+        # The angles actually cast: ``lidar_subrays`` per beam, evenly over its sector, min-pooled in _scan.
+        self._cast_angles = self.beam_angles
+        if cfg.lidar_subrays > 1:
+            spacing = math.radians(cfg.fov_deg) / max(cfg.num_beams - 1, 1)
+            offs = ((torch.arange(cfg.lidar_subrays, device=self.device) + 0.5) / cfg.lidar_subrays - 0.5) * spacing
+            self._cast_angles = (self.beam_angles[:, None] + offs).reshape(-1)
         step_reach = max(abs(cfg.v_min), cfg.v_max) * cfg.dt
         self.far_index = self.world.segment_index(cfg.range_max).to(self.device)
         # Sorted, trimmed ray-casting blocks pay where the lists are long and uneven (SLAM maps, pools of maps);
@@ -268,10 +274,14 @@ class NavEnv(EnvBase):
         if not (self._trim and host_reads_ok(pose)):  # fused kernel / accelerator: every cell's full list
             segs = self.far_index.candidates(pose[:, :2])
             cast = self._cast if rows is None else cast_rays
-            return cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, segs,
-                                     circles, self._lidar_chunk)
-        return cast_rays_sorted(pose[:, :2], pose[:, 2], self.beam_angles, cfg.range_max, self.far_index, circles,
-                                self._lidar_chunk)
+            r = cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, segs,
+                                  circles, self._lidar_chunk)
+        else:
+            r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
+                                 self._lidar_chunk)
+        if cfg.lidar_subrays > 1:  # each beam: the nearest return in its sector
+            r = r.reshape(r.shape[0], cfg.num_beams, cfg.lidar_subrays).amin(-1)
+        return r
 
     def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Up to K active agents inside range and FOV, nearest first, in the robot frame."""
