@@ -141,12 +141,12 @@ def test_crossing_jitter_is_seeded_and_rows_cycle_through_cases():
 
 
 def test_lidar_subrays_see_a_post_between_two_beams(tmp_path):
-    # A 10 cm post 2 m straight ahead, half-way between two beams (5.6 deg apart: 20 cm at 2 m): one ray per beam
+    # A 10 cm post 2 m straight ahead, half-way between two beams (3.5 deg apart: 12 cm at 2 m): one ray per beam
     # misses it, the min over each beam's sector (what the deployed controller does with a dense scan) does not.
     import json
 
     data = json.loads((Path(trl_nav.__file__).parent / "maps" / "data" / "empty.geojson").read_text())
-    # 64 beams symmetric about the heading: the two central ones at +-2.8 deg, none straight ahead
+    # 64 beams symmetric about the heading: the two central ones at +-1.75 deg, none straight ahead
     c = (10.0, 10.0)
     x, y = c[0] + 2.0, c[1]
     post = [[x + dx, y + dy] for dx, dy in ((-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05), (-0.05, -0.05))]

@@ -44,7 +44,7 @@ class NavEnvConfig:
     # Rays cast per beam, min-pooled over the beam's sector (± half a beam spacing): what the deployed
     # controller does with a dense real scan (trl_nav.robot.scan: each policy beam takes the minimum return
     # within half a spacing). 1: one ray per beam (SPEC §1.4, the paper's simulator): an obstacle narrower than
-    # the spacing (5.6° at 64 beams over 220°: 10 cm at 1 m) can sit unseen between beams [PROP].
+    # the spacing (3.5° at 64 beams over 220°: 6 cm at 1 m) can sit unseen between beams [PROP].
     lidar_subrays: int = 1
     goal_mode: str = "ed"  # "ed" (Euclidean) or "pd" (RRT path length), SPEC §7.2
     goal_dist_range: tuple[float, float] = (5.0, 10.0)  # [m]
