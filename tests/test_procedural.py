@@ -217,8 +217,9 @@ def test_crowd_stats_of_the_real_recording_and_of_our_crowd():
 def test_the_one_recipe_builds_its_randomised_pool_env():
     from pathlib import Path
 
+    from trl_nav.train.collection import build_env
     from trl_nav.train.config import TrainConfig
-    from trl_nav.train.ddpg import build_env, build_models
+    from trl_nav.train.ddpg import build_models
     from trl_nav.typed_config import load_config
 
     root = Path(__file__).resolve().parents[1]
