@@ -27,7 +27,7 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)  ## every experiment of the paper (both trackers), then REPRODUCTION.md (hours on 2 cores)
 	for r in table1 table2 table3 noise speed; do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 || exit 1; done
-	for r in table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd encounters driving robot_awareness; do \
+	for r in table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd table3_path encounters driving robot_awareness; do \
 		$(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 --out outputs/eval/$$r || exit 1; done
 	$(PY) scripts/reproduction_report.py --collect outputs/eval
 

@@ -34,14 +34,16 @@ FILES = ("results.json", "table.md", "cells.csv", "sweep.png")
 _DWA_NOTE = "map-based; ground-truth tracks only, — under lidar"
 _CROWD_NOTE = "the crowd-trained policy `checkpoints/op_ddpg_crowd.pt`, alone and with APP"
 _PATH_NOTE = ("map-based: the path-fine-tuned policy `checkpoints/op_ddpg_path_ft.pt` following a global path, alone "
-              "and with the SFM delta (Table 1) or APP (Table 2); ground-truth tracks only, — under lidar")
+              "(Tables 1, 2), as the hybrid model (Tables 1, 3) and with APP (Tables 2, 3); ground-truth tracks only, "
+              "— under lidar")
 EXTRA_COLUMNS = {"table1": [("table1_dwa", "recipes/eval_table1_dwa.yaml", "NS-DWA", _DWA_NOTE),
                             ("table1_path", "recipes/eval_table1_path.yaml", "path-trained", _PATH_NOTE)],
                  "table2": [("table2_dwa", "recipes/eval_table2_dwa.yaml", "NS-DWA", _DWA_NOTE),
                             ("table2_crowd", "recipes/eval_table2_crowd.yaml", "crowd-trained", _CROWD_NOTE),
                             ("table2_path", "recipes/eval_table2_path.yaml", "path-trained", _PATH_NOTE)],
                  "table3": [("table3_dwa", "recipes/eval_table3_dwa.yaml", "NS-DWA", _DWA_NOTE),
-                            ("table3_crowd", "recipes/eval_table3_crowd.yaml", "crowd-trained", _CROWD_NOTE)]}
+                            ("table3_crowd", "recipes/eval_table3_crowd.yaml", "crowd-trained", _CROWD_NOTE),
+                            ("table3_path", "recipes/eval_table3_path.yaml", "path-trained", _PATH_NOTE)]}
 EXTRA_NAMES = [n for cols in EXTRA_COLUMNS.values() for n, *_ in cols]
 #: Further experiments, each rendered by its own section writer below.
 SECTIONS = {
