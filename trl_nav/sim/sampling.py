@@ -122,30 +122,23 @@ def sample_start_goal_ed(sampler: FreeSpaceSampler, n: int, gen: torch.Generator
     goal = torch.zeros(n, 2, device=dev)
     todo = torch.arange(n, device=dev)
     lo, hi = dist_range_m
-    for _ in range(rounds):
+    # After ``rounds`` rounds, the rows still open draw their goal candidates in the ring around the start (uniform
+    # over its area), kept where they fall on a sampleable cell of the start's component: the same law, conditioned
+    # on the ring. Over a pool of maps (an atlas) a goal drawn anywhere rarely lands near a start, so a short range
+    # can miss every first round by chance (it did in training, 1.5-3 m on the 33-map pool); rows resolved in the
+    # first rounds never reach the ring, so their draws are unchanged.
+    for r in range(2 * rounds):
         if todo.numel() == 0:
             return start, goal
         s, sl = sampler.draw((todo.numel(),), gen)
-        g, gl = sampler.draw((todo.numel(), tries), gen)
+        if r < rounds:
+            g, gl = sampler.draw((todo.numel(), tries), gen)
+            ok = gl == sl[:, None]
+        else:
+            g = sampler.draw_ring(s, lo, hi, tries, gen)
+            ok = sampler.sampleable_label(g) == sl[:, None]
         d = torch.linalg.vector_norm(g - s[:, None], dim=-1)
-        ok = (gl == sl[:, None]) & (d >= lo) & (d <= hi)
-        has = ok.any(-1)
-        first = ok.float().argmax(-1)
-        done = todo[has]
-        start[done] = s[has]
-        goal[done] = g[has, first[has]]
-        todo = todo[~has]
-    # Rows still open: goal candidates drawn in the ring around the start (uniform over its area), kept where they
-    # fall on a sampleable cell of the start's component: the same law as above, conditioned on the ring. Over a
-    # pool of maps (an atlas) a goal drawn anywhere rarely lands near a start, so a short range can miss every
-    # round above by chance (it did in training, 1.5-3 m on the 33-map pool); rows resolved above never get here,
-    # so their draws are unchanged.
-    for _ in range(rounds if todo.numel() else 0):
-        if todo.numel() == 0:
-            return start, goal
-        s, sl = sampler.draw((todo.numel(),), gen)
-        g = sampler.draw_ring(s, lo, hi, tries, gen)
-        ok = sampler.sampleable_label(g) == sl[:, None]
+        ok = ok & (d >= lo) & (d <= hi)
         has = ok.any(-1)
         first = ok.float().argmax(-1)
         done = todo[has]
