@@ -412,6 +412,18 @@ def test_ray_recipe_is_the_shipped_recipe_collected_on_ray():
     assert ray_cfg == shipped
 
 
+def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
+    from trl_nav.typed_config import to_dict
+
+    path_cfg = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_path.yaml"))
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
+    assert path_cfg["env"]["global_path"] == {} and shipped["env"]["global_path"] is None
+    path_cfg["env"]["global_path"] = None
+    for section, key in (("logger", "dir"), ("collector", "total_frames")):  # where it writes; when it stopped
+        path_cfg[section][key] = shipped[section][key]
+    assert path_cfg == shipped
+
+
 @pytest.mark.parametrize("collector, match", [
     ({"backend": "spark"}, "collector.backend must be 'local' or 'ray'"),
     ({"workers": 2}, "unless collector.backend is 'ray'"),
