@@ -17,3 +17,6 @@ scenarios:
 models:
   OP-DDPG + path (path-trained): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path_ft.pt}
   Hybrid + path (path-trained): {strategy: [global_path, sfm_delta], checkpoint: checkpoints/op_ddpg_path_ft.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # the path-following policy from random weights (recipes/train_ddpg_path.yaml)
+  OP-DDPG + path (from scratch): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path.pt}
+  Hybrid + path (from scratch): {strategy: [global_path, sfm_delta], checkpoint: checkpoints/op_ddpg_path.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}

@@ -14,3 +14,6 @@ scenarios:
 models:
   Hybrid + path (path-trained): {strategy: [global_path, sfm_delta], checkpoint: checkpoints/op_ddpg_path_ft.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP + path (path-trained): {strategy: app_path, checkpoint: checkpoints/op_ddpg_path_ft.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # the path-following policy from random weights (recipes/train_ddpg_path.yaml)
+  Hybrid + path (from scratch): {strategy: [global_path, sfm_delta], checkpoint: checkpoints/op_ddpg_path.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP + path (from scratch): {strategy: app_path, checkpoint: checkpoints/op_ddpg_path.pt, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}

@@ -33,7 +33,8 @@ FILES = ("results.json", "table.md", "cells.csv", "sweep.png")
 #: map-based NS-DWA, the crowd-trained policy (alone and with APP) and the path-trained policy (map-based).
 _DWA_NOTE = "map-based; ground-truth tracks only, — under lidar"
 _CROWD_NOTE = "the crowd-trained policy `checkpoints/op_ddpg_crowd.pt`, alone and with APP"
-_PATH_NOTE = ("map-based: the path-fine-tuned policy `checkpoints/op_ddpg_path_ft.pt` following a global path, alone "
+_PATH_NOTE = ("map-based: the path-following policies `checkpoints/op_ddpg_path_ft.pt` (path-trained: fine-tuned) and "
+              "`checkpoints/op_ddpg_path.pt` (from scratch) following a global path, alone "
               "(Tables 1, 2), as the hybrid model (Tables 1, 3) and with APP (Tables 2, 3); ground-truth tracks only, "
               "— under lidar")
 EXTRA_COLUMNS = {"table1": [("table1_dwa", "recipes/eval_table1_dwa.yaml", "NS-DWA", _DWA_NOTE),
