@@ -124,6 +124,6 @@ def test_the_harness_gives_a_path_trained_policy_its_options_and_warns_without_t
     env, _ = h.env_for(h.recipe.scenarios["b2"], h.recipe.models["path"], "gt")
     (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
     assert t.lookahead_m == 2.0  # the trained options, not the transform's defaults
-    with caplog.at_level(logging.WARNING, logger="trl_nav.eval.harness"):
+    with caplog.at_level(logging.WARNING, logger="trl_nav.train.policy"):
         h.env_for(h.recipe.scenarios["b2"], h.recipe.models["plain"], "gt")
     assert "trained with env.global_path" in caplog.text

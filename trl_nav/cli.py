@@ -149,12 +149,11 @@ def cmd_eval(args) -> None:
     actor = actor.to(device)
     overrides = _tuplify(_kv(args.overrides))
     overrides.setdefault("history", cfg.env.history)
-    from trl_nav.transforms.strategy import with_strategy
+    from trl_nav.train.policy import with_policy_strategy
 
     def build(batch):
-        return with_strategy(make_env(args.scenario, batch_size=batch, seed=args.seed, device=device, **overrides),
-                             args.strategy,
-                             policy=actor, tracker=args.tracker)
+        return with_policy_strategy(make_env(args.scenario, batch_size=batch, seed=args.seed, device=device,
+                                             **overrides), args.strategy, actor, cfg, args.tracker)
 
     env = build(args.episodes)
     res = run_first_episodes(env, actor)
@@ -262,7 +261,7 @@ def cmd_record(args) -> None:
 
     from trl_nav.envs.scenarios import make_env
     from trl_nav.io.recorder import record_episodes
-    from trl_nav.transforms.strategy import with_strategy
+    from trl_nav.train.policy import with_policy_strategy
 
     torch.set_num_threads(1)
     if args.scenario.endswith((".yaml", ".yml")):  # an eval recipe: one bag per scenario x model
@@ -280,8 +279,8 @@ def cmd_record(args) -> None:
                 print(f"{s} / {m} -> {path}")
         return
     actor, cfg = _load_policy(args.checkpoint)
-    env = with_strategy(make_env(args.scenario, batch_size=1, seed=args.seed, history=cfg.env.history,
-                                 **_tuplify(_kv(args.overrides))), args.strategy, policy=actor, tracker=args.tracker)
+    env = with_policy_strategy(make_env(args.scenario, batch_size=1, seed=args.seed, history=cfg.env.history,
+                                        **_tuplify(_kv(args.overrides))), args.strategy, actor, cfg, args.tracker)
     path = record_episodes(env, actor, args.out, args.scenario, args.seed)
     print(f"episode of {args.scenario} [{args.strategy}] -> {path}")
 

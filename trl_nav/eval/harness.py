@@ -39,6 +39,7 @@ from trl_nav.envs.scenarios import make_env, scenario_config
 from trl_nav.eval.difficulty import shortest_path_m
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import default_checkpoint, file_sha256
+from trl_nav.train.policy import with_policy_strategy
 from trl_nav.transforms.strategy import PLANNER_PRESETS, PRESETS, TRACKERS, validate_strategy, with_strategy
 from trl_nav.typed_config import ConfigError, load_config, require_device
 
@@ -238,15 +239,7 @@ class Harness:
         actor, cfg, _ = self._actor(model.checkpoint)
         env = make_env(scen.scenario, batch_size=batch or self.recipe.episodes, seed=self.recipe.seed,
                        history=cfg.env.history, device=self.recipe.device, **ov)
-        names, params = _strategy_names(model), dict(model.params)
-        trained_path = getattr(cfg.env, "global_path", None)
-        if trained_path is not None:
-            if "global_path" not in names:
-                log.warning("model %r: its policy was trained with env.global_path (path goals) but the strategy "
-                            "%s has no global_path stage: it sees straight-line goals", model.strategy, names)
-            else:  # the options it was trained with, unless the model spec gives its own
-                params.setdefault("global_path", dict(trained_path))
-        return with_strategy(env, names, policy=actor, tracker=tracker, **params), actor
+        return with_policy_strategy(env, _strategy_names(model), actor, cfg, tracker, **model.params), actor
 
     def compute_cell(self, s: str, m: str, t: str) -> dict:
         """One cell's results (scenario ``s``, model ``m``, tracker ``t``): its own env and seed, so it is the

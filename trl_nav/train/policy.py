@@ -7,6 +7,7 @@ network's sizes come from the recipe's env config): evaluation, export and the C
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,6 +15,8 @@ from trl_nav.models import make_actor, make_critic
 from trl_nav.train.checkpoint import CheckpointError, load_checkpoint
 from trl_nav.train.config import TrainConfig
 from trl_nav.typed_config import from_dict
+
+log = logging.getLogger(__name__)
 
 
 def env_config(cfg: TrainConfig):
@@ -51,3 +54,20 @@ def load_actor(path: str | Path, device: str = "cpu"):
         raise CheckpointError(f"{path}: actor weights do not match the network of its config ({err})") from None
     actor.eval()
     return actor, cfg, ckpt
+
+
+def with_policy_strategy(env, names: list[str] | str, policy, cfg: TrainConfig, tracker: str = "gt", **params):
+    """:func:`~trl_nav.transforms.strategy.with_strategy` for the policy of recipe ``cfg``: a policy trained with
+    ``env.global_path`` gets the path options it was trained with (unless ``params`` gives its own), and a
+    warning when the strategy has no ``global_path`` stage (it would see straight-line goals)."""
+    from trl_nav.transforms.strategy import PRESETS, with_strategy
+
+    stages = PRESETS.get(names, []) if isinstance(names, str) else list(names)  # unknown presets: with_strategy says
+    trained = cfg.env.global_path
+    if trained is not None:
+        if "global_path" not in stages:
+            log.warning("its policy was trained with env.global_path (path goals) but the strategy %s has no "
+                        "global_path stage: it sees straight-line goals", names)
+        else:
+            params = {**params, "global_path": params.get("global_path", dict(trained))}
+    return with_strategy(env, names, policy=policy, tracker=tracker, **params)

@@ -155,9 +155,10 @@ class GlobalPathGoal(Transform):
         b = tensordict_reset.batch_size[0]
         _, field = self._ensure(b)
         rows = reset_rows(self, tensordict, b, tensordict_reset.get(("truth", "goal_pos")).device)
-        idx = rows.nonzero().squeeze(-1)
-        if idx.numel() and not self._shared:
-            field.set_goals(idx, tensordict_reset["truth", "goal_pos"][idx])
+        if not self._shared:  # a shared field's goals were set by the env's own reset
+            idx = rows.nonzero().squeeze(-1)
+            if idx.numel():
+                field.set_goals(idx, tensordict_reset["truth", "goal_pos"][idx])
         if self.has_carrot is not None and self.has_carrot.shape[0] == b:
             self.has_carrot = self.has_carrot & ~rows
         return self._call(tensordict_reset)
