@@ -36,7 +36,7 @@ reward:                      # θ of SPEC §1.8 [SEED §4.5], progress in the ge
   path_inflation_cost: 3.0
   smooth: 0.5                # r_smooth = -0.5 |ω_t - ω_{t-1}|: a hard-left-to-hard-right flip costs 1.0
 collector:
-  total_frames: 1000448      # env steps: checkpoints/op_ddpg_path.pt was stopped for time here (the shipped recipe: 1,400,832)
+  total_frames: 1400832      # env steps, as the shipped recipe (trained in two segments: 1,000,448 then --resume)
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:

@@ -11,6 +11,10 @@ float32 subnormals kept (``flush_denormal=False``, "plain") against flushed to z
 rows, ``--sfm-chunk N`` the same for the pedestrian step, each in the same run as the plain env, with the
 ratio.
 
+``--against REV`` times every configuration with this checkout's ``trl_nav`` and with the one of git revision
+REV (a temporary worktree), each in a fresh process, alternating, ``--rounds`` times (best of them): the
+same-run ratio of a change that keeps the results bit-identical, so has no switch of its own.
+
 Random actions (drawn outside the timed region), auto-reset of finished rows included, as in a
 collector. Prints a markdown table; run it alone on the machine for stable figures.
 """
@@ -18,7 +22,12 @@ collector. Prints a markdown table; run it alone on the machine for stable figur
 from __future__ import annotations
 
 import argparse
+import contextlib
+import pathlib
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 
 import torch
@@ -62,6 +71,56 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
     return batch * steps / dt, 1e3 * dt / steps
 
 
+def bench_in(tree: pathlib.Path, map_name: str, batch: int, agents: int, steps: int, device: str,
+             threads: int) -> tuple[float, float]:
+    """:func:`bench` in a fresh process whose ``trl_nav`` is the one under ``tree``."""
+    here = pathlib.Path(__file__).resolve().parent
+    code = (f"import sys; sys.path[:0] = [{str(tree)!r}, {str(here)!r}]; import torch; "
+            f"torch.set_num_threads({threads}); import trl_nav; "
+            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
+            f"from bench_env import bench; print(*bench({map_name!r}, {batch}, {agents}, {steps}, {device!r}))")
+    with tempfile.TemporaryDirectory() as cwd:  # not the checkout: its trl_nav must not shadow the tree's
+        out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
+    if out.returncode:
+        raise RuntimeError(f"bench in {tree} failed:\n{out.stderr[-2000:]}")
+    sps, ms = out.stdout.split()[-2:]
+    return float(sps), float(ms)
+
+
+@contextlib.contextmanager
+def worktree(rev: str):
+    """A temporary detached git worktree of ``rev`` (removed afterwards)."""
+    repo = pathlib.Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "-q", str(path), rev], check=True)
+        try:
+            yield path
+        finally:
+            subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(path)], check=False)
+
+
+def compare_revisions(args) -> None:
+    """``--against REV``: this checkout vs REV, alternating fresh processes, best of ``--rounds``."""
+    here = pathlib.Path(__file__).resolve().parents[1]
+    print(f"| map | agents | B | {args.against} env-steps/s | {args.against} ms/step | this checkout env-steps/s | "
+          "this checkout ms/step | ratio |")
+    print("|---|---|---|---|---|---|---|---|")
+    with worktree(args.against) as base:
+        for m in args.maps:
+            for a in args.agents:
+                for b in args.batches:
+                    work = b * max(1, a) ** 1.3
+                    steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
+                    best = {"base": float("inf"), "new": float("inf")}
+                    for _ in range(args.rounds):
+                        for key, tree in (("base", base), ("new", here)):
+                            best[key] = min(best[key], bench_in(tree, m, b, a, steps, args.device, args.threads)[1])
+                    sps0, sps1 = 1e3 * b / best["base"], 1e3 * b / best["new"]
+                    print(f"| {m} | {a} | {b} | {sps0:,.0f} | {best['base']:.2f} | {sps1:,.0f} | {best['new']:.2f} | "
+                          f"{best['base'] / best['new']:.2f}x |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024, 4096])
@@ -79,7 +138,14 @@ def main() -> None:
     ap.add_argument("--lidar-trim", action="store_true",
                     help="time every row over the padded candidate lists (plain) vs sorted blocks over their own "
                          "(the ray cast and the pedestrians' wall distances)")
+    ap.add_argument("--against", metavar="REV", help="time this checkout against git revision REV (same run)")
+    ap.add_argument("--rounds", type=int, default=3, help="with --against: alternating rounds (best of)")
     args = ap.parse_args()
+    if args.against:
+        torch.set_num_threads(args.threads)
+        print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
+              f"threads {args.threads}", flush=True)
+        return compare_revisions(args)
     if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0,
             args.sfm_chunk > 0, args.lidar_trim)) > 1:
         ap.error("--compile, --geodesic, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: one comparison "

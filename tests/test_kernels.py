@@ -115,3 +115,32 @@ def test_chunked_ray_casting_is_bit_identical_to_one_call():
     assert torch.equal(cast_rays_chunked(cast_rays, *args, chunk=64), one)
     assert torch.equal(cast_rays_chunked(cast_rays, *args[:5], None, chunk=7), cast_rays(*args[:5]))
     assert torch.equal(cast_rays_chunked(cast_rays, *args, chunk=0), one)
+
+
+def test_casting_only_the_reachable_discs_gives_the_same_ranges():
+    """reachable_discs drops the pedestrians no beam can reach: the ranges are the same, bit for bit, with a
+    sensor inside a disc, discs just inside and just outside the range, absent discs and rows with none."""
+    from trl_nav.sim.lidar import reachable_discs
+
+    gen = torch.Generator().manual_seed(0)
+    b, m, rmax = 64, 30, 5.0
+    origins = torch.rand(b, 2, generator=gen) * 30
+    headings = (torch.rand(b, generator=gen) * 2 - 1) * math.pi
+    circles = torch.cat((torch.rand(b, m, 2, generator=gen) * 30, torch.full((b, m, 1), 0.3)), -1)
+    circles[:, ::5, 2] = 0.0  # absent agents
+    circles[0, 1, :2] = origins[0] + torch.tensor([0.1, 0.0])  # the sensor inside a disc: reads 0
+    circles[1, 1, :2] = origins[1] + torch.tensor([rmax + 0.29, 0.0])  # touches the range along the heading
+    circles[1, 2, :2] = origins[1] + torch.tensor([rmax + 0.31, 0.0])  # just beyond it
+    headings[1] = 0.0
+    circles[2, :, :2] = origins[2] + 20.0  # a row with no reachable disc
+    angles = beam_angles(64, 220.0)
+    segments = load_map("train").segment_index(rmax).candidates(origins)
+    full = cast_rays(origins, headings, angles, rmax, segments, circles)
+    culled = reachable_discs(origins, circles, rmax)
+    assert culled is not None and culled.shape[1] < m
+    assert torch.equal(cast_rays(origins, headings, angles, rmax, segments, culled), full)
+    assert float(full[0].max()) == 0.0 and float(full[1, 32]) < rmax
+    assert reachable_discs(origins[2:3], circles[2:3], rmax) is None
+    far = circles.clone()
+    far[..., :2] += 1000.0
+    assert reachable_discs(origins, far, rmax) is None

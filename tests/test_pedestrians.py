@@ -149,7 +149,14 @@ def test_neighbour_list_sfm_against_the_exact_pair_sum():
     exact = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams()).sum(2)
     near = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=16)).sum(2)
     err = (near - exact).norm(dim=-1)
-    assert float(err.max()) < 0.05 and float(err.median()) < 1e-3  # m/s²; median |F| is ~0.6 m/s²
+    # Where an agent has at most k others within the cut-off only the pairs beyond it are missing; where it
+    # has more (people bunch: up to ~30 within 4.5 m here) the farthest of those are dropped too.
+    d = (c.pos[:, :, None] - c.pos[:, None]).norm(dim=-1)
+    pairs = c.active[:, :, None] & c.active[:, None] & ~torch.eye(c.pos.shape[1], dtype=torch.bool)
+    full = (pairs & (d <= 4.5)).sum(-1) <= 16
+    assert bool(full.any()) and bool((~full).any())
+    assert float(err[full].max()) < 1e-3  # m/s²; median |F| is ~0.6 m/s²
+    assert float(err.median()) < 1e-3 and float(err.max()) < 0.1
     every = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=69, cutoff_m=1e3)).sum(2)
     assert torch.equal(every, exact)  # k >= P - 1 is the exact kernel
     crude = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=2)).sum(2)
@@ -197,3 +204,37 @@ def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
     # far from the robot it walks its crossing velocity: the perpendicular person passes at 1 m/s
     _, _, _, crowd = run("encounter_perpendicular_sfm", steps=10)
     assert torch.allclose(torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), torch.ones(4), atol=1e-3)
+
+
+def test_wall_guard_on_the_agents_near_walls_only_is_the_full_guard():
+    """social_force_step(guard_subset=True) measures the post-step wall distance only for agents that can
+    reach the guard this step: the same positions and velocities, bit for bit, with agents driven into
+    walls (some blocked), free ones, inactive ones, and both wall forms (candidate tensor, sorted index)."""
+    from functools import partial
+
+    from trl_nav.sim.pedestrians import nearest_walls_sorted
+
+    world = load_map("building2")
+    index = world.segment_index(1.5)
+    gen = torch.Generator().manual_seed(0)
+    b, p = 16, 40
+    # Positions near and away from walls: a wall end point of a random cell, moved by up to ±0.75 m.
+    segs = index.candidates(torch.rand(b, p, 2, generator=gen) * torch.tensor(world.size_m))[..., 0, :]
+    free = segs[..., :2] + (torch.rand(b, p, 2, generator=gen) - 0.5) * 1.5
+    vel = (torch.rand(b, p, 2, generator=gen) - 0.5) * 2.4
+    direction = torch.nn.functional.normalize(torch.randn(b, p, 2, generator=gen), dim=-1)
+    # Every fourth agent 0.3 m in front of a wall's midpoint, walking into it at full speed: outside the
+    # guard now (0.15 m), inside it after the step.
+    e = segs[:, ::4, 2:] - segs[:, ::4, :2]
+    normal = torch.nn.functional.normalize(torch.stack((-e[..., 1], e[..., 0]), -1), dim=-1)
+    free[:, ::4] = (segs[:, ::4, :2] + segs[:, ::4, 2:]) / 2 + 0.3 * normal
+    vel[:, ::4], direction[:, ::4] = -1.2 * normal, -normal
+    v0 = torch.full((b, p), 1.2)
+    active = torch.rand(b, p, generator=gen) > 0.1
+    params = SocialForceParams()
+    for walls in (index.candidates(free), partial(nearest_walls_sorted, index=index, mask=active)):
+        full = social_force_step(free, vel, direction, v0, active, walls, params, 0.2)
+        sub = social_force_step(free, vel, direction, v0, active, walls, params, 0.2, guard_subset=True)
+        assert torch.equal(full[0], sub[0]) and torch.equal(full[1], sub[1])
+        moved = (full[0] != free).any(-1)
+        assert bool((active & ~moved).any()) and bool((active & moved).any())  # some blocked, some walked

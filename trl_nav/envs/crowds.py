@@ -206,7 +206,8 @@ class CrossingCrowd(Crowd):
             return
         robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
         self.pos, self.vel = social_force_step(self.pos, self.vel, self.direction, self.v0, self.active,
-                                               self.walls.candidates(self.pos), self.params, self.cfg.dt, robot)
+                                               self.walls.candidates(self.pos), self.params, self.cfg.dt, robot,
+                                               guard_subset=host_reads_ok(self.pos))
 
 
 class SocialForceCrowd(Crowd):
@@ -258,13 +259,16 @@ class SocialForceCrowd(Crowd):
             self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
         sorted_walls = self._sorted_walls and host_reads_ok(pos)
+        # The wall guard measures only the agents that can reach it (a host read: not compiled, not on an accelerator).
+        guard_subset = host_reads_ok(pos) and not self.cfg.compile
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
             act = active[r]
             walls = functools.partial(nearest_walls_sorted, index=self.walls, mask=act) if sorted_walls \
                 else self.walls.candidates(pos[r])
             return self._sfm(pos[r], vel[r], direction[r], v0[r], act, walls,
-                             self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]))
+                             self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]),
+                             guard_subset)
 
         chunk = self.cfg.sfm_chunk if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
         self.pos, self.vel = in_row_blocks(block, pos.shape[0], chunk)

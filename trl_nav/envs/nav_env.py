@@ -274,11 +274,13 @@ class NavEnv(EnvBase):
         if not (self._trim and host_reads_ok(pose)):  # fused kernel / accelerator: every cell's full list
             segs = self.far_index.candidates(pose[:, :2])
             cast = self._cast if rows is None else cast_rays
+            # Eager on CPU: each block casts only the pedestrians its robots can see (the same ranges).
+            cull = cast is cast_rays and host_reads_ok(pose)
             r = cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, segs,
-                                  circles, self._lidar_chunk)
+                                  circles, self._lidar_chunk, cull=cull)
         else:
             r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
-                                 self._lidar_chunk)
+                                 self._lidar_chunk, cull=True)
         if cfg.lidar_subrays > 1:  # each beam: the nearest return in its sector
             r = r.reshape(r.shape[0], cfg.num_beams, cfg.lidar_subrays).amin(-1)
         return r

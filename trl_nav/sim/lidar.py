@@ -69,6 +69,29 @@ def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float,
     return torch.where(inside, torch.zeros_like(tc), torch.where(hitc, tc, torch.full_like(tc, range_max)))
 
 
+def reachable_discs(origins: torch.Tensor, circles: torch.Tensor, range_max: float) -> torch.Tensor | None:
+    """The discs of ``circles`` ``(B, M, 3)`` a ray from ``origins`` ``(B, 2)`` can hit within ``range_max``,
+    gathered to the front: ``(B, M', 3)`` with M' the largest such count of any row (absent discs, radius 0,
+    pad the rest), or ``None`` when no row has one.
+
+    :func:`cast_rays` gives the same ranges, bit for bit, with these as with all ``circles``: a disc whose
+    centre is farther than ``range_max`` + its radius (+ 1 cm for rounding) is hit only beyond the range,
+    and a minimum does not depend on the order or on entries above it. Reads M' on the host (a CPU path).
+    """
+    oc = circles[..., 0:2] - origins[:, None, :]
+    r = circles[..., 2]
+    reach = (r > 0) & ((oc * oc).sum(-1) <= (range_max + r + 0.01) ** 2)
+    m = int(reach.sum(-1).max()) if reach.numel() else 0
+    if m == 0:
+        return None
+    if m == circles.shape[1]:
+        return circles
+    order = (~reach).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
+    sel = circles.gather(1, order[..., None].expand(-1, -1, 3))
+    keep = reach.gather(1, order)
+    return torch.cat((sel[..., :2], torch.where(keep, sel[..., 2], torch.zeros_like(sel[..., 2]))[..., None]), -1)
+
+
 def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
     """Unit beam directions ``(B, N, 2)`` in the world frame."""
     theta = headings[:, None] + angles[None, :]
@@ -76,14 +99,22 @@ def beam_directions(headings: torch.Tensor, angles: torch.Tensor) -> torch.Tenso
 
 
 def cast_rays_chunked(cast, origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
-                      segments: torch.Tensor, circles: torch.Tensor | None = None, chunk: int = 64) -> torch.Tensor:
-    """``cast(...)`` (e.g. :func:`cast_rays`) over blocks of ``chunk`` rows (:func:`in_row_blocks`)."""
-    return in_row_blocks(lambda r: cast(origins[r], headings[r], angles, range_max, segments[r],
-                                        None if circles is None else circles[r]), origins.shape[0], chunk)
+                      segments: torch.Tensor, circles: torch.Tensor | None = None, chunk: int = 64,
+                      cull: bool = False) -> torch.Tensor:
+    """``cast(...)`` (e.g. :func:`cast_rays`) over blocks of ``chunk`` rows (:func:`in_row_blocks`); with
+    ``cull`` each block casts only the discs its rows can reach (:func:`reachable_discs`; same ranges,
+    shapes that vary: not for a compiled ``cast``)."""
+    def block(r):
+        disc = None if circles is None else circles[r]
+        if cull and disc is not None:
+            disc = reachable_discs(origins[r], disc, range_max)
+        return cast(origins[r], headings[r], angles, range_max, segments[r], disc)
+    return in_row_blocks(block, origins.shape[0], chunk)
 
 
 def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
-                     index, circles: torch.Tensor | None = None, chunk: int = 64, block: int = 4) -> torch.Tensor:
+                     index, circles: torch.Tensor | None = None, chunk: int = 64, block: int = 4,
+                     cull: bool = False) -> torch.Tensor:
     """:func:`cast_rays` against a segment index's candidates, each block of rows only over the longest
     candidate list among its rows.
 
@@ -92,9 +123,12 @@ def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torc
     ``block`` rows (``chunk`` when ``block`` is larger), each cut to its own longest list
     (:meth:`~trl_nav.sim.world_map.SegmentIndex.trimmed_candidates`), so the cost follows the rows'
     typical list, not the map's longest. Bit-identical to one call over the full lists (the padding
-    segment is never hit). A Python loop over blocks of rows, not over robots.
+    segment is never hit). A Python loop over blocks of rows, not over robots. ``cull``: only the discs some
+    row can reach (:func:`reachable_discs`, over the whole batch; the same ranges).
     """
     b = origins.shape[0]
+    if cull and circles is not None:
+        circles = reachable_discs(origins, circles, range_max)
     size = max(1, min(block, chunk) if chunk > 0 else block)
     if b <= size:
         segs = index.trimmed_candidates(origins)

@@ -112,9 +112,22 @@ def nearest_walls_sorted(x: torch.Tensor, index, mask: torch.Tensor | None = Non
     return d.reshape(x.shape[:-1]), c.reshape(x.shape)
 
 
+def _subset_wall_distance(x: torch.Tensor, walls, mask: torch.Tensor) -> torch.Tensor:
+    """Nearest-wall distance ``(B, P)`` of the points ``x`` ``(B, P, 2)`` inside ``mask``, 1e6 elsewhere;
+    ``walls`` as in :func:`social_force_step`."""
+    if callable(walls):
+        return walls(x, mask=mask)[0]
+    d = torch.full(mask.shape, 1.0e6, dtype=x.dtype, device=x.device)
+    idx = mask.nonzero(as_tuple=True)
+    if idx[0].numel():
+        d[idx] = _nearest_wall(x[idx], walls[idx])[0]
+    return d
+
+
 def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Tensor, v0: torch.Tensor,
                       active: torch.Tensor, walls: torch.Tensor, p: SocialForceParams, dt: float,
-                      robot: tuple[torch.Tensor, torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+                      robot: tuple[torch.Tensor, torch.Tensor] | None = None,
+                      guard_subset: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """One explicit step of the social force model.
 
     Args:
@@ -123,11 +136,13 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
         v0: ``(B, P)`` desired speeds [m/s].
         active: ``(B, P)`` agents that move and interact.
         walls: ``(B, P, K, 4)`` candidate wall segments near each agent [m], or a function of points
-            ``(B, P, 2)`` giving their nearest boundary distance ``(B, P)`` and point ``(B, P, 2)``
-            (:func:`nearest_walls_sorted`).
+            ``(B, P, 2)`` (and an optional ``mask`` ``(B, P)`` of the points to measure) giving their nearest
+            boundary distance ``(B, P)`` and point ``(B, P, 2)`` (:func:`nearest_walls_sorted`).
         p: parameters.
         dt: step [s].
         robot: optional ``(pos (B, 2), vel (B, 2))`` of the robot as one more repeller (``agents_see_robot``).
+        guard_subset: measure the wall guard only for agents that can reach it this step (a host read of
+            which: CPU, not under ``torch.compile``); the same result as measuring every agent.
 
     Returns:
         ``(pos, vel)`` after the step; inactive agents are unchanged.
@@ -153,8 +168,16 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     new_vel = new_vel * (p.max_speed / spd.clamp_min(p.max_speed))
     new_pos = pos + dt * new_vel
     # Guard: a step that would put the centre within half a radius of a wall is cancelled.
-    d_new = nearest(new_pos)[0]
-    blocked = d_new < 0.5 * p.radius
+    guard = 0.5 * p.radius
+    if guard_subset:
+        # The distance to a fixed set of segments is 1-Lipschitz and a step moves at most dt·max_speed, so
+        # only agents that start within guard + dt·max_speed of a wall can end inside the guard: only they
+        # are measured again (1 cm of margin for rounding). The same blocked agents as measuring all.
+        near = d_min < guard + dt * p.max_speed + 0.01
+        d_new = _subset_wall_distance(new_pos, walls, near)
+    else:
+        d_new = nearest(new_pos)[0]
+    blocked = d_new < guard
     new_pos = torch.where(blocked[..., None], pos, new_pos)
     new_vel = torch.where(blocked[..., None], torch.zeros_like(new_vel), new_vel)
     on = active[..., None]
