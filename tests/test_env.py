@@ -56,6 +56,27 @@ def test_partial_reset_touches_only_masked_rows():
     assert torch.equal(out["lidar"][[1, 3]], td["lidar"][[1, 3]])
 
 
+def test_partial_reset_tracks_only_the_reset_rows_and_returns_what_a_full_recompute_does():
+    """A partial reset tracks people anew only in its rows; the others keep what the step before tracked:
+    the whole reset output equals that of recomputing every row, bit for bit."""
+    envs = [NavEnv(NavEnvConfig(map="building2", num_agents=20, agent_model="sfm"), batch_size=8, seed=5)
+            for _ in range(2)]
+    for env in envs:
+        env.reset()
+    gen = torch.Generator().manual_seed(0)
+    for i in range(12):
+        action = torch.rand(8, 2, generator=gen) * torch.tensor([0.5, 2.0]) - torch.tensor([0.0, 1.0])
+        mask = torch.rand(8, 1, generator=gen) < 0.3
+        outs = []
+        for j, env in enumerate(envs):
+            env.step(TensorDict({"action": action}, batch_size=[8]))
+            if j:
+                env._last_tracked = None  # force the full recompute
+            outs.append(env._reset(TensorDict({"_reset": mask}, batch_size=[8])))
+        assert (outs[0] == outs[1]).all(), f"reset {i}"
+        assert bool(outs[0]["agents", "mask"].any())
+
+
 def test_history_transform_refills_on_partial_reset():
     env = make_env("train", batch_size=2, seed=0, history=3, lidar_noise_std=0.0)
     td = env.reset()

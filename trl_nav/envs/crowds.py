@@ -259,8 +259,10 @@ class SocialForceCrowd(Crowd):
             self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
         sorted_walls = self._sorted_walls and host_reads_ok(pos)
-        # The wall guard measures only the agents that can reach it (a host read: not compiled, not on an accelerator).
-        guard_subset = host_reads_ok(pos) and not self.cfg.compile
+        # The wall guard measures only the agents that can reach it (a host read: not compiled, not on an
+        # accelerator); below ~128 agents in all the indexing costs more than the distances it skips (one robot,
+        # 20 agents: 464 against 389 µs per pedestrian step; 16 robots: 1.16 against 1.27 ms).
+        guard_subset = host_reads_ok(pos) and not self.cfg.compile and pos.shape[0] * pos.shape[1] >= 128
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
             act = active[r]

@@ -103,6 +103,7 @@ class NavEnv(EnvBase):
         self._lidar_chunk = cfg.lidar_chunk if self.device.type == "cpu" else 0
         self._swept = torch.compile(swept_wall_distance, dynamic=False) if cfg.compile else swept_wall_distance
         self.ranges = torch.full((b, cfg.num_beams), cfg.range_max, device=self.device)  # last noise-free scan
+        self._last_tracked: tuple[torch.Tensor, ...] | None = None  # the last step's tracked people (see _reset)
         self._make_spec()
         self.set_seed(0 if seed is None else seed)
 
@@ -175,7 +176,14 @@ class NavEnv(EnvBase):
         ranges = self.ranges
         zeros = torch.zeros(b, device=self.device)
         false = torch.zeros(b, dtype=torch.bool, device=self.device)
-        return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false)
+        # The rows that keep their episode keep the people they tracked at the step just before (their state
+        # has not changed since): only the reset rows are tracked anew.
+        tracked, self._last_tracked = self._last_tracked, None
+        if tracked is not None and rows.numel() < b and self.crowd.num_agents:
+            tracked = tuple(t.index_put((rows,), n) for t, n in zip(tracked, self._tracked(rows)))
+        else:
+            tracked = None
+        return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
 
     def _draw_episodes(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``n`` (start, goal, heading) episodes: the scripted one, or sampled from the goal sampler."""
@@ -254,6 +262,7 @@ class NavEnv(EnvBase):
         terminated = collided | reached
         truncated = (self.steps >= cfg.max_steps) & ~terminated
         out = self._observation(ranges, terms, reached, col_wall, col_agent)
+        self._last_tracked = tuple(out["agents", k].clone() for k in ("rel_pos", "rel_vel", "mask"))
         out.set("reward", torch.stack(list(terms.values()), 0).sum(0)[:, None])
         out.set("terminated", terminated[:, None])
         out.set("truncated", truncated[:, None])
@@ -285,18 +294,23 @@ class NavEnv(EnvBase):
             r = r.reshape(r.shape[0], cfg.num_beams, cfg.lidar_subrays).amin(-1)
         return r
 
-    def _tracked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Up to K active agents inside range and FOV, nearest first, in the robot frame."""
-        cfg, b, k = self.cfg, self.batch_size[0], self.cfg.max_tracked
+    def _tracked(self, rows: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Up to K active agents inside range and FOV, nearest first, in the robot frame (of ``rows``, default all)."""
+        cfg, k = self.cfg, self.cfg.max_tracked
+        b = self.batch_size[0] if rows is None else rows.numel()
         if not self.crowd.num_agents:
             z = torch.zeros(b, k, 2, device=self.device)
             return z, z.clone(), torch.zeros(b, k, dtype=torch.bool, device=self.device)
-        phi = self.pose[:, 2]
-        rel = rotate_to_frame(self.crowd.pos - self.pose[:, None, :2], phi[:, None])
-        rvel = rotate_to_frame(self.crowd.vel - self._robot_world_vel()[:, None], phi[:, None])
+        pose, pos, avel, active = self.pose, self.crowd.pos, self.crowd.vel, self.crowd.active
+        robot_vel = self._robot_world_vel()
+        if rows is not None:
+            pose, pos, avel, active, robot_vel = pose[rows], pos[rows], avel[rows], active[rows], robot_vel[rows]
+        phi = pose[:, 2]
+        rel = rotate_to_frame(pos - pose[:, None, :2], phi[:, None])
+        rvel = rotate_to_frame(avel - robot_vel[:, None], phi[:, None])
         dist = torch.linalg.vector_norm(rel, dim=-1)
         bearing = torch.atan2(rel[..., 1], rel[..., 0])
-        visible = self.crowd.active & (dist <= cfg.range_max + cfg.agent_radius) & \
+        visible = active & (dist <= cfg.range_max + cfg.agent_radius) & \
             (bearing.abs() <= math.radians(cfg.fov_deg) / 2)
         key = torch.where(visible, dist, torch.full_like(dist, float("inf")))
         kk = min(k, key.shape[1])
@@ -314,7 +328,7 @@ class NavEnv(EnvBase):
         phi = self.pose[:, 2]
         return heading_velocity(self.vel[:, 0], phi)
 
-    def _observation(self, ranges, terms, success, col_wall, col_agent) -> TensorDict:
+    def _observation(self, ranges, terms, success, col_wall, col_agent, tracked=None) -> TensorDict:
         cfg, b = self.cfg, self.batch_size
         delta = self.goal_pos - self.pose[:, :2]
         dist = torch.linalg.vector_norm(delta, dim=-1)
@@ -323,16 +337,20 @@ class NavEnv(EnvBase):
             noise = torch.randn(b[0], 2, generator=self.rng, device=self.device)
             dist = (dist + cfg.goal_noise_std[0] * noise[:, 0]).clamp_min(0.0)
             bearing = wrap_angle(bearing + cfg.goal_noise_std[1] * noise[:, 1])
-        rel, rvel, mask = self._tracked()
-        return TensorDict({
+        rel, rvel, mask = self._tracked() if tracked is None else tracked
+        # Every value is a fresh (B, ...) tensor of the env's device built above: the TensorDicts skip their
+        # per-entry validation (``_new_unsafe``, as TorchRL's own gym wrapper builds its outputs), a large
+        # share of a small batch's step.
+        new, dev = TensorDict._new_unsafe, self.device
+        return new({
             "lidar": ranges,
             "goal": torch.stack((dist, bearing), -1),
             "robot_vel": self.vel.clone(),
-            "agents": TensorDict({"rel_pos": rel, "rel_vel": rvel, "mask": mask}, batch_size=b),
-            "truth": TensorDict({"robot_pose": self.pose.clone(), "goal_pos": self.goal_pos.clone(),
-                                 "agent_pos": self.crowd.pos.clone(), "agent_vel": self.crowd.vel.clone()},
-                                batch_size=b),
-            "reward_terms": TensorDict(dict(terms), batch_size=b),
-            "events": TensorDict({"success": success, "collision_wall": col_wall, "collision_agent": col_agent},
-                                 batch_size=b),
-        }, batch_size=b, device=self.device)
+            "agents": new({"rel_pos": rel, "rel_vel": rvel, "mask": mask}, batch_size=b, device=dev),
+            "truth": new({"robot_pose": self.pose.clone(), "goal_pos": self.goal_pos.clone(),
+                          "agent_pos": self.crowd.pos.clone(), "agent_vel": self.crowd.vel.clone()},
+                         batch_size=b, device=dev),
+            "reward_terms": new(dict(terms), batch_size=b, device=dev),
+            "events": new({"success": success, "collision_wall": col_wall, "collision_agent": col_agent},
+                          batch_size=b, device=dev),
+        }, batch_size=b, device=dev)
