@@ -3,7 +3,8 @@
 Usage: python scripts/bench_transforms.py [--checkpoint checkpoints/op_ddpg.pt] [--batches 1 1024]
 
 Runs the actor in ``empty_ed_35`` (35 SFM pedestrians, ED goals) with each strategy stack and the
-lidar-only tracker; prints ms/step and the ratio to ``op_ddpg`` measured in the same run.
+lidar-only tracker; prints ms/step (best of ``--rounds`` passes over every case, interleaved) and the
+ratios to ``op_ddpg`` and to the hybrid model (SFM delta, ground truth) measured in the same run.
 """
 
 from __future__ import annotations
@@ -38,22 +39,26 @@ def main() -> None:
     ap.add_argument("--checkpoint", default="checkpoints/op_ddpg.pt")
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 1024])
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=0, help="timed steps per case (default 40 at B = 1, else 10)")
+    ap.add_argument("--rounds", type=int, default=2, help="interleaved passes over the cases (best of)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     actor, cfg, _ = load_actor(args.checkpoint)
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, scenario empty_ed_35")
-    print("| B | strategy | tracker | ms / step | vs op_ddpg |")
-    print("|---|---|---|---|---|")
+    print("| B | strategy | tracker | ms / step | vs op_ddpg | vs hybrid |")
+    print("|---|---|---|---|---|---|")
     for b in args.batches:
-        steps = 40 if b == 1 else 4
-        base = None
-        for strategy, tracker, params in CASES:
-            env = with_strategy(make_env("empty_ed_35", batch_size=b, seed=0, history=cfg.env.history), strategy,
-                                policy=actor, tracker=tracker, **params)
-            ms = per_step_ms(env, actor, steps)  # compiled variants compile in the 2 warm-up steps
-            base = base or ms
+        steps = args.steps or (40 if b == 1 else 10)
+        envs = [with_strategy(make_env("empty_ed_35", batch_size=b, seed=0, history=cfg.env.history), strategy,
+                              policy=actor, tracker=tracker, **params) for strategy, tracker, params in CASES]
+        best = [float("inf")] * len(CASES)
+        for _ in range(args.rounds):
+            for i, env in enumerate(envs):  # compiled variants compile in the first pass's warm-up steps
+                best[i] = min(best[i], per_step_ms(env, actor, steps))
+        base, hybrid = best[0], best[1]
+        for (strategy, tracker, params), ms in zip(CASES, best):
             name = strategy + (" (compiled casts)" if params else "")
-            print(f"| {b} | {name} | {tracker} | {ms:.2f} | {ms / base:.2f}x |", flush=True)
+            print(f"| {b} | {name} | {tracker} | {ms:.2f} | {ms / base:.2f}x | {ms / hybrid:.2f}x |", flush=True)
 
 
 if __name__ == "__main__":

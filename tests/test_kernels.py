@@ -144,3 +144,12 @@ def test_casting_only_the_reachable_discs_gives_the_same_ranges():
     far = circles.clone()
     far[..., :2] += 1000.0
     assert reachable_discs(origins, far, rmax) is None
+    # The env's eager path at large B: rows sorted by list length, blocks of 32 / 4, discs culled per block /
+    # over the batch, against every row over its full padded list and every disc.
+    from trl_nav.sim.lidar import cast_rays_sorted
+
+    index = load_map("train").segment_index(rmax)
+    full = cast_rays(origins, headings, angles, rmax, index.candidates(origins), circles)
+    for block in (32, 4):
+        sorted_ = cast_rays_sorted(origins, headings, angles, rmax, index, circles, chunk=64, block=block, cull=True)
+        assert torch.equal(sorted_, full)

@@ -280,16 +280,21 @@ class NavEnv(EnvBase):
                 (self.crowd.pos[rows], self.crowd.active[rows])
             r = torch.where(active, cfg.agent_radius, 0.0)
             circles = torch.cat((pos, r[..., None]), -1)
-        if not (self._trim and host_reads_ok(pose)):  # fused kernel / accelerator: every cell's full list
-            segs = self.far_index.candidates(pose[:, :2])
-            cast = self._cast if rows is None else cast_rays
-            # Eager on CPU: each block casts only the pedestrians its robots can see (the same ranges).
-            cull = cast is cast_rays and host_reads_ok(pose)
-            r = cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, segs,
-                                  circles, self._lidar_chunk, cull=cull)
-        else:
+        cast = self._cast if rows is None else cast_rays
+        host = host_reads_ok(pose)
+        chunk = self._lidar_chunk
+        if self._trim and host:  # long, uneven lists: blocks of 4 rows of similar length, each over its longest
             r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
-                                 self._lidar_chunk, cull=True)
+                                 chunk, cull=True)
+        elif host and cast is cast_rays and 0 < chunk < pose.shape[0]:
+            # Eager on CPU, several blocks: rows ordered by their list's length, each block of ``chunk`` over its
+            # longest list and the pedestrians its robots can reach (the same ranges; 1.2-1.4x at B >= 256).
+            r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
+                                 chunk, block=chunk, cull=True)
+        else:  # one block, the fused kernel or an accelerator: every cell's full list
+            segs = self.far_index.candidates(pose[:, :2])
+            r = cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, segs,
+                                  circles, chunk, cull=cast is cast_rays and host)
         if cfg.lidar_subrays > 1:  # each beam: the nearest return in its sector
             r = r.reshape(r.shape[0], cfg.num_beams, cfg.lidar_subrays).amin(-1)
         return r

@@ -123,23 +123,30 @@ def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torc
     ``block`` rows (``chunk`` when ``block`` is larger), each cut to its own longest list
     (:meth:`~trl_nav.sim.world_map.SegmentIndex.trimmed_candidates`), so the cost follows the rows'
     typical list, not the map's longest. Bit-identical to one call over the full lists (the padding
-    segment is never hit). A Python loop over blocks of rows, not over robots. ``cull``: only the discs some
-    row can reach (:func:`reachable_discs`, over the whole batch; the same ranges).
+    segment is never hit). A Python loop over blocks of rows, not over robots. ``cull``: only the discs the
+    rows can reach (:func:`reachable_discs`: per block for blocks of 32 rows or more, else over the whole
+    batch; the same ranges).
     """
     b = origins.shape[0]
-    if cull and circles is not None:
-        circles = reachable_discs(origins, circles, range_max)
     size = max(1, min(block, chunk) if chunk > 0 else block)
+    per_block = cull and size >= 32
+    if cull and not per_block and circles is not None:
+        circles = reachable_discs(origins, circles, range_max)
+
+    def cast(rows, segs):
+        disc = None if circles is None else circles if rows is None else circles[rows]
+        o = origins if rows is None else origins[rows]
+        if per_block and disc is not None:
+            disc = reachable_discs(o, disc, range_max)
+        return cast_rays(o, headings if rows is None else headings[rows], angles, range_max, segs, disc)
     if b <= size:
-        segs = index.trimmed_candidates(origins)
-        return cast_rays(origins, headings, angles, range_max, segs, circles)
+        return cast(None, index.trimmed_candidates(origins))
     cells = index.cell_of(origins)
     order = index.counts[cells].argsort(stable=True)
     out = torch.empty(b, angles.shape[0], dtype=origins.dtype, device=origins.device)
     for i in range(0, b, size):
         r = order[i:i + size]
-        segs = index.trimmed_candidates(None, cells=cells[r])
-        out[r] = cast_rays(origins[r], headings[r], angles, range_max, segs, None if circles is None else circles[r])
+        out[r] = cast(r, index.trimmed_candidates(None, cells=cells[r]))
     return out
 
 
