@@ -419,8 +419,7 @@ def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
     shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
     assert path_cfg["env"]["global_path"] == {} and shipped["env"]["global_path"] is None
     path_cfg["env"]["global_path"] = None
-    for section, key in (("logger", "dir"), ("collector", "total_frames")):  # where it writes; when it stopped
-        path_cfg[section][key] = shipped[section][key]
+    path_cfg["logger"]["dir"] = shipped["logger"]["dir"]  # where it writes; the frame budget is the same
     assert path_cfg == shipped
 
 
