@@ -117,6 +117,7 @@ class RobotPedestrianPropagation(ActionTransform):
         pose = torch.zeros(b, 3, device=dev)
         vel = v_r.clone()
         live = torch.ones(b, dtype=torch.bool, device=dev)
+        new_td, size = TensorDict._new_unsafe, torch.Size([b])
         actions, clear = [], []
         for k in range(self.horizon):
             apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
@@ -126,15 +127,18 @@ class RobotPedestrianPropagation(ActionTransform):
             delta = goal - pose[:, :2]
             bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
             bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
-            obs = TensorDict({"lidar": lidar, "goal": torch.stack((delta.norm(dim=-1), bearing), -1)}, batch_size=[b])
+            # Fresh tensors of one batch and device: no per-entry validation (TensorDict._new_unsafe, as TorchRL's
+            # gym wrapper builds its outputs); 20 roll-out steps build 60 of these per ARP step.
+            obs = new_td({"lidar": lidar, "goal": torch.stack((delta.norm(dim=-1), bearing), -1)}, batch_size=size,
+                         device=dev)
             a = self.policy(obs)["action"]
             # Hybrid correction from the virtual agents, seen from the virtual robot.
             rel = rotate_to_frame(apos - pose[:, None, :2], pose[:, 2, None])
             va = rotate_to_frame(v_abs, pose[:, 2, None])
             own = forward_velocity(vel[:, 0])[:, None]
-            hyb = TensorDict({"action": a, "robot_vel": vel, "lidar": lidar,  # the virtual scan (obstacle term)
-                              "agents": TensorDict({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
-                                                   batch_size=[b])}, batch_size=[b])
+            hyb = new_td({"action": a, "robot_vel": vel, "lidar": lidar,  # the virtual scan (obstacle term)
+                          "agents": new_td({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
+                                           batch_size=size, device=dev)}, batch_size=size, device=dev)
             a = self.sfm.inv(hyb)["action"]
             d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
             d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
