@@ -31,6 +31,6 @@ models:
   shipped + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt}
   # the shipped policy fine-tuned to follow the global path (recipes/finetune_ddpg_path.yaml, 300k frames)
   path-trained + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path_ft.pt}
-  # recipes/train_ddpg_path.yaml from random weights (stopped for time at 1,000,448 frames)
+  # recipes/train_ddpg_path.yaml from random weights (1,400,832 frames, the shipped recipe's budget)
   path-trained from scratch + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path.pt}
 baseline: stage 4 (shipped before)

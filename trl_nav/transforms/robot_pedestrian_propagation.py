@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
 
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
@@ -98,6 +99,10 @@ class RobotPedestrianPropagation(ActionTransform):
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.last_k: torch.Tensor | None = None
         self._cast = torch.compile(cast_rays, dynamic=True) if compile else cast_rays
+        # The roll-out calls a plain (lidar, goal) -> action TensorDictModule's network on tensors (the same
+        # forward, without the TensorDict round trip 20 times per step); any other policy gets a TensorDict.
+        self._direct = isinstance(policy, TensorDictModule) and list(policy.in_keys) == ["lidar", "goal"] \
+            and list(policy.out_keys) == ["action"]
 
     @torch.no_grad()
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
@@ -117,7 +122,7 @@ class RobotPedestrianPropagation(ActionTransform):
         pose = torch.zeros(b, 3, device=dev)
         vel = v_r.clone()
         live = torch.ones(b, dtype=torch.bool, device=dev)
-        new_td, size = TensorDict._new_unsafe, torch.Size([b])
+        size = torch.Size([b])
         actions, clear = [], []
         for k in range(self.horizon):
             apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
@@ -127,19 +132,18 @@ class RobotPedestrianPropagation(ActionTransform):
             delta = goal - pose[:, :2]
             bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
             bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
-            # Fresh tensors of one batch and device: no per-entry validation (TensorDict._new_unsafe, as TorchRL's
-            # gym wrapper builds its outputs); 20 roll-out steps build 60 of these per ARP step.
-            obs = new_td({"lidar": lidar, "goal": torch.stack((delta.norm(dim=-1), bearing), -1)}, batch_size=size,
-                         device=dev)
-            a = self.policy(obs)["action"]
-            # Hybrid correction from the virtual agents, seen from the virtual robot.
+            goal_obs = torch.stack((delta.norm(dim=-1), bearing), -1)
+            if self._direct:  # a plain (lidar, goal) -> action module: its network on the tensors
+                a = self.policy.module(lidar, goal_obs)
+            else:
+                a = self.policy(TensorDict._new_unsafe({"lidar": lidar, "goal": goal_obs}, batch_size=size,
+                                                       device=dev))["action"]
+            # Hybrid correction from the virtual agents, seen from the virtual robot (and its virtual scan: the
+            # obstacle term), from tensors: what the transform's inv writes.
             rel = rotate_to_frame(apos - pose[:, None, :2], pose[:, 2, None])
             va = rotate_to_frame(v_abs, pose[:, 2, None])
             own = forward_velocity(vel[:, 0])[:, None]
-            hyb = new_td({"action": a, "robot_vel": vel, "lidar": lidar,  # the virtual scan (obstacle term)
-                          "agents": new_td({"rel_pos": rel, "rel_vel": va - own, "mask": ag["mask"]},
-                                           batch_size=size, device=dev)}, batch_size=size, device=dev)
-            a = self.sfm.inv(hyb)["action"]
+            a = self.sfm.corrected(a, rel, va - own, ag["mask"], vel, lidar)
             d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
             d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
             d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)

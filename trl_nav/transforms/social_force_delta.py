@@ -192,14 +192,28 @@ class SocialForceDelta(ActionTransform):
     def delta(self, td: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
         """(Δv_l, Δv_φ) ``(B, 2)`` for the agents in ``td``."""
         ag = td.get(self.agents_key)
-        force = collision_prediction_force(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"][..., 0],
-                                           self.a_host, self.b_host, self.lam, self.t_floor, self.d_floor,
-                                           self.cp_time, self.speed_source)
-        if self.obstacle["a"] > 0:
+        scan = None
+        if self.obstacle["a"] > 0:  # the scan is read (and required) only with the obstacle term
             scan = td.get("lidar_real", None)
             scan = td["lidar"] if scan is None else scan
+        return self.delta_of(action, ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], scan)
+
+    def delta_of(self, action: torch.Tensor, rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
+                 robot_vel: torch.Tensor, scan: torch.Tensor | None) -> torch.Tensor:
+        """:meth:`delta` from tensors: tracked agents (robot frame, ``(B, K, 2)`` and mask ``(B, K)``), the robot's
+        (v, ω) ``(B, 2)`` and the real scan ``(B, ..., N)`` (its last N beams; read only with the obstacle term)."""
+        force = collision_prediction_force(rel_pos, rel_vel, mask, robot_vel[..., 0], self.a_host, self.b_host,
+                                           self.lam, self.t_floor, self.d_floor, self.cp_time, self.speed_source)
+        if self.obstacle["a"] > 0:
+            if scan is None:
+                raise ValueError("SocialForceDelta with the obstacle term (obstacle_a > 0) needs the scan")
             force = force + obstacle_force(scan[..., -self.angles.shape[0]:], self.angles, **self.obstacle)
         return force_to_delta(force, action, self.dt, self.conversion)
+
+    def corrected(self, action: torch.Tensor, *inputs: torch.Tensor) -> torch.Tensor:
+        """The hybrid command from tensors: ``action`` + :meth:`delta_of` ``(action, *inputs)``, clipped to the
+        action bounds — what ``inv`` writes, for callers that hold tensors (ARP's roll-out)."""
+        return torch.maximum(torch.minimum(action + self.delta_of(action, *inputs), self.high), self.low)
 
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         action = td["action"]
