@@ -313,6 +313,53 @@ def test_arp_local_map_compaction_changes_no_action(monkeypatch):
     assert torch.equal(fast, run())
 
 
+def test_arp_roll_out_on_tensors_is_the_tensordict_roll_out():
+    """ARP calls a plain (lidar, goal) actor's network and the SFM delta on tensors in its roll-out: the same
+    executed actions, bit for bit, as through TensorDicts (the generic path), with the obstacle term on."""
+    from tensordict.nn import TensorDictModule
+
+    import trl_nav.transforms.robot_pedestrian_propagation as arp_mod
+    from trl_nav.models import make_actor
+    from trl_nav.transforms.strategy import with_strategy
+
+    def run(direct: bool):
+        torch.manual_seed(0)
+        actor = make_actor()
+        policy = actor if direct else TensorDictModule(lambda goal, lidar: actor.module(lidar, goal),
+                                                       in_keys=["goal", "lidar"], out_keys=["action"])
+        env = with_strategy(make_env("building2_pd_20", batch_size=6, seed=4, num_agents=8), "arp", policy=policy,
+                            sfm_delta={"obstacle_a": 8.0, "obstacle_b": 0.4, "obstacle_d_max": 1.0})
+        arp = next(t for t in env.transform if isinstance(t, arp_mod.RobotPedestrianPropagation))
+        assert arp._direct is direct
+        td, poses = env.reset(), []
+        with torch.no_grad():
+            for _ in range(6):
+                td = env.step(actor(td))
+                poses.append(td["next", "truth", "robot_pose"].clone())
+                td = td["next"]
+        return torch.stack(poses)
+
+    assert torch.equal(run(True), run(False))
+
+
+def test_sfm_delta_on_tensors_is_its_inv():
+    gen = torch.Generator().manual_seed(0)
+    b, k = 16, 5
+    td = TensorDict({"action": torch.rand(b, 2, generator=gen) * torch.tensor([0.5, 2.0]) - torch.tensor([0.0, 1.0]),
+                     "robot_vel": torch.rand(b, 2, generator=gen) * 0.5,
+                     "lidar": 0.3 + torch.rand(b, 64, generator=gen) * 4.7,
+                     "agents": TensorDict({"rel_pos": torch.randn(b, k, 2, generator=gen) * 2,
+                                           "rel_vel": torch.randn(b, k, 2, generator=gen),
+                                           "mask": torch.rand(b, k, generator=gen) > 0.3}, batch_size=[b])},
+                    batch_size=[b])
+    for params in ({}, {"obstacle_a": 8.0, "obstacle_b": 0.4, "obstacle_d_max": 1.0}):
+        sfm = SocialForceDelta(**params)
+        ag = td["agents"]
+        tensors = sfm.corrected(td["action"], ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], td["lidar"])
+        assert torch.equal(tensors, sfm.inv(td.clone())["action"])
+        assert not torch.equal(tensors, td["action"])
+
+
 @pytest.mark.slow
 def test_arp_compiled_casts_match_eager():
     """ARP(compile=True) casts with one dynamic-shape kernel: ranges match eager to 1e-4 m for any local-map size."""
