@@ -72,7 +72,7 @@ def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float,
 def reachable_discs(origins: torch.Tensor, circles: torch.Tensor, range_max: float) -> torch.Tensor | None:
     """The discs of ``circles`` ``(B, M, 3)`` a ray from ``origins`` ``(B, 2)`` can hit within ``range_max``,
     gathered to the front: ``(B, M', 3)`` with M' the largest such count of any row (absent discs, radius 0,
-    pad the rest), or ``None`` when no row has one.
+    pad the rest), ``circles`` itself when M' is at least 3/4 of M, or ``None`` when no row has one.
 
     :func:`cast_rays` gives the same ranges, bit for bit, with these as with all ``circles``: a disc whose
     centre is farther than ``range_max`` + its radius (+ 1 cm for rounding) is hit only beyond the range,
@@ -84,7 +84,7 @@ def reachable_discs(origins: torch.Tensor, circles: torch.Tensor, range_max: flo
     m = int(reach.sum(-1).max()) if reach.numel() else 0
     if m == 0:
         return None
-    if m == circles.shape[1]:
+    if 4 * m >= 3 * circles.shape[1]:  # little to drop (a dense crowd): the gather would cost more than it saves
         return circles
     order = (~reach).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
     sel = circles.gather(1, order[..., None].expand(-1, -1, 3))
