@@ -84,8 +84,8 @@ class NavEnvConfig:
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call; CPU only)
     lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks of 4
-    # sorted by list length, each over its own longest list (bit-identical; False: the padded lists; any map with
-    # more rows than lidar_chunk uses blocks of lidar_chunk sorted the same way)
+    # sorted by list length, each over its own longest list; on any map, more rows than lidar_chunk: blocks of
+    # lidar_chunk sorted the same way (bit-identical; False: the padded lists)
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call; CPU only)
     # PD start/goal pairs cached on disk ($TRL_NAV_CACHE or ~/.cache/trl_nav; trl_nav.envs.pd_cache): a hit is
     # bit-identical to planning them again.

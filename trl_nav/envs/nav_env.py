@@ -286,7 +286,7 @@ class NavEnv(EnvBase):
         if self._trim and host:  # long, uneven lists: blocks of 4 rows of similar length, each over its longest
             r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
                                  chunk, cull=True)
-        elif host and cast is cast_rays and 0 < chunk < pose.shape[0]:
+        elif host and cfg.lidar_trim and cast is cast_rays and 0 < chunk < pose.shape[0]:
             # Eager on CPU, several blocks: rows ordered by their list's length, each block of ``chunk`` over its
             # longest list and the pedestrians its robots can reach (the same ranges; 1.2-1.4x at B >= 256).
             r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
