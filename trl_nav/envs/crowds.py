@@ -207,7 +207,14 @@ class CrossingCrowd(Crowd):
         robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
         self.pos, self.vel = social_force_step(self.pos, self.vel, self.direction, self.v0, self.active,
                                                self.walls.candidates(self.pos), self.params, self.cfg.dt, robot,
-                                               guard_subset=host_reads_ok(self.pos))
+                                               guard_subset=_guard_subset(self.pos, self.cfg))
+
+
+def _guard_subset(pos: torch.Tensor, cfg) -> bool:
+    """Whether the pedestrians' wall guard measures only the agents that can reach it: a host read (not compiled,
+    not on an accelerator), and from 128 agents in all — below, the indexing costs more than the distances it
+    skips (one robot, 20 agents: 464 against 389 µs per pedestrian step; 16 robots: 1.16 against 1.27 ms)."""
+    return host_reads_ok(pos) and not cfg.compile and pos.shape[0] * pos.shape[1] >= 128
 
 
 class SocialForceCrowd(Crowd):
@@ -259,10 +266,7 @@ class SocialForceCrowd(Crowd):
             self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
         pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
         sorted_walls = self._sorted_walls and host_reads_ok(pos)
-        # The wall guard measures only the agents that can reach it (a host read: not compiled, not on an
-        # accelerator); below ~128 agents in all the indexing costs more than the distances it skips (one robot,
-        # 20 agents: 464 against 389 µs per pedestrian step; 16 robots: 1.16 against 1.27 ms).
-        guard_subset = host_reads_ok(pos) and not self.cfg.compile and pos.shape[0] * pos.shape[1] >= 128
+        guard_subset = _guard_subset(pos, self.cfg)
 
         def block(r):  # rows are independent: cache-sized blocks, bit-identical to one call
             act = active[r]

@@ -283,14 +283,13 @@ class NavEnv(EnvBase):
         cast = self._cast if rows is None else cast_rays
         host = host_reads_ok(pose)
         chunk = self._lidar_chunk
-        if self._trim and host:  # long, uneven lists: blocks of 4 rows of similar length, each over its longest
+        # Eager on CPU: rows ordered by their list's length, each block over its longest list and the pedestrians
+        # its robots can reach (the same ranges) — blocks of 4 on long, uneven lists (``_trim``), else blocks of
+        # ``chunk`` once there are several (1.2-1.5x on the cast at B >= 256).
+        several = cfg.lidar_trim and cast is cast_rays and 0 < chunk < pose.shape[0]
+        if host and (self._trim or several):
             r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
-                                 chunk, cull=True)
-        elif host and cfg.lidar_trim and cast is cast_rays and 0 < chunk < pose.shape[0]:
-            # Eager on CPU, several blocks: rows ordered by their list's length, each block of ``chunk`` over its
-            # longest list and the pedestrians its robots can reach (the same ranges; 1.2-1.4x at B >= 256).
-            r = cast_rays_sorted(pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, self.far_index, circles,
-                                 chunk, block=chunk, cull=True)
+                                 chunk, block=4 if self._trim else chunk, cull=True)
         else:  # one block, the fused kernel or an accelerator: every cell's full list
             segs = self.far_index.candidates(pose[:, :2])
             r = cast_rays_chunked(cast, pose[:, :2], pose[:, 2], self._cast_angles, cfg.range_max, segs,
@@ -343,7 +342,7 @@ class NavEnv(EnvBase):
             dist = (dist + cfg.goal_noise_std[0] * noise[:, 0]).clamp_min(0.0)
             bearing = wrap_angle(bearing + cfg.goal_noise_std[1] * noise[:, 1])
         rel, rvel, mask = self._tracked() if tracked is None else tracked
-        # Every value is a fresh (B, ...) tensor of the env's device built above: the TensorDicts skip their
+        # Every value above already has the batch shape and the env's device: the TensorDicts skip their
         # per-entry validation (``_new_unsafe``, as TorchRL's own gym wrapper builds its outputs), a large
         # share of a small batch's step.
         new, dev = TensorDict._new_unsafe, self.device

@@ -134,13 +134,12 @@ def cast_rays_sorted(origins: torch.Tensor, headings: torch.Tensor, angles: torc
         circles = reachable_discs(origins, circles, range_max)
 
     def cast(rows, segs):
-        disc = None if circles is None else circles if rows is None else circles[rows]
-        o = origins if rows is None else origins[rows]
+        disc = None if circles is None else circles[rows]
         if per_block and disc is not None:
-            disc = reachable_discs(o, disc, range_max)
-        return cast_rays(o, headings if rows is None else headings[rows], angles, range_max, segs, disc)
+            disc = reachable_discs(origins[rows], disc, range_max)
+        return cast_rays(origins[rows], headings[rows], angles, range_max, segs, disc)
     if b <= size:
-        return cast(None, index.trimmed_candidates(origins))
+        return cast(slice(None), index.trimmed_candidates(origins))
     cells = index.cell_of(origins)
     order = index.counts[cells].argsort(stable=True)
     out = torch.empty(b, angles.shape[0], dtype=origins.dtype, device=origins.device)

@@ -189,14 +189,19 @@ class SocialForceDelta(ActionTransform):
         self.cp_time, self.speed_source, self.conversion, self.dt = cp_time, speed_source, conversion, float(dt)
         self.agents_key = agents_key
 
-    def delta(self, td: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
-        """(Δv_l, Δv_φ) ``(B, 2)`` for the agents in ``td``."""
+    def _inputs(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor,
+                                                    torch.Tensor | None]:
+        """What :meth:`delta_of` reads, from ``td``: the tracked agents, the robot's velocity and the real scan."""
         ag = td.get(self.agents_key)
         scan = None
         if self.obstacle["a"] > 0:  # the scan is read (and required) only with the obstacle term
             scan = td.get("lidar_real", None)
             scan = td["lidar"] if scan is None else scan
-        return self.delta_of(action, ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], scan)
+        return ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], scan
+
+    def delta(self, td: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
+        """(Δv_l, Δv_φ) ``(B, 2)`` for the agents in ``td``."""
+        return self.delta_of(action, *self._inputs(td))
 
     def delta_of(self, action: torch.Tensor, rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
                  robot_vel: torch.Tensor, scan: torch.Tensor | None) -> torch.Tensor:
@@ -210,13 +215,13 @@ class SocialForceDelta(ActionTransform):
             force = force + obstacle_force(scan[..., -self.angles.shape[0]:], self.angles, **self.obstacle)
         return force_to_delta(force, action, self.dt, self.conversion)
 
-    def corrected(self, action: torch.Tensor, *inputs: torch.Tensor) -> torch.Tensor:
-        """The hybrid command from tensors: ``action`` + :meth:`delta_of` ``(action, *inputs)``, clipped to the
-        action bounds — what ``inv`` writes, for callers that hold tensors (ARP's roll-out)."""
-        return torch.maximum(torch.minimum(action + self.delta_of(action, *inputs), self.high), self.low)
+    def corrected(self, action: torch.Tensor, rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
+                  robot_vel: torch.Tensor, scan: torch.Tensor | None) -> torch.Tensor:
+        """The hybrid command from tensors (those of :meth:`delta_of`): ``action`` + Δ, clipped to the action
+        bounds — what ``inv`` writes; for callers that hold tensors (ARP's roll-out)."""
+        new = action + self.delta_of(action, rel_pos, rel_vel, mask, robot_vel, scan)
+        return torch.maximum(torch.minimum(new, self.high), self.low)
 
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
-        action = td["action"]
-        new = action + self.delta(td, action)
-        td.set("action", torch.maximum(torch.minimum(new, self.high), self.low))
+        td.set("action", self.corrected(td["action"], *self._inputs(td)))
         return td
