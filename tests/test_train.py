@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
+from torchrl.envs import TransformedEnv
 
 from trl_nav.train.checkpoint import CheckpointError, atomic_torch_save, load_checkpoint
 from trl_nav.train.config import TrainConfig
@@ -412,6 +413,20 @@ def test_ray_recipe_is_the_shipped_recipe_collected_on_ray():
     assert ray_cfg == shipped
 
 
+def test_fast_recipe_is_the_shipped_recipe_with_a_collector_process_and_the_compiled_learner():
+    from trl_nav.typed_config import to_dict
+
+    fast = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_fast.yaml"))
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
+    assert fast["collector"]["backend"] == "processes" and fast["collector"]["workers"] == 1
+    assert fast["collector"]["sync"] is False and fast["optim"]["compile"] is True
+    for k in ("backend", "workers", "sync"):
+        fast["collector"][k] = shipped["collector"][k]
+    fast["optim"]["compile"] = shipped["optim"]["compile"]
+    fast["logger"]["dir"] = shipped["logger"]["dir"]
+    assert fast == shipped
+
+
 def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
     from trl_nav.typed_config import to_dict
 
@@ -424,8 +439,11 @@ def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
 
 
 @pytest.mark.parametrize("collector, match", [
-    ({"backend": "spark"}, "collector.backend must be 'local' or 'ray'"),
-    ({"workers": 2}, "unless collector.backend is 'ray'"),
+    ({"backend": "spark"}, "collector.backend must be 'local', 'processes' or 'ray'"),
+    ({"workers": 2}, "unless collector.backend is 'processes' or 'ray'"),
+    ({"sync": False}, "unless collector.backend is 'processes' or 'ray'"),
+    ({"backend": "processes", "ray_address": "auto"}, "collector.ray_address must be null unless"),
+    ({"backend": "processes", "workers": 3}, "a multiple of collector.workers = 3"),
     ({"backend": "ray", "workers": 3}, "collector.frames_per_batch must be a multiple of collector.workers = 3"),
     ({"backend": "ray", "workers": 2, "frames_per_batch": 260}, "a multiple of env.batch_size = 4"),
     ({"backend": "ray", "workers": 0}, "collector.workers must be an integer >= 1"),
@@ -455,3 +473,81 @@ def test_compiled_learner_matches_eager_on_a_fixed_batch(tmp_path):
         assert float(s0[k]) == pytest.approx(float(s1[k]), rel=1e-4, abs=1e-6)
     assert w0.keys() == w1.keys() and all(torch.allclose(w0[k], w1[k], atol=1e-5) for k in w0)
     eager.load_state_dict(comp.state_dict())  # checkpoints are interchangeable
+
+
+@pytest.mark.parametrize("sync, workers", [(True, 2), (False, 1)])
+def test_training_collects_in_worker_processes(tmp_path, sync, workers):
+    """``collector.backend: processes``: TorchRL's multi-process collectors (sync: each batch an equal share of
+    every worker's frames; async: one worker collects while the learner updates). The run's frames, updates,
+    evaluations and checkpoint are the recipe's, the curriculum reached the workers' envs, and a sync run is
+    the same bit for bit with the same seed."""
+    from trl_nav.train.checkpoint import load_checkpoint
+
+    cfg = _tiny(tmp_path, collector={"backend": "processes", "workers": workers, "sync": sync, "total_frames": 1024},
+                env={"curriculum": [[0, 1.5, 3.0], [512, 3.0, 6.0]]})
+    tr = Trainer(cfg)
+    tr.train()
+    assert tr.frames == 1024 and tr.updates == tr.scheduled_updates(1024) > 0
+    assert tr._stage == (3.0, 6.0)
+    ckpt = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert ckpt["frames"] == 1024 and ckpt["config"]["collector"]["backend"] == "processes"
+    assert [h["frames"] for h in ckpt["history"]] == [512, 1024]
+    rows = (tmp_path / "run" / "progress.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [256, 512, 768, 1024]
+    if sync:
+        again = Trainer(cfg, tmp_path / "again")
+        again.train()
+        for (n, p), (_, q) in zip(tr.actor.named_parameters(), again.actor.named_parameters(), strict=True):
+            assert torch.equal(p, q), n
+
+
+def test_worker_processes_get_the_weights_noise_scale_and_curriculum(tmp_path):
+    from trl_nav.train.collection import make_collector, push_weights
+
+    cfg = _tiny(tmp_path, collector={"backend": "processes", "workers": 1, "sync": False, "init_random_frames": 0},
+                env={"curriculum": [[0, 1.5, 3.0], [512, 4.0, 4.5]]})
+    tr = Trainer(cfg)
+    col = make_collector(cfg, tr.env, tr.explore, 1024, 0)
+    try:
+        it = iter(col)
+        before = next(it)["action"]
+        with torch.no_grad():  # a constant actor (tanh(0): the middle of the action box) and no noise
+            for p in tr.actor.parameters():
+                p.zero_()
+        tr.noise.eps.fill_(0.0)
+        push_weights(col)
+        next(it)  # may have been collected while the weights changed
+        after = next(it)["action"].reshape(-1, 2)
+        assert before.reshape(-1, 2).std(0).sum() > 0.1
+        space = tr.env.action_spec_unbatched.space
+        mid = (space.low + space.high) / 2
+        assert torch.allclose(after, mid.expand_as(after), atol=1e-6)
+        next(it)
+        # The worker set its env's range itself at 512 frames (a message during a batch would drop it).
+        assert col.get_distant_attr("env.base_env.goals.dist_range") == [(4.0, 4.5)]
+    finally:
+        col.shutdown()
+
+
+@pytest.mark.parametrize("workers, share, start, switches", [
+    (1, 64, 0, {0: (1.5, 3.0), 128: (3.0, 6.0), 192: (3.0, 6.0), 256: (5.0, 10.0)}),
+    (2, 64, 0, {0: (1.5, 3.0), 64: (3.0, 6.0), 128: (5.0, 10.0)}),
+    (1, 64, 256, {0: (5.0, 10.0)}),
+])
+def test_goal_curriculum_follows_the_run_frames_a_worker_infers(workers, share, start, switches):
+    """:class:`GoalCurriculum`: the stage of ``start + workers x (frames this worker collected)``, applied
+    between the worker's batches of ``share`` frames (as the learner applies it between batches)."""
+    from trl_nav.envs.scenarios import make_env
+    from trl_nav.train.collection import GoalCurriculum
+
+    env = TransformedEnv(make_env("empty", batch_size=4, seed=0),
+                         GoalCurriculum([[0, 1.5, 3.0], [128, 3.0, 6.0], [256, 5.0, 10.0]], start, workers, share))
+    env.transform.apply()
+    td = env.reset()
+    seen = {}
+    for step in range(80):
+        frames = step * 4
+        if frames in switches:
+            seen[frames] = env.base_env.goals.dist_range
+        td = env.step_and_maybe_reset(td.set("action", torch.zeros(4, 2)))[1]
+    assert seen == switches

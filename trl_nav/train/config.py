@@ -74,13 +74,15 @@ class CollectorSection:
     total_frames: int = 2_000_000
     frames_per_batch: int = 1024
     init_random_frames: int = 10_000  # uniform random actions before learning (SPEC §2.2)
-    # Where the frames are collected: ``local`` (TorchRL's Collector in this process) or ``ray``
-    # (torchrl.collectors.distributed.RayCollector: ``workers`` Ray actors, each stepping its own batched
-    # NavEnv of ``env.batch_size`` robots, the policy's weights and exploration state pushed to them before
-    # every batch). ``ray_address``: an existing cluster (``auto``, ``ray://head:10001``); null starts a local
-    # one of ``workers`` CPUs. ``sync``: every batch holds frames_per_batch / workers frames of every worker
-    # (reproducible); false: each batch is frames_per_batch frames of whichever worker finished first, so
-    # collection overlaps the updates (faster, not bit-reproducible).
+    # Where the frames are collected: ``local`` (TorchRL's Collector in this process), ``processes``
+    # (``workers`` worker processes on this machine: TorchRL's MultiSyncCollector, or with ``sync: false`` its
+    # MultiAsyncCollector, whose workers collect the next batch while this process learns from the last) or
+    # ``ray`` (torchrl.collectors.distributed.RayCollector: ``workers`` Ray actors). Every worker steps its
+    # own batched NavEnv of ``env.batch_size`` robots; the policy's weights and exploration state reach the
+    # workers before every batch. ``ray_address``: an existing cluster (``auto``, ``ray://head:10001``); null
+    # starts a local one of ``workers`` CPUs. ``sync``: every batch holds frames_per_batch / workers frames of
+    # every worker (reproducible); false: each batch is frames_per_batch frames of whichever worker finished
+    # first, collected while the learner updates (faster, not bit-reproducible).
     backend: str = "local"
     workers: int = 1
     ray_address: str | None = None
@@ -89,11 +91,14 @@ class CollectorSection:
     def __post_init__(self) -> None:
         _at_least("collector", self, 1, "total_frames", "frames_per_batch", "workers")
         _at_least("collector", self, 0, "init_random_frames")
-        require(self.backend in ("local", "ray"), "collector.backend", "'local' or 'ray'", self.backend)
-        require(self.backend == "ray" or (self.workers == 1 and self.ray_address is None and self.sync),
+        require(self.backend in ("local", "processes", "ray"), "collector.backend", "'local', 'processes' or 'ray'",
+                self.backend)
+        require(self.backend != "local" or (self.workers == 1 and self.ray_address is None and self.sync),
                 "collector.workers / ray_address / sync", "their defaults (1, null, true) unless collector.backend "
-                "is 'ray'", (self.workers, self.ray_address, self.sync))
-        if self.backend == "ray" and self.sync:
+                "is 'processes' or 'ray'", (self.workers, self.ray_address, self.sync))
+        require(self.backend == "ray" or self.ray_address is None, "collector.ray_address",
+                "null unless collector.backend is 'ray'", self.ray_address)
+        if self.backend != "local" and self.sync:
             require(self.frames_per_batch % self.workers == 0, "collector.frames_per_batch",
                     f"a multiple of collector.workers = {self.workers} (collector.sync: each worker collects "
                     "an equal share)", self.frames_per_batch)
@@ -223,7 +228,7 @@ class TrainConfig:
         _at_least("", self, 1, "threads")
         require_device("device", self.device)
         c = self.collector
-        if c.backend == "ray":
+        if c.backend != "local":
             share = c.frames_per_batch // c.workers if c.sync else c.frames_per_batch
             require(share % self.env.batch_size == 0, "collector.frames_per_batch",
                     f"frames per worker batch ({share}) a multiple of env.batch_size = {self.env.batch_size}",

@@ -33,9 +33,11 @@ from trl_nav.train.checkpoint import (
 )
 from trl_nav.train.collection import (
     collection_session,
+    curriculum_stage,
     flatten_workers,
     make_collector,
     policy_env,
+    push_weights,
     set_goal_distance_range,
     training_env,
 )
@@ -168,11 +170,7 @@ class Trainer:
 
     def curriculum_stage(self) -> tuple[float, float] | None:
         """The goal-distance range of the recipe's curriculum at the current frame count (None: no stage yet)."""
-        stage = None
-        for frame, lo, hi in self.cfg.env.curriculum:
-            if self.frames >= frame:
-                stage = (float(lo), float(hi))
-        return stage
+        return curriculum_stage(self.cfg.env.curriculum, self.frames)
 
     def apply_curriculum(self, collector=None) -> None:
         """Set the goal-distance range of the env(s) the collector steps for the current frame count (the
@@ -272,7 +270,7 @@ class Trainer:
                 batch = flatten_workers(batch)
                 n = batch.numel()
                 self.frames += n
-                self.noise.step(n)  # pushed to Ray workers with the weights before their next batch
+                self.noise.step(n)  # pushed to the workers with the weights before their next batch
                 self.apply_curriculum(collector)
                 done = batch["next", "done"].reshape(-1)
                 ep_count += int(done.sum())
@@ -287,6 +285,7 @@ class Trainer:
                     upb = cfg.optim.updates_per_batch
                     owed = max(0, self.scheduled_updates(self.frames) - self.updates - upb)
                     stats = self.update(upb + min(owed, upb))
+                push_weights(collector)  # worker processes: the new weights and the annealed noise scale
                 bar.update(n)
                 row = None
                 if self.frames >= next_log:
