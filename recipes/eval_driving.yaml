@@ -22,6 +22,8 @@ scenarios:
   nav2_depot: {scenario: train, overrides: {map: tests/data/maps/nav2_depot.yaml}}
 models:
   shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
+  # the shipped recipe trained on 2 cores (recipes/train_ddpg_fast.yaml: one collector process, compiled learner)
+  shipped recipe, 2-core run: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_fast.pt}
   stage 4 (shipped before): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_stage4.pt}
   stage 3: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_nstep10.pt}
   crowd-trained: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}

@@ -7,12 +7,21 @@ rounds so that load noise hits both alike; the ratio is the same-run speed-up.
 ``--compile`` adds the compiled learner (``optim.compile: true``: the loss and its backward through
 ``torch.compile``, fused Adam) to the same rounds.
 
+``--loop N`` times the training loop itself (``Trainer.train``: collection, n-step targets, buffer, updates, the
+recipe's 256 updates per 1,024 frames) over N batches after a warm-up batch, in ``--rounds`` alternating rounds,
+for the recipe as it is (local collector, eager learner), with the compiled learner, and with one worker
+process collecting while the compiled learner updates (``collector.backend: processes``, ``sync: false``:
+``recipes/train_ddpg_fast.yaml``): frames/s and updates/s of each, and the ratios, in the same run.
+
 Usage: python scripts/bench_train.py [--recipe recipes/train_ddpg.yaml] [--batches 64 256] [--threads 1] [--compile]
+                                     [--loop N]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import pathlib
 import tempfile
 import time
 
@@ -21,6 +30,29 @@ import torch
 from trl_nav.train.config import TrainConfig
 from trl_nav.train.ddpg import BUFFER_KEYS, Trainer
 from trl_nav.typed_config import load_config
+
+LOOPS = {
+    "local, eager (the recipe)": [],
+    "local, compiled": ["optim.compile=true"],
+    "1 worker process (async), compiled": ["collector.backend=processes", "collector.sync=false", "optim.compile=true"],
+}
+
+
+def time_loop(recipe: str, overrides: list[str], batches: int, threads: int, tmp: str) -> tuple[float, float]:
+    """Frames/s and updates/s of ``Trainer.train`` over ``batches`` batches, after 2 batches (the random-action
+    one and the first learning one, where the compiled learner compiles)."""
+    fpb = load_config(TrainConfig, recipe).collector.frames_per_batch
+    cfg = load_config(TrainConfig, recipe, [f"logger.dir={tmp}", f"threads={threads}", "logger.tensorboard=false",
+                                            f"collector.init_random_frames={fpb}", f"logger.log_every_frames={fpb}",
+                                            f"collector.total_frames={fpb * (batches + 2)}",
+                                            "eval.every_frames=1000000000", "logger.checkpoint_every_frames=1000000000",
+                                            "env.curriculum=[]", *overrides])
+    Trainer(cfg).train()
+    with open(pathlib.Path(tmp) / "progress.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["wall_s"]]
+    a, b = rows[1], rows[-1]
+    wall = float(b["wall_s"]) - float(a["wall_s"])
+    return (int(b["frames"]) - int(a["frames"])) / wall, (int(b["updates"]) - int(a["updates"])) / wall
 
 
 def main() -> None:
@@ -32,7 +64,23 @@ def main() -> None:
     ap.add_argument("--updates", type=int, default=100)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--compile", action="store_true", help="also time optim.compile (torch.compile'd loss+backward)")
+    ap.add_argument("--loop", type=int, default=0, help="time the training loop over N batches (0: not)")
     args = ap.parse_args()
+    if args.loop:
+        rates: dict[str, list[tuple[float, float]]] = {k: [] for k in LOOPS}
+        for r in range(args.rounds):
+            for name, overrides in LOOPS.items():
+                with tempfile.TemporaryDirectory() as tmp:
+                    rates[name].append(time_loop(args.recipe, overrides, args.loop, args.threads, tmp))
+                print(f"round {r + 1}: {name}: {rates[name][-1][0]:,.0f} frames/s, {rates[name][-1][1]:.1f} updates/s",
+                      flush=True)
+        best = {k: max(v) for k, v in rates.items()}
+        base = best[next(iter(LOOPS))][0]
+        print(f"\n| training loop ({args.loop} batches, best of {args.rounds}) | frames/s | updates/s | ratio |")
+        print("|---|---|---|---|")
+        for name, (fps, ups) in best.items():
+            print(f"| {name} | {fps:,.0f} | {ups:.1f} | {fps / base:.2f}x |")
+        return
     with tempfile.TemporaryDirectory() as tmp:
         cfg = load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}", f"threads={args.threads}",
                                                      "logger.tensorboard=false"])

@@ -50,28 +50,10 @@ def test_sweep_runs_as_ray_tasks(cluster, tmp_path):
 
 def test_training_collects_on_ray_workers(cluster, tmp_path):
     """``collector.backend: ray``: two RayCollector workers; the run's frame count, updates and checkpoint
-    are those of the recipe; the curriculum reached the workers' envs."""
-    from test_train import _tiny
+    are those of the recipe; the curriculum reached the workers' envs; sync runs are reproducible."""
+    from test_train import train_on_workers
 
-    from trl_nav.train.checkpoint import load_checkpoint
-    from trl_nav.train.ddpg import Trainer
-
-    cfg = _tiny(tmp_path, collector={"backend": "ray", "workers": 2, "total_frames": 1024},
-                env={"curriculum": [[0, 1.5, 3.0], [512, 3.0, 6.0]]})
-    tr = Trainer(cfg)
-    tr.train()
-    assert tr.frames == 1024 and tr.updates == tr.scheduled_updates(1024) > 0
-    assert tr._stage == (3.0, 6.0)
-    ckpt = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
-    assert ckpt["frames"] == 1024 and ckpt["config"]["collector"]["backend"] == "ray"
-    assert [h["frames"] for h in ckpt["history"]] == [512, 1024]
-    rows = (tmp_path / "run" / "progress.csv").read_text().splitlines()
-    assert [int(r.split(",")[0]) for r in rows[1:]] == [256, 512, 768, 1024]
-    # collector.sync: the same seed gives the same run, bit for bit
-    again = Trainer(cfg, tmp_path / "again")
-    again.train()
-    for (n, p), (_, q) in zip(tr.actor.named_parameters(), again.actor.named_parameters(), strict=True):
-        assert torch.equal(p, q), n
+    train_on_workers(tmp_path, {"backend": "ray", "workers": 2}, twice=True)
 
 
 def test_ray_workers_get_the_weights_noise_scale_and_curriculum(cluster, tmp_path):

@@ -475,30 +475,35 @@ def test_compiled_learner_matches_eager_on_a_fixed_batch(tmp_path):
     eager.load_state_dict(comp.state_dict())  # checkpoints are interchangeable
 
 
-@pytest.mark.parametrize("sync, workers", [(True, 2), (False, 1)])
-def test_training_collects_in_worker_processes(tmp_path, sync, workers):
-    """``collector.backend: processes``: TorchRL's multi-process collectors (sync: each batch an equal share of
-    every worker's frames; async: one worker collects while the learner updates). The run's frames, updates,
-    evaluations and checkpoint are the recipe's, the curriculum reached the workers' envs, and a sync run is
-    the same bit for bit with the same seed."""
-    from trl_nav.train.checkpoint import load_checkpoint
-
-    cfg = _tiny(tmp_path, collector={"backend": "processes", "workers": workers, "sync": sync, "total_frames": 1024},
+def train_on_workers(tmp_path, collector: dict, twice: bool) -> None:
+    """A tiny run of 1,024 frames collected by ``collector`` (a ``processes`` or ``ray`` section) with a
+    two-stage curriculum: its frames, updates, evaluations, progress rows and checkpoint are the recipe's, and
+    with ``twice`` a second run from the same seed gives the same weights, bit for bit."""
+    cfg = _tiny(tmp_path, collector={**collector, "total_frames": 1024},
                 env={"curriculum": [[0, 1.5, 3.0], [512, 3.0, 6.0]]})
     tr = Trainer(cfg)
     tr.train()
     assert tr.frames == 1024 and tr.updates == tr.scheduled_updates(1024) > 0
     assert tr._stage == (3.0, 6.0)
     ckpt = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
-    assert ckpt["frames"] == 1024 and ckpt["config"]["collector"]["backend"] == "processes"
+    assert ckpt["frames"] == 1024 and ckpt["config"]["collector"]["backend"] == collector["backend"]
     assert [h["frames"] for h in ckpt["history"]] == [512, 1024]
     rows = (tmp_path / "run" / "progress.csv").read_text().splitlines()
     assert [int(r.split(",")[0]) for r in rows[1:]] == [256, 512, 768, 1024]
-    if sync:
+    if twice:
         again = Trainer(cfg, tmp_path / "again")
         again.train()
         for (n, p), (_, q) in zip(tr.actor.named_parameters(), again.actor.named_parameters(), strict=True):
             assert torch.equal(p, q), n
+
+
+@pytest.mark.parametrize("sync, workers", [(True, 2), (False, 1)])
+def test_training_collects_in_worker_processes(tmp_path, sync, workers):
+    """``collector.backend: processes``: TorchRL's multi-process collectors (sync: each batch an equal share of
+    every worker's frames; async: one worker collects while the learner updates). The run's frames, updates,
+    evaluations and checkpoint are the recipe's, the curriculum reached the workers' envs, and a sync run is
+    the same bit for bit with the same seed."""
+    train_on_workers(tmp_path, {"backend": "processes", "workers": workers, "sync": sync}, twice=sync)
 
 
 def test_worker_processes_get_the_weights_noise_scale_and_curriculum(tmp_path):
@@ -540,9 +545,9 @@ def test_goal_curriculum_follows_the_run_frames_a_worker_infers(workers, share, 
     from trl_nav.envs.scenarios import make_env
     from trl_nav.train.collection import GoalCurriculum
 
-    env = TransformedEnv(make_env("empty", batch_size=4, seed=0),
-                         GoalCurriculum([[0, 1.5, 3.0], [128, 3.0, 6.0], [256, 5.0, 10.0]], start, workers, share))
-    env.transform.apply()
+    curriculum = GoalCurriculum([[0, 1.5, 3.0], [128, 3.0, 6.0], [256, 5.0, 10.0]], start, workers, share)
+    env = TransformedEnv(make_env("empty", batch_size=4, seed=0), curriculum)
+    curriculum.set_stage()
     td = env.reset()
     seen = {}
     for step in range(80):

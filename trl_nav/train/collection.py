@@ -92,7 +92,7 @@ class GoalCurriculum(Transform):
         """The run's frame count this worker's next batch starts at."""
         return self.start_frames + self.workers * (self.own_frames // self.worker_batch) * self.worker_batch
 
-    def apply(self) -> None:
+    def set_stage(self) -> None:
         """Set the env's range to the curriculum's stage at :meth:`run_frames` (when it changed)."""
         stage = curriculum_stage(self.curriculum, self.run_frames())
         if stage is not None and stage != self.stage:
@@ -102,7 +102,7 @@ class GoalCurriculum(Transform):
     def _step(self, tensordict, next_tensordict):
         self.own_frames += tensordict.numel()
         if self.own_frames % self.worker_batch == 0:  # the end of a batch: the next one's stage
-            self.apply()
+            self.set_stage()
         return next_tensordict
 
     def _call(self, next_tensordict):
@@ -125,7 +125,7 @@ def _worker_env(cfg: TrainConfig, index: int, start_frames: int) -> TransformedE
     if c.backend == "processes" and cfg.env.curriculum:
         share = c.frames_per_batch // c.workers if c.sync else c.frames_per_batch
         env.append_transform(GoalCurriculum(cfg.env.curriculum, start_frames, c.workers, share))
-        env.transform[-1].apply()  # the first batch's stage, before the collector's first reset
+        env.transform[-1].set_stage()  # the first batch's stage, before the collector's first reset
     return env
 
 
