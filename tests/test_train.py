@@ -130,9 +130,33 @@ def test_recipe_validation_names_the_key(tmp_path):
         load_config(TrainConfig, recipe, ["exploration.kind=boltzmann"])
 
 
-def test_sigkill_resume_continues_to_the_same_total(tmp_path):
+def _children(pid: int) -> list[int]:
+    """Pids of the live processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("workers", [{}, {"backend": "processes", "workers": 1, "sync": False}],
+                         ids=["local", "processes"])
+def test_sigkill_resume_continues_to_the_same_total(tmp_path, workers):
+    """A run killed by SIGKILL resumes to its total; with worker processes none outlives the killed driver."""
     data = {k: dict(v) for k, v in TINY.items()}
-    data["collector"] = {"total_frames": 8192, "frames_per_batch": 256, "init_random_frames": 256}
+    data["collector"] = {"total_frames": 8192, "frames_per_batch": 256, "init_random_frames": 256, **workers}
     data["logger"].update({"dir": str(tmp_path / "run"), "checkpoint_every_frames": 512})
     data["eval"] = {"every_frames": 100000, "episodes": 4}
     recipe = tmp_path / "r.yaml"
@@ -147,8 +171,14 @@ def test_sigkill_resume_continues_to_the_same_total(tmp_path):
             break
         time.sleep(0.2)
     assert proc.poll() is None, "run finished before it could be killed"
+    children = [c for c in _children(proc.pid) if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text()]
+    assert bool(children) == bool(workers)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    deadline = time.time() + 60
+    while time.time() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.2)
+    assert not any(_alive(c) for c in children), "a collector worker outlived its killed driver"
     before = load_checkpoint(ckpt_path)
     assert 1024 <= before["frames"] < 8192
     first = min(before["opt_critic"]["state"])
@@ -203,6 +233,22 @@ def test_shipped_policy_loads_and_matches_its_recipe():
                          ("finetune_ddpg_nstep.yaml", "op_ddpg_v1_resume.pt")):
         assert load_config(TrainConfig, ROOT / "recipes" / stage).init_from == f"checkpoints/{state}"
         load_checkpoint(ROOT / "checkpoints" / state)
+
+
+def test_two_core_policy_loads_and_matches_its_recipe():
+    """``checkpoints/op_ddpg_fast.pt``: ``recipes/train_ddpg_fast.yaml`` run to its total (the shipped run's
+    frames and updates), with the metrics of its last evaluation."""
+    from trl_nav.typed_config import to_dict
+
+    _, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg_fast.pt")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_fast.yaml")
+    shipped = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")[2]
+    assert ckpt["frames"] == recipe.collector.total_frames == shipped["frames"]
+    assert ckpt["updates"] == shipped["updates"] and cfg.init_from is None
+    a, b = to_dict(recipe), to_dict(cfg)
+    a["logger"]["dir"] = b["logger"]["dir"] = None
+    assert a == b
+    assert ckpt["metrics"] == ckpt["history"][-1] and ckpt["history"][-1]["frames"] == ckpt["frames"]
 
 
 def test_crowd_trained_policy_loads_and_matches_its_recipe():
