@@ -553,7 +553,7 @@ def test_training_collects_in_worker_processes(tmp_path, sync, workers):
 
 
 def test_worker_processes_get_the_weights_noise_scale_and_curriculum(tmp_path):
-    from trl_nav.train.collection import make_collector, push_weights
+    from trl_nav.train.collection import make_collector
 
     cfg = _tiny(tmp_path, collector={"backend": "processes", "workers": 1, "sync": False, "init_random_frames": 0},
                 env={"curriculum": [[0, 1.5, 3.0], [512, 4.0, 4.5]]})
@@ -566,8 +566,7 @@ def test_worker_processes_get_the_weights_noise_scale_and_curriculum(tmp_path):
             for p in tr.actor.parameters():
                 p.zero_()
         tr.noise.eps.fill_(0.0)
-        push_weights(col)
-        next(it)  # may have been collected while the weights changed
+        next(it)  # collected while the weights changed (shared memory on CPU; update_at_each_batch elsewhere)
         after = next(it)["action"].reshape(-1, 2)
         assert before.reshape(-1, 2).std(0).sum() > 0.1
         space = tr.env.action_spec_unbatched.space

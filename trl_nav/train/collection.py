@@ -86,31 +86,22 @@ class GoalCurriculum(Transform):
         self.curriculum = [tuple(c) for c in curriculum]
         self.start_frames, self.workers, self.worker_batch = int(start_frames), int(workers), int(worker_batch)
         self.own_frames = 0
-        self.stage: tuple[float, float] | None = None
 
     def run_frames(self) -> int:
         """The run's frame count this worker's next batch starts at."""
         return self.start_frames + self.workers * (self.own_frames // self.worker_batch) * self.worker_batch
 
     def set_stage(self) -> None:
-        """Set the env's range to the curriculum's stage at :meth:`run_frames` (when it changed)."""
+        """Set the env's range to the curriculum's stage at :meth:`run_frames`."""
         stage = curriculum_stage(self.curriculum, self.run_frames())
-        if stage is not None and stage != self.stage:
+        if stage is not None:
             self.parent.base_env.set_goal_distance_range(*stage)
-            self.stage = stage
 
     def _step(self, tensordict, next_tensordict):
         self.own_frames += tensordict.numel()
         if self.own_frames % self.worker_batch == 0:  # the end of a batch: the next one's stage
             self.set_stage()
         return next_tensordict
-
-    def _call(self, next_tensordict):
-        return next_tensordict
-
-    def transform_observation_spec(self, observation_spec):
-        """Unchanged: the curriculum adds no key."""
-        return observation_spec
 
 
 def _worker_env(cfg: TrainConfig, index: int, start_frames: int) -> TransformedEnv:
@@ -156,11 +147,11 @@ def make_collector(cfg: TrainConfig, env: TransformedEnv, policy, total_frames: 
     env_fns = [functools.partial(_worker_env, cfg, i, start_frames) for i in range(c.workers)]
     if c.backend == "processes":
         # Worker processes of this machine; the policy's weights (and the noise's annealed scale, a buffer)
-        # are copied to them by update_policy_weights_ before every batch. Async: a worker collects its next
-        # batch while the driver learns from the one it delivered.
+        # are copied to them whenever the learner asks for its next batch, i.e. after its updates
+        # (update_at_each_batch). Async: a worker collects its next batch while the learner updates.
         cls = MultiSyncCollector if c.sync else MultiAsyncCollector
         collector = cls(env_fns, policy, frames_per_batch=fpb, total_frames=total,
-                        init_random_frames=random_frames or None, device=cfg.device,
+                        init_random_frames=random_frames or None, device=cfg.device, update_at_each_batch=True,
                         **({"cat_results": "stack"} if c.sync else {}))
         collector.update_policy_weights_()
         return collector
@@ -175,14 +166,6 @@ def make_collector(cfg: TrainConfig, env: TransformedEnv, policy, total_frames: 
                              device=cfg.device)
     collector.update_policy_weights_()  # the workers start from the driver's weights (then before every batch)
     return collector
-
-
-def push_weights(collector: Any) -> None:
-    """After the learner's updates: send the policy's weights and buffers (the exploration noise's annealed
-    scale) to the worker processes of a ``processes`` collector. A local collector steps the learner's own
-    modules; Ray's pushes them itself before every batch (``update_after_each_batch``)."""
-    if isinstance(collector, (MultiSyncCollector, MultiAsyncCollector)):
-        collector.update_policy_weights_()
 
 
 def set_goal_distance_range(collector: Any, env: TransformedEnv, low_m: float, high_m: float) -> None:

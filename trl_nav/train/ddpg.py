@@ -37,7 +37,6 @@ from trl_nav.train.collection import (
     flatten_workers,
     make_collector,
     policy_env,
-    push_weights,
     set_goal_distance_range,
     training_env,
 )
@@ -285,7 +284,6 @@ class Trainer:
                     upb = cfg.optim.updates_per_batch
                     owed = max(0, self.scheduled_updates(self.frames) - self.updates - upb)
                     stats = self.update(upb + min(owed, upb))
-                push_weights(collector)  # worker processes: the new weights and the annealed noise scale
                 bar.update(n)
                 row = None
                 if self.frames >= next_log:
