@@ -11,6 +11,7 @@ from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
 from trl_nav.eval.harness import Harness, load_recipe
 from trl_nav.planners import DWAConfig, DWAPlanner, inflation_cost
+from trl_nav.planners import dwa as dwa_module
 from trl_nav.typed_config import ConfigError
 
 
@@ -64,6 +65,22 @@ def test_dwa_respects_its_acceleration_limits():
         prev = td["robot_vel"].clone()
 
 
+def test_a_robots_commands_do_not_depend_on_the_robots_batched_with_it():
+    # A batch of 8 against one planner per robot fed the same observations: the same commands (every robot's
+    # trajectories have the point count of v_max; with the count of its block's fastest robot, 1 of these 480
+    # commands differed by 0.06).
+    env = make_env("train", batch_size=8, seed=2, lidar_noise_std=0.0)
+    batched = DWAPlanner(env)
+    alone = [DWAPlanner(make_env("train", batch_size=1, seed=0)) for _ in range(8)]
+    td = env.reset()
+    for _ in range(60):
+        td = batched(td)
+        for i, planner in enumerate(alone):
+            torch.testing.assert_close(planner(td[i:i + 1].clone())["action"][0], td["action"][i],
+                                       rtol=0, atol=1e-6)
+        td = env.step(td)["next"]
+
+
 def test_impossible_configurations_are_named():
     env = make_env("empty", batch_size=1)
     with pytest.raises(ConfigError, match="acc_lim_x"):
@@ -75,7 +92,7 @@ def test_impossible_configurations_are_named():
     assert inflation_cost(torch.tensor([0.4]), 0.3, 0.55, 10.0).item() == 92.0  # floor(252 e^-1)
 
 
-def test_dwa_and_dwa_app_run_as_harness_models(tmp_path):
+def test_dwa_and_dwa_app_run_as_harness_models(tmp_path, monkeypatch):
     recipe = {"name": "dwa", "episodes": 4, "seed": 5, "trackers": ["gt"],
               "scenarios": {"PE 1 m/s": {"scenario": "encounter_perpendicular"}},
               "models": {"DWA": {"strategy": "dwa"}, "DWA+APP": {"strategy": "dwa_app"}}}
@@ -96,6 +113,11 @@ def test_dwa_and_dwa_app_run_as_harness_models(tmp_path):
     assert again["PE 1 m/s/DWA/gt"]["wall_s"] == cells["PE 1 m/s/DWA/gt"]["wall_s"]
     assert again["PE 1 m/s/DWA 5 samples/gt"]["policy"]["sha256"] != cells["PE 1 m/s/DWA/gt"]["policy"]["sha256"]
     recipe["models"].pop("DWA 5 samples")
+    # A new planner version (its commands changed): its stored cells are recomputed.
+    monkeypatch.setattr(dwa_module, "PLANNER_VERSION", "dwa-test")
+    path.write_text(yaml.safe_dump(recipe))
+    fresh = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert fresh["PE 1 m/s/DWA/gt"]["policy"]["sha256"] != cells["PE 1 m/s/DWA/gt"]["policy"]["sha256"]
     for bad, match in (({"strategy": "dwa", "checkpoint": "checkpoints/op_ddpg.pt"}, "no checkpoint"),
                        ({"strategy": "dwa", "params": {"dwa": {"acc_lim_x": -1}}}, "acc_lim_x"),
                        ({"strategy": "dwa", "params": {"at": {}}}, "params")):

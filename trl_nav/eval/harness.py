@@ -209,10 +209,11 @@ class Harness:
         if _is_planner(model):
             import hashlib
 
-            from trl_nav.planners import DWAConfig
+            from trl_nav.planners.dwa import PLANNER_VERSION, DWAConfig
 
-            conf = json.dumps({"planner": "dwa", **dataclasses.asdict(DWAConfig(**model.params.get("dwa", {})))},
-                              sort_keys=True)
+            # The configuration and the planner's version: a changed planner recomputes its cells.
+            conf = json.dumps({"planner": "dwa", **dataclasses.asdict(DWAConfig(**model.params.get("dwa", {}))),
+                               "version": PLANNER_VERSION}, sort_keys=True)
             return {"file": "dwa (map-based planner)", "sha256": hashlib.sha256(conf.encode()).hexdigest()[:12],
                     "frames": None}
         return self._policy_id(model.checkpoint)

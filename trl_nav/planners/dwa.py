@@ -45,10 +45,15 @@ from typing import TYPE_CHECKING
 import torch
 from tensordict import TensorDictBase
 
+from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.geodesic import GeodesicDistance, lookup
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.typed_config import check_types, require
+
+# Bumped when the planner's commands change for the same configuration (its harness cells are then recomputed):
+# dwa-2: every robot's trajectories sampled with v_max's point count (before: its block of 8's fastest robot's).
+PLANNER_VERSION = "dwa-2"
 
 
 @dataclass
@@ -86,7 +91,7 @@ class DWAConfig:
     recovery_after: int = 5  # blocked control periods before the rotate recovery and a replan
     obstacle_memory: int = 5  # scans whose returns the local costmap keeps (the obstacle layer's memory: the
     # lidar's 220° leave the robot's back unseen; a return stays marked while the robot turns away from it)
-    chunk: int = 8  # robots per scoring block (keeps the trajectory-to-return distances in cache)
+    chunk: int = 8  # robots per block of trajectory-to-return distances (keeps them in cache; same result)
     scan_median_beams: int = 3  # [PROP] median over this many neighbouring beams before marking (1 = raw scan):
     # the paper's sensor model has σ = 0.1 m, ten times a real lidar's, and every noisy return nearer than the
     # inscribed radius would block the robot
@@ -189,12 +194,15 @@ class DWAPlanner(torch.nn.Module):
                                                  "costmap_resolution": self.costmap_res}}
 
     # ---------------------------------------------------------------- global path
-    def plan(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> None:
+    def plan(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor, new_goal: bool = True) -> None:
         """Global paths of ``rows`` from ``start`` to ``goal``: steepest descent on the potential, batched
-        over the rows, ``path_step`` apart (a row that arrives repeats its goal)."""
+        over the rows, ``path_step`` apart (a row that arrives repeats its goal). ``new_goal``: compute the
+        rows' potentials first (a replan toward the same goal on the same static map descends the
+        potential it has)."""
         cfg = self.cfg
-        self.potential.set_goals(rows, goal)
-        self.goal_field.set_goals(rows, goal)
+        if new_goal:
+            self.potential.set_goals(rows, goal)
+            self.goal_field.set_goals(rows, goal)
         fields, origins = self.potential.fields[rows], self.potential.origins[rows]
         res = self.world.raster_res_m
         ang = torch.arange(16, device=start.device) * (2 * math.pi / 16)
@@ -202,16 +210,18 @@ class DWAPlanner(torch.nn.Module):
         p = start.clone()
         out = torch.empty(rows.numel(), cfg.path_max_points, 2, device=start.device)
         n = rows.numel()
+        here = lookup(fields, p, origins, res)
+        at_goal = lookup(fields, goal, origins, res)
         for i in range(cfg.path_max_points):  # a loop over path points, vectorised over robots and directions
             out[:, i] = p
             cand = p[:, None, :] + dirs[None]  # (R, 16, 2)
             vals = lookup(fields, cand, origins, res)  # (R, 16)
-            here = lookup(fields, p, origins, res)
             best = vals.argmin(-1)
             nxt = cand[torch.arange(n), best]
-            arrived = (torch.linalg.vector_norm(p - goal, dim=-1) <= cfg.path_step) | \
-                ~(vals.gather(1, best[:, None])[:, 0] < here)
+            down = vals.gather(1, best[:, None])[:, 0]
+            arrived = (torch.linalg.vector_norm(p - goal, dim=-1) <= cfg.path_step) | ~(down < here)
             p = torch.where(arrived[:, None], goal, nxt)
+            here = torch.where(arrived, at_goal, down)  # the potential at the new point (looked up already)
             if bool(arrived.all()):
                 out[:, i + 1:] = goal[:, None]
                 break
@@ -228,14 +238,13 @@ class DWAPlanner(torch.nn.Module):
             self.plan(rows, pose[rows, :2], goal[rows])
             self.blocked[rows] = 0
             self.memory[rows] = 1.0e4
-        action = torch.cat([self._act(r, td) for r in _blocks(pose.shape[0], self.cfg.chunk)], 0)
-        td.set("action", action)
+        td.set("action", self._act(td))
         return td
 
-    def _act(self, r: slice, td: TensorDictBase) -> torch.Tensor:
+    def _act(self, td: TensorDictBase) -> torch.Tensor:
         cfg = self.cfg
-        pose, vel, lidar = td["truth", "robot_pose"][r], td["robot_vel"][r], td["lidar"][r]
-        goal, path = self.goal[r], self.path[r]
+        pose, vel, lidar = td["truth", "robot_pose"], td["robot_vel"], td["lidar"]
+        goal, path = self.goal, self.path
         b = pose.shape[0]
         dev = pose.device
         # 1. dynamic window, sampled
@@ -251,16 +260,19 @@ class DWAPlanner(torch.nn.Module):
                                                                                                      device=dev)
         vs = (vlo[:, None] + (vhi - vlo)[:, None] * fx[None]).repeat_interleave(cfg.vth_samples, 1)  # (B, S)
         ws = (wlo[:, None] + (whi - wlo)[:, None] * fw[None]).repeat(1, cfg.vx_samples)
-        # 2. constant-velocity roll-outs, points sim_granularity apart at the window's top speed
-        steps = max(2, math.ceil(max(float(vhi.max()), 1e-3) * cfg.sim_time / cfg.sim_granularity))
+        # 2. constant-velocity roll-outs, points at most sim_granularity apart: the count of a trajectory at v_max
+        # for every robot (as dense as the window's top speed needs or denser), so that a robot's plan does not
+        # depend on the robots it is batched with.
+        steps = max(2, math.ceil(max(self.v_max, 1e-3) * cfg.sim_time / cfg.sim_granularity))
         t = torch.linspace(cfg.sim_time / steps, cfg.sim_time, steps, device=dev)  # (T,)
-        th = pose[:, 2, None, None] + ws[..., None] * t  # (B, S, T)
+        th0 = pose[:, 2, None, None]
+        th = th0 + ws[..., None] * t  # (B, S, T)
         small = ws.abs() < 1e-6
         wsafe = torch.where(small, torch.ones_like(ws), ws)[..., None]
-        x_arc = torch.where(small[..., None], vs[..., None] * t * torch.cos(pose[:, 2, None, None]),
-                            vs[..., None] / wsafe * (torch.sin(th) - torch.sin(pose[:, 2, None, None])))
-        y_arc = torch.where(small[..., None], vs[..., None] * t * torch.sin(pose[:, 2, None, None]),
-                            -vs[..., None] / wsafe * (torch.cos(th) - torch.cos(pose[:, 2, None, None])))
+        x_arc = torch.where(small[..., None], vs[..., None] * t * torch.cos(th0),
+                            vs[..., None] / wsafe * (torch.sin(th) - torch.sin(th0)))
+        y_arc = torch.where(small[..., None], vs[..., None] * t * torch.sin(th0),
+                            -vs[..., None] / wsafe * (torch.cos(th) - torch.cos(th0)))
         pts = torch.stack((pose[:, 0, None, None] + x_arc, pose[:, 1, None, None] + y_arc), -1)  # (B, S, T, 2)
         # 3. local costmap from the scan: returns (inside range) in the world frame, snapped to its grid
         res = self.costmap_res
@@ -275,7 +287,7 @@ class DWAPlanner(torch.nn.Module):
         hits = torch.where(ret[..., None], hits, torch.full_like(hits, 1.0e4))  # a beam without a return: none
         # Raytrace clearing: a remembered return that the current scan sees through (inside the field of view,
         # nearer than the current beam's return) is gone.
-        old_pts = self.memory[r, 1:]  # (B, M-1, N, 2)
+        old_pts = self.memory[:, 1:]  # (B, M-1, N, 2)
         rel = old_pts - pose[:, None, None, :2]
         dist = torch.linalg.vector_norm(rel, dim=-1)
         bearing = wrap_angle(torch.atan2(rel[..., 1], rel[..., 0]) - pose[:, 2, None, None])
@@ -287,20 +299,8 @@ class DWAPlanner(torch.nn.Module):
         cleared = in_fov & (dist < seen_range - res)
         old_pts = torch.where(cleared[..., None], torch.full_like(old_pts, 1.0e4), old_pts)
         mem = torch.cat((old_pts, hits[:, None]), 1)
-        self.memory[r] = mem
-        # The marked cells that can matter: each once (the memory holds the same walls many times), and only
-        # those within reach of a trajectory plus the inflation radius; the rest cost 0 everywhere it goes.
-        o = pose[:, None, :2]
-        hits = _unique_cells(mem.reshape(b, -1, 2), o[:, 0], res,
-                             float(vhi.max()) * cfg.sim_time + cfg.inflation_radius + res) - o
-        s_, t_ = pts.shape[1], pts.shape[2]
-        q = pts.reshape(b, s_ * t_, 2) - o
-        # Squared distances |q|² + |h|² − 2 q·h in one batched matmul, the minimum over returns, then one sqrt.
-        d2 = torch.baddbmm((hits * hits).sum(-1)[:, None, :], q, hits.transpose(1, 2), alpha=-2.0)
-        d2 = d2.amin(-1) + (q * q).sum(-1)
-        d = d2.clamp_min(0.0).sqrt().reshape(b, s_, t_)  # (B, S, T)
-        cost = inflation_cost(d, self.inscribed, cfg.inflation_radius, cfg.cost_scaling_factor)
-        occ = cost.amax(-1)  # (B, S)
+        self.memory = mem
+        occ = self._occupancy(pts, mem, pose[:, :2], vhi * cfg.sim_time + cfg.inflation_radius + res)  # (B, S)
         # simple_trajectory_generator.cpp: a sample that neither moves (min_vel_trans) nor turns (min_vel_theta)
         # is no trajectory, so standing still is never the best choice while something else is admissible.
         moving = (vs.abs() + 1e-6 >= cfg.min_vel_trans) | (ws.abs() + 1e-6 >= cfg.min_vel_theta)
@@ -340,7 +340,7 @@ class DWAPlanner(torch.nn.Module):
         front_goal = torch.where(is_final[:, None], local_goal + push, local_goal)
         goal_far = goal_dist > cfg.forward_point_distance
         field = self.goal_field
-        f_rows, o_rows = field.fields[r], field.origins[r]
+        f_rows, o_rows = field.fields, field.origins
         lg_pot = lookup(f_rows, local_goal, o_rows, self.world.raster_res_m)[:, None]
 
         def goal_dist_of(q):  # path length from q to the local goal (through the free space; ∞ inside walls)
@@ -361,28 +361,49 @@ class DWAPlanner(torch.nn.Module):
         v = torch.where(ok, vs[rows, best], torch.zeros_like(v0))
         w = torch.where(ok, ws[rows, best], torch.zeros_like(w0))
         # 5. recovery: stopped and blocked for a while -> rotate toward the local goal (and replan)
-        blocked = self.blocked[r]
-        blocked = torch.where(ok, torch.zeros_like(blocked), blocked + 1)
-        self.blocked[r] = blocked
-        recover = blocked >= cfg.recovery_after
+        self.blocked = torch.where(ok, torch.zeros_like(self.blocked), self.blocked + 1)
+        recover = self.blocked >= cfg.recovery_after
         if bool(recover.any()):
             bearing = wrap_angle(torch.atan2(local_goal[:, 1] - pose[:, 1], local_goal[:, 0] - pose[:, 0]) - pose[:, 2])
             spin = torch.sign(bearing) * torch.clamp(bearing.abs() / self.period, cfg.min_vel_theta, self.w_max)
             spin = torch.clamp(spin, w0 - cfg.acc_lim_theta * self.period, w0 + cfg.acc_lim_theta * self.period)
             w = torch.where(recover, spin, w)
             rows_r = recover.nonzero().squeeze(-1)
-            global_rows = torch.arange(self.batch, device=dev)[r][rows_r]
-            self.plan(global_rows, pose[rows_r, :2], goal[rows_r])
-            self.blocked[global_rows] = 0
+            self.plan(rows_r, pose[rows_r, :2], goal[rows_r], new_goal=False)
+            self.blocked[rows_r] = 0
         return torch.stack((v, w), -1)
 
+    def _occupancy(self, pts: torch.Tensor, marks: torch.Tensor, origin: torch.Tensor,
+                   reach: torch.Tensor) -> torch.Tensor:
+        """The largest local-costmap cost ``(B, S)`` along each trajectory ``pts`` ``(B, S, T, 2)``: the
+        inflation cost at its nearest approach to a marked cell (the cost falls with the distance, so its
+        maximum along a trajectory is its value at the minimum distance). ``marks`` ``(B, ..., 2)`` are the
+        remembered returns (world frame, far away = none), ``reach`` ``(B,)`` how far from ``origin`` ``(B, 2)``
+        a mark can still raise a cost. In blocks of ``chunk`` robots (the distances stay in cache)."""
+        cfg = self.cfg
+        b, s_, t_ = pts.shape[:3]
 
-def _unique_cells(points: torch.Tensor, centre: torch.Tensor, res: float, reach: float) -> torch.Tensor:
-    """Cell-centre points ``(B, M, 2)`` without duplicates and without those farther than ``reach`` from
+        def block(r):
+            o = origin[r, None]
+            # The marked cells that can matter: each once (the memory holds the same walls many times), and only
+            # those within reach of a trajectory plus the inflation radius; the rest cost 0 everywhere it goes.
+            hits = _unique_cells(marks[r].reshape(o.shape[0], -1, 2), o[:, 0], self.costmap_res, reach[r]) - o
+            q = pts[r].reshape(o.shape[0], s_ * t_, 2) - o
+            # Squared distances |q|² + |h|² − 2 q·h in one batched matmul, the minimum over returns and points,
+            # then one sqrt.
+            d2 = torch.baddbmm((hits * hits).sum(-1)[:, None, :], q, hits.transpose(1, 2), alpha=-2.0)
+            d2 = (d2.amin(-1) + (q * q).sum(-1)).reshape(o.shape[0], s_, t_).amin(-1)
+            return inflation_cost(d2.clamp_min(0.0).sqrt(), self.inscribed, cfg.inflation_radius,
+                                  cfg.cost_scaling_factor)
+        return in_row_blocks(block, b, cfg.chunk)
+
+
+def _unique_cells(points: torch.Tensor, centre: torch.Tensor, res: float, reach: torch.Tensor) -> torch.Tensor:
+    """Cell-centre points ``(B, M, 2)`` without duplicates and without those farther than ``reach`` ``(B,)`` from
     ``centre`` ``(B, 2)``, padded far away to the longest row: ``(B, K, 2)``, K ≤ M (sort-based, batched)."""
     far = 1.0e4
     ij = torch.floor(points / res)
-    near = torch.linalg.vector_norm(points - centre[:, None], dim=-1) <= reach
+    near = torch.linalg.vector_norm(points - centre[:, None], dim=-1) <= reach[:, None]
     key_range = 2 ** 24
     ix = (ij[..., 0] + key_range // 2).long().clamp(0, key_range - 1)
     iy = (ij[..., 1] + key_range // 2).long().clamp(0, key_range - 1)
@@ -399,6 +420,3 @@ def _unique_cells(points: torch.Tensor, centre: torch.Tensor, res: float, reach:
     out = torch.stack(((cx + 0.5) * res, (cy + 0.5) * res), -1)
     return torch.where(valid[..., None], out, torch.full_like(out, far))
 
-
-def _blocks(n: int, size: int) -> list[slice]:
-    return [slice(i, min(n, i + size)) for i in range(0, n, size)]
