@@ -34,8 +34,12 @@ def point_segment_distance(p: torch.Tensor, seg: torch.Tensor) -> tuple[torch.Te
     """
     a = seg[..., 0:2]
     e = seg[..., 2:4] - a
-    ee = (e * e).sum(-1).clamp_min(1e-12)
-    u = (((p - a) * e).sum(-1) / ee).clamp(0.0, 1.0)
+    ex, ey = e[..., 0], e[..., 1]
+    pa = p - a
+    # Dot products written out (the same products and sum as ``(x * y).sum(-1)``, bit for bit, without a
+    # reduction over a last dimension of 2).
+    ee = (ex * ex + ey * ey).clamp_min(1e-12)
+    u = ((pa[..., 0] * ex + pa[..., 1] * ey) / ee).clamp(0.0, 1.0)
     closest = a + u.unsqueeze(-1) * e
     return torch.linalg.vector_norm(p - closest, dim=-1), closest
 

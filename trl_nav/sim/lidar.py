@@ -41,11 +41,11 @@ def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tenso
     dd, aa, ee = d[:, :, None, :], a[:, None, :, :], e[:, None, :, :]
     denom = cross2(dd, ee)  # (B, N, K)
     ok = denom.abs() > 1e-9
-    inv = 1.0 / torch.where(ok, denom, torch.ones_like(denom))
+    inv = 1.0 / torch.where(ok, denom, 1.0)
     t = cross2(aa, ee) * inv
     u = cross2(aa, dd) * inv
     hit = ok & (t >= 0) & (u >= 0) & (u <= 1)
-    best = torch.where(hit, t, torch.full_like(t, range_max)).amin(-1)
+    best = torch.where(hit, t, range_max).amin(-1)
     if circles is not None and circles.shape[1] > 0:
         best = torch.minimum(best, disc_hits(origins, d, range_max, circles).amin(-1))
     return best.clamp(0.0, range_max)
@@ -57,16 +57,22 @@ def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float,
     ``circles`` ``(B, M, 3)`` = (x, y, radius), radius ≤ 0 = absent; no hit → ``range_max``; a ray
     starting inside a disc hits it at 0.
     """
-    oc = circles[..., 0:2] - origins[:, None, :]  # (B, M, 2)
+    # Coordinates as separate (B, N, M) / (B, M) tensors, not sums over a last dimension of 2 (the same
+    # products and sums, an eager kernel less per term).
+    ox = circles[..., 0] - origins[:, None, 0]  # (B, M)
+    oy = circles[..., 1] - origins[:, None, 1]
     r = circles[..., 2]
-    q = (oc * oc).sum(-1) - r * r  # (B, M), < 0 when inside
-    m = (directions[:, :, None, :] * oc[:, None, :, :]).sum(-1)  # (B, N, M)
+    q = (ox * ox + oy * oy) - r * r  # (B, M), < 0 when inside
+    m = directions[..., 0, None] * ox[:, None, :] + directions[..., 1, None] * oy[:, None, :]  # (B, N, M)
     h2 = m * m - q[:, None, :]
-    tc = m - torch.sqrt(h2.clamp_min(0.0))
+    # sqrt(max(h2, 0)) without square roots of 0: on this CPU's vector unit a zero operand costs ~5x a
+    # normal one, and most rays miss most discs (h2 < 0). The same values (a miss's root is never used).
+    pos = h2 > 0
+    tc = m - torch.where(pos, torch.where(pos, h2, 1.0).sqrt(), 0.0)
     present = (r > 0)[:, None, :]
     inside = present & (q <= 0)[:, None, :]
     hitc = present & (h2 >= 0) & (tc >= 0)
-    return torch.where(inside, torch.zeros_like(tc), torch.where(hitc, tc, torch.full_like(tc, range_max)))
+    return torch.where(inside, 0.0, torch.where(hitc, tc, range_max))
 
 
 def reachable_discs(origins: torch.Tensor, circles: torch.Tensor, range_max: float) -> torch.Tensor | None:

@@ -151,7 +151,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     f_pair = _ped_ped_forces(pos, vel, active, p, robot)  # (B, P, Q or k, 2)
     # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
     fn = torch.linalg.vector_norm(f_pair, dim=-1)
-    in_sight = (direction[:, :, None, :] * -f_pair).sum(-1) >= fn * math.cos(math.radians(p.fov_deg) / 2)
+    dot = direction[:, :, None, 0] * -f_pair[..., 0] + direction[:, :, None, 1] * -f_pair[..., 1]  # e_α · (−f)
+    in_sight = dot >= fn * math.cos(math.radians(p.fov_deg) / 2)
     w = torch.where(in_sight, 1.0, p.out_of_view)
     f_ped = (w[..., None] * f_pair).sum(2)
     # Wall repulsion from the closest boundary point only: summing over every nearby segment would
