@@ -300,6 +300,24 @@ def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
 
 
 
+def test_parallel_workers_take_the_longest_cells_first(tiny_recipe, tmp_path):
+    path, _, recipe = tiny_recipe
+    recipe = {**recipe, "models": {**recipe["models"], "dwa": {"strategy": "dwa"}}}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(recipe))
+    h = Harness(load_recipe(tmp_path / "r.yaml"), tmp_path / "out")
+    todo = [(s, m, "gt") for s in ("empty-6", "train") for m in ("op", "hyb", "dwa")]
+    # Nothing stored: the planner first, the rest in the recipe's order.
+    assert h._longest_first(todo)[:2] == [("empty-6", "dwa", "gt"), ("train", "dwa", "gt")]
+    assert h._longest_first(todo)[2:] == [c for c in todo if c[1] != "dwa"]
+    # Stored wall times (cells to recompute) rank by their own time; a model's other cells by its mean.
+    h.results["cells"] = {"train/hyb/gt": {"model": "hyb", "wall_s": 500.0},
+                          "empty-6/op/gt": {"model": "op", "wall_s": 3.0},
+                          "train/dwa/gt": {"model": "dwa", "wall_s": 50.0}}
+    order = h._longest_first(todo)  # train/hyb 500 s, empty-6/hyb its model's 500, the dwa cells 50, op 3
+    assert order == [("empty-6", "hyb", "gt"), ("train", "hyb", "gt"), ("empty-6", "dwa", "gt"), ("train", "dwa", "gt"),
+                     ("empty-6", "op", "gt"), ("train", "op", "gt")]
+
+
 def test_killing_a_parallel_eval_leaves_no_worker_behind(tiny_recipe):
     """SIGKILL of a `trl-nav eval --workers 2` driver: its cell workers notice and exit (no orphans)."""
     import os

@@ -311,6 +311,8 @@ class Harness:
         stale = sum("/".join(c) in done for c in todo)
         if stale:
             log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
+        if workers > 1 or ray:  # longest first, so that no worker is left with a long cell at the end
+            todo = self._longest_first(todo)
         if ray and todo:
             self._run_ray(todo, workers, ray_address)
         elif workers > 1 and len(todo) > 1:
@@ -320,6 +322,28 @@ class Harness:
                 self._store(s, m, t, self.compute_cell(s, m, t))
         self.write_tables()
         return self.results
+
+    def _longest_first(self, todo: list[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
+        """``todo`` ordered by expected cost, longest first (the greedy longest-processing-time order for parallel
+        workers): a cell's own stored wall time when it has one (a recomputed cell), else its model's mean over
+        the stored cells, else a guess by kind (the map-based planner and ARP's roll-outs cost ~5-20 plain
+        steps). Only the order changes: each cell has its own env and seed."""
+        done = self.results["cells"]
+        by_model: dict[str, list[float]] = {}
+        for c in done.values():
+            by_model.setdefault(c.get("model"), []).append(float(c.get("wall_s", 0.0)))
+        walls = [w for ws in by_model.values() for w in ws]
+        typical = sum(walls) / len(walls) if walls else 1.0
+
+        def cost(cell: tuple[str, str, str]) -> float:
+            m = cell[1]
+            if "/".join(cell) in done:
+                return float(done["/".join(cell)].get("wall_s", 0.0))
+            if by_model.get(m):
+                return sum(by_model[m]) / len(by_model[m])
+            spec = self.recipe.models[m]
+            return typical * (10.0 if _is_planner(spec) else 5.0 if "arp" in _strategy_names(spec) else 1.0)
+        return sorted(todo, key=cost, reverse=True)  # stable: equal costs keep the recipe's order
 
     def write_tables(self) -> None:
         """``table.md`` (paper layout + statistics) and ``cells.csv``."""
