@@ -153,3 +153,38 @@ def test_casting_only_the_reachable_discs_gives_the_same_ranges():
     for block in (32, 4):
         sorted_ = cast_rays_sorted(origins, headings, angles, rmax, index, circles, chunk=64, block=block, cull=True)
         assert torch.equal(sorted_, full)
+
+
+def test_windowed_ray_casting_is_bit_identical_to_every_beam():
+    """Each narrow object against only the beams around its bearing (ARP's local maps): the same ranges as
+    casting every beam against everything, on random scenes, scans' local maps and the degenerate cases."""
+    from trl_nav.sim.lidar import cast_rays_windowed
+    from trl_nav.transforms.robot_pedestrian_propagation import local_map
+
+    g = torch.Generator().manual_seed(0)
+    angles = beam_angles(64)
+    local_segments = 0
+    for trial in range(60):
+        b = 16
+        o = (torch.rand(b, 2, generator=g) - 0.5) * 4
+        h = (torch.rand(b, generator=g) - 0.5) * 7
+        if trial % 3 == 0:  # segments of every length
+            segs = (torch.rand(b, 40, 4, generator=g) - 0.5) * 12
+            segs[:, :5, 2:] = segs[:, :5, :2] + 0.2 * torch.randn(b, 5, 2, generator=g)
+            discs = torch.zeros(b, 0, 3)
+        else:  # a scan's local map: short segments between neighbouring returns, isolated returns
+            rng = 0.3 + 4.7 * torch.rand(b, 64, generator=g)
+            rng = torch.where(torch.rand(b, 64, generator=g) < 0.2, torch.full_like(rng, 5.0), rng)
+            rng = torch.where(torch.rand(b, 64, generator=g) < 0.5, rng.roll(1, 1) + 0.02, rng).clamp(max=5.0)
+            segs, discs = local_map(rng, angles, 5.0, torch.zeros(b, 0, 2), torch.zeros(b, 0, dtype=torch.bool))
+            local_segments += int(segs.shape[1])
+        people = torch.cat(((torch.rand(b, 12, 2, generator=g) - 0.5) * 8,
+                            (torch.rand(b, 12, 1, generator=g) * 0.5 - 0.1).clamp_min(0)), -1)
+        circles = torch.cat((people, discs), 1)
+        circles[0, 0, :2], circles[0, 0, 2] = o[0], 0.3  # the sensor inside a disc
+        segs[1, 0] = torch.cat((o[1] - 0.5, o[1] + 0.5))  # a segment through the sensor
+        segs[2, 1] = torch.cat((o[2] + 0.003, o[2] + 0.5))  # an end point at the sensor
+        assert torch.equal(cast_rays_windowed(o, h, angles, 5.0, segs, circles),
+                           cast_rays(o, h, angles, 5.0, segs, circles))
+        assert torch.equal(cast_rays_windowed(o, h, angles, 5.0, segs), cast_rays(o, h, angles, 5.0, segs))
+    assert local_segments > 500  # local maps were cast

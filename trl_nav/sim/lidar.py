@@ -51,6 +51,115 @@ def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tenso
     return best.clamp(0.0, range_max)
 
 
+def _hit_t(d: torch.Tensor, a: torch.Tensor, e: torch.Tensor, range_max: float) -> torch.Tensor:
+    """Ray parameter of each (ray ``d``, segment ``a`` + u ``e``) pair, ``range_max`` where it misses: the
+    arithmetic of :func:`cast_rays` on broadcast operands ``(..., 2)`` (so the same values, bit for bit)."""
+    denom = cross2(d, e)
+    ok = denom.abs() > 1e-9
+    inv = 1.0 / torch.where(ok, denom, 1.0)
+    t = cross2(a, e) * inv
+    u = cross2(a, d) * inv
+    return torch.where(ok & (t >= 0) & (u >= 0) & (u <= 1), t, range_max)
+
+
+def _narrow_windows(rel: torch.Tensor, halfw: torch.Tensor, near: torch.Tensor, angles: torch.Tensor,
+                    half: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """For objects seen from the sensor at relative bearing ``rel`` ``(B, K)`` with angular half-width ``halfw``:
+    which are narrow (all the beams that can touch them lie within ``half`` beams of the beam nearest ``rel``,
+    with one beam spacing of margin), and those beams' indices ``(B, K, 2 half + 1)`` with their validity."""
+    n = angles.shape[0]
+    step = float(angles[1] - angles[0]) if n > 1 else 1.0
+    narrow = (halfw + step <= (half - 0.5) * step) & ~near & torch.isfinite(rel) & torch.isfinite(halfw)
+    centre = torch.round((rel - angles[0]) / step).clamp(-half - 1, n + half).long()
+    idx = centre[..., None] + torch.arange(-half, half + 1, device=rel.device)
+    valid = (idx >= 0) & (idx < n) & narrow[..., None]
+    return narrow, idx.clamp(0, n - 1), valid
+
+
+def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
+                       segments: torch.Tensor, circles: torch.Tensor | None = None, half: int = 6) -> torch.Tensor:
+    """:func:`cast_rays`, the same ranges bit for bit, with each narrow object tested only against the beams
+    that can touch it.
+
+    A ray from the sensor hits a segment only within the angle the segment subtends (the shorter arc between
+    its end points) and a disc only within ``asin(r / ρ)`` of its centre's bearing; for the short segments and
+    small discs of a scan's local map (ARP's roll-out: segments between neighbouring returns, isolated
+    returns, people) that is a few of the 64 beams. Objects whose angle spans more than ``half`` beams either
+    side (minus a beam of margin for rounding; or within 1 cm of the sensor) are cast against every beam as
+    in :func:`cast_rays`; the others against the ``2 half + 1`` beams around their bearing, and each beam keeps
+    the nearest hit (a minimum: exact, whatever the order). A per-row host read of the wide objects' count
+    (a CPU path)."""
+    b, n = origins.shape[0], angles.shape[0]
+    theta = headings[:, None] + angles[None, :]
+    d = unit_vector(theta)  # (B, N, 2)
+    out = torch.full((b, n), float(range_max), dtype=origins.dtype, device=origins.device)
+
+    def beams(idx: torch.Tensor) -> torch.Tensor:  # d[row, idx] (B, K, W, 2) by one gather
+        return d.gather(1, idx.reshape(b, -1, 1).expand(-1, -1, 2)).reshape(*idx.shape, 2)
+
+    def scatter(t: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> None:
+        t = torch.where(valid, t, range_max)
+        out.scatter_reduce_(1, idx.reshape(b, -1), t.reshape(b, -1), "amin")
+
+    def dense(mask: torch.Tensor, hits) -> None:  # the wide objects of each row, gathered to the front, every beam
+        m = int(mask.sum(-1).max()) if mask.numel() else 0
+        if m:
+            order = (~mask).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
+            keep = mask.gather(1, order)
+            t = hits(order)  # (B, N, m)
+            out.copy_(torch.minimum(out, torch.where(keep[:, None, :], t, range_max).amin(-1)))
+
+    if segments.shape[1]:
+        a = segments[..., 0:2] - origins[:, None, :]  # (B, K, 2)
+        e = segments[..., 2:4] - segments[..., 0:2]
+        end = a + e
+        pa = torch.atan2(a[..., 1], a[..., 0])
+        span = torch.remainder(torch.atan2(end[..., 1], end[..., 0]) - pa + math.pi, 2 * math.pi) - math.pi
+        rel = torch.remainder(pa + 0.5 * span - headings[:, None] + math.pi, 2 * math.pi) - math.pi
+        near = torch.minimum(torch.linalg.vector_norm(a, dim=-1), torch.linalg.vector_norm(end, dim=-1)) < 0.01
+        narrow, idx, valid = _narrow_windows(rel, 0.5 * span.abs(), near, angles, half)
+        dn = beams(idx)  # (B, K, W, 2)
+        scatter(_hit_t(dn, a[:, :, None, :], e[:, :, None, :], range_max), idx, valid)
+
+        def seg_hits(order):
+            sel = order[..., None].expand(-1, -1, 2)
+            return _hit_t(d[:, :, None, :], a.gather(1, sel)[:, None], e.gather(1, sel)[:, None], range_max)
+        dense(~narrow, seg_hits)
+    if circles is not None and circles.shape[1] > 0:
+        oc = circles[..., 0:2] - origins[:, None, :]
+        r = circles[..., 2]
+        rho = torch.linalg.vector_norm(oc, dim=-1)
+        rel = torch.remainder(torch.atan2(oc[..., 1], oc[..., 0]) - headings[:, None] + math.pi, 2 * math.pi) - math.pi
+        halfw = torch.asin((r / rho.clamp_min(1e-12)).clamp(max=1.0))
+        present = r > 0
+        narrow, idx, valid = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, half)
+        narrow = narrow & present
+        valid = valid & present[..., None]
+        dn = beams(idx)  # (B, M, W, 2)
+        scatter(_disc_t(dn, oc[:, :, None, :], r[:, :, None], range_max), idx, valid)
+
+        def disc_all(order):
+            sel = circles.gather(1, order[..., None].expand(-1, -1, 3))
+            return disc_hits(origins, d, range_max, sel)
+        dense(~narrow & present, disc_all)
+    return out.clamp(0.0, range_max)
+
+
+def _disc_t(d: torch.Tensor, oc: torch.Tensor, r: torch.Tensor, range_max: float) -> torch.Tensor:
+    """:func:`disc_hits`' arithmetic for broadcast rays ``d`` ``(..., 2)``, centres ``oc`` ``(..., 2)`` relative to
+    the sensor and radii ``r`` (the same values, bit for bit)."""
+    ox, oy = oc[..., 0], oc[..., 1]
+    q = (ox * ox + oy * oy) - r * r
+    m = d[..., 0] * ox + d[..., 1] * oy
+    h2 = m * m - q
+    pos = h2 > 0
+    tc = m - torch.where(pos, torch.where(pos, h2, 1.0).sqrt(), 0.0)
+    present = r > 0
+    inside = present & (q <= 0)
+    hitc = present & (h2 >= 0) & (tc >= 0)
+    return torch.where(inside, 0.0, torch.where(hitc, tc, range_max))
+
+
 def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float, circles: torch.Tensor) -> torch.Tensor:
     """Per-disc hit distance ``(B, N, M)`` of unit rays ``directions`` ``(B, N, 2)`` from ``origins`` ``(B, 2)``.
 

@@ -22,7 +22,7 @@ from trl_nav.sim.collision import point_wall_distance
 from trl_nav.sim.device import host_reads_ok
 from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
 from trl_nav.sim.kinematics import step_unicycle
-from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
 from trl_nav.transforms.action_transform import ActionTransform
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
@@ -98,7 +98,7 @@ class RobotPedestrianPropagation(ActionTransform):
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.last_k: torch.Tensor | None = None
-        self._cast = torch.compile(cast_rays, dynamic=True) if compile else cast_rays
+        self._cast = torch.compile(cast_rays, dynamic=True) if compile else None
         # The roll-out calls a plain (lidar, goal) -> action TensorDictModule's network on tensors (the same
         # forward, without the TensorDict round trip 20 times per step); any other policy gets a TensorDict.
         self._direct = isinstance(policy, TensorDictModule) and list(policy.in_keys) == ["lidar", "goal"] \
@@ -123,12 +123,15 @@ class RobotPedestrianPropagation(ActionTransform):
         vel = v_r.clone()
         live = torch.ones(b, dtype=torch.bool, device=dev)
         size = torch.Size([b])
+        # Eager on CPU: each of the local map's short segments and small discs against the few beams that can
+        # touch it (the same ranges as every beam; a host read), else every beam (an accelerator: no sync).
+        cast = self._cast or (cast_rays_windowed if host_reads_ok(scan) else cast_rays)
         actions, clear = [], []
         for k in range(self.horizon):
             apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
             agent_discs = torch.cat((apos, torch.where(ag["mask"], self.agent_radius, 0.0)[..., None]), -1)
             circles = torch.cat((agent_discs, discs), 1)
-            lidar = self._cast(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
+            lidar = cast(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
             delta = goal - pose[:, :2]
             bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
             bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
