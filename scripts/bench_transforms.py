@@ -5,11 +5,19 @@ Usage: python scripts/bench_transforms.py [--checkpoint checkpoints/op_ddpg.pt] 
 Runs the actor in ``empty_ed_35`` (35 SFM pedestrians, ED goals) with each strategy stack and the
 lidar-only tracker; prints ms/step (best of ``--rounds`` passes over every case, interleaved) and the
 ratios to ``op_ddpg`` and to the hybrid model (SFM delta, ground truth) measured in the same run.
+
+``--against REV``: the hybrid model and ARP (eager) at each batch in this checkout and in REV's ``trl_nav`` (a
+temporary worktree), fresh processes alternating, best of ``--rounds``: the same-run ratio of a bit-identical
+change (``python scripts/bench_transforms.py --batches 100 --against c2209af --rounds 4``).
 """
 
 from __future__ import annotations
 
 import argparse
+import pathlib
+import subprocess
+import sys
+import tempfile
 import time
 
 import torch
@@ -34,6 +42,47 @@ def per_step_ms(env, actor, steps: int) -> float:
     return 1e3 * (time.perf_counter() - t0) / steps
 
 
+def hybrid_and_arp_ms(checkpoint: str, batch: int, steps: int) -> tuple[float, float]:
+    """ms per step of the hybrid model and of eager ARP on ``empty_ed_35`` (one pass each)."""
+    actor, cfg, _ = load_actor(checkpoint)
+    out = []
+    for strategy in ("hybrid", "arp"):
+        env = with_strategy(make_env("empty_ed_35", batch_size=batch, seed=0, history=cfg.env.history), strategy,
+                            policy=actor, tracker="gt")
+        out.append(per_step_ms(env, actor, steps))
+    return out[0], out[1]
+
+
+def compare_revisions(args) -> None:
+    here = pathlib.Path(__file__).resolve().parent
+    sys.path.insert(0, str(here))
+    from bench_env import worktree
+
+    ckpt = str(pathlib.Path(args.checkpoint).resolve())
+    print(f"| B | {args.against} hybrid ms | {args.against} ARP ms | this checkout hybrid ms | this checkout ARP ms | "
+          "ARP ratio | ARP / hybrid now |\n|---|---|---|---|---|---|---|")
+    with worktree(args.against) as base:
+        for b in args.batches:
+            steps = args.steps or (40 if b == 1 else 10)
+            best = {}
+            for _ in range(args.rounds):
+                for key, tree in (("base", base), ("new", here.parent)):
+                    code = (f"import sys; sys.path[:0] = [{str(tree)!r}, {str(here)!r}]; import torch; "
+                            f"torch.set_num_threads({args.threads}); torch.set_flush_denormal(True); import trl_nav; "
+                            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
+                            f"from bench_transforms import hybrid_and_arp_ms; "
+                            f"print(*hybrid_and_arp_ms({ckpt!r}, {b}, {steps}))")
+                    with tempfile.TemporaryDirectory() as cwd:
+                        res = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
+                    if res.returncode:
+                        raise RuntimeError(f"bench in {tree} failed:\n{res.stderr[-2000:]}")
+                    h, a = map(float, res.stdout.split()[-2:])
+                    old = best.get(key, (float("inf"), float("inf")))
+                    best[key] = (min(old[0], h), min(old[1], a))
+            (h0, a0), (h1, a1) = best["base"], best["new"]
+            print(f"| {b} | {h0:.2f} | {a0:.2f} | {h1:.2f} | {a1:.2f} | {a0 / a1:.2f}x | {a1 / h1:.2f}x |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--checkpoint", default="checkpoints/op_ddpg.pt")
@@ -41,7 +90,10 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=0, help="timed steps per case (default 40 at B = 1, else 10)")
     ap.add_argument("--rounds", type=int, default=2, help="interleaved passes over the cases (best of)")
+    ap.add_argument("--against", default=None, help="time the hybrid model and eager ARP in this git revision too")
     args = ap.parse_args()
+    if args.against:
+        return compare_revisions(args)
     torch.set_num_threads(args.threads)
     actor, cfg, _ = load_actor(args.checkpoint)
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, scenario empty_ed_35")

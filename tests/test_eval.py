@@ -8,6 +8,7 @@ import yaml
 from conftest import write_tiny_eval_recipe
 
 from trl_nav import make_env
+from trl_nav.cli import main
 from trl_nav.eval.harness import Harness, load_recipe
 from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
 from trl_nav.typed_config import ConfigError
@@ -298,6 +299,26 @@ def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
     stored = json.loads((tmp / "parallel" / "results.json").read_text())
     assert set(stored["cells"]) == set(serial["cells"])
 
+
+
+def test_verify_recomputes_stored_cells_and_finds_a_stale_one(tiny_recipe, tmp_path):
+    import shutil
+    path, tmp, _ = tiny_recipe
+    out = tmp_path / "out"
+    Harness(load_recipe(path), out).run()
+    assert all(c["identical"] for c in Harness(load_recipe(path), out).verify(4))
+    # A cell stored by other code: one episode's outcome differs.
+    data = json.loads((out / "results.json").read_text())
+    key = sorted(data["cells"])[0]
+    data["cells"][key]["outcomes"][0] = (data["cells"][key]["outcomes"][0] + 1) % 3
+    (out / "results.json").write_text(json.dumps(data))
+    checks = {c["cell"]: c["identical"] for c in Harness(load_recipe(path), out).verify(4)}
+    assert checks.pop(key) is False and all(checks.values())
+    # Verifying writes nothing; the CLI exits non-zero on a stale cell.
+    assert json.loads((out / "results.json").read_text()) == data
+    with pytest.raises(SystemExit, match="1 of 4 checked cells"):
+        main(["eval", str(path), "--out", str(out), "--verify", "4"])
+    shutil.rmtree(out)
 
 
 def test_parallel_workers_take_the_longest_cells_first(tiny_recipe, tmp_path):

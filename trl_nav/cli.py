@@ -116,6 +116,18 @@ def cmd_eval_recipe(args) -> None:
         path, outcome = h.replay(cell, model, index, args.gif or f"{out}/{cell}_{model}_{index}.gif")
         print(f"{cell} / {model} / episode {index}: {outcome} -> {path}")
         return
+    if args.verify is not None:
+        if args.verify < 1:
+            raise SystemExit(f"error: --verify must be >= 1, got {args.verify}")
+        checks = h.verify(args.verify)
+        for c in checks:
+            print(f"{c['cell']}: {'identical' if c['identical'] else 'DIFFERENT'} (stored SR {c['stored_SR']:.0f}, "
+                  f"now {c['SR']:.0f})")
+        stale = sum(not c["identical"] for c in checks)
+        if stale:
+            raise SystemExit(f"{stale} of {len(checks)} checked cells of {out} differ from this checkout's: re-run it "
+                             f"(delete {Path(out) / 'results.json'} or the cells)")
+        return
     h.run(workers=args.workers, ray=args.ray or args.ray_address is not None, ray_address=args.ray_address)
     print((Path(out) / "table.md").read_text())
 
@@ -337,6 +349,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--ray", action="store_true",
                    help="recipe mode: cells as Ray tasks (a local cluster of --workers CPUs, or --ray-address)")
     e.add_argument("--ray-address", default=None, help="an existing Ray cluster, e.g. ray://head:10001 or auto")
+    e.add_argument("--verify", type=int, default=None, metavar="N",
+                   help="recipe mode: recompute N stored cells and check they equal the stored ones bit for bit "
+                        "(exit 1 if not: the table came from other code); writes nothing")
     e.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
                    help="policy weights (recipe mode: of every model that names no checkpoint)")
     e.add_argument("--scenario", default=None)

@@ -323,6 +323,25 @@ class Harness:
         self.write_tables()
         return self.results
 
+    def verify(self, count: int) -> list[dict]:
+        """Recompute ``count`` stored cells (spread over the stored ones in a fixed order: every k-th) and compare
+        each with what is stored: the episode outcomes and path lengths, bit for bit. A cell that differs was
+        stored by other code (or other data) than this checkout's: its table is stale and needs a re-run. Returns
+        one ``{"cell", "identical", "stored_SR", "SR"}`` per checked cell; writes nothing."""
+        done = self.results["cells"]
+        keys = [k for k in done if done[k].get("spec") is not None
+                and done[k]["spec"] == self._cell_spec(done[k].get("scenario"), done[k].get("model"),
+                                                         done[k].get("tracker"))]
+        if not keys:
+            raise ValueError(f"{self.out / 'results.json'}: no stored cells of this recipe to verify")
+        step = max(1, len(keys) // max(1, count))
+        out = []
+        for key in tqdm(keys[::step][:count], desc=f"{self.recipe.name} verify", unit="cell"):
+            c, stored = self.compute_cell(done[key]["scenario"], done[key]["model"], done[key]["tracker"]), done[key]
+            same = c["outcomes"] == stored["outcomes"] and c["path_m"] == stored["path_m"]
+            out.append({"cell": key, "identical": same, "stored_SR": stored["SR"], "SR": c["SR"]})
+        return out
+
     def _longest_first(self, todo: list[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
         """``todo`` ordered by expected cost, longest first (the greedy longest-processing-time order for parallel
         workers): a cell's own stored wall time when it has one (a recomputed cell), else its model's mean over
