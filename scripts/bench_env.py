@@ -79,12 +79,18 @@ def bench_in(tree: pathlib.Path, map_name: str, batch: int, agents: int, steps: 
             f"torch.set_num_threads({threads}); import trl_nav; "
             f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
             f"from bench_env import bench; print(*bench({map_name!r}, {batch}, {agents}, {steps}, {device!r}))")
-    with tempfile.TemporaryDirectory() as cwd:  # not the checkout: its trl_nav must not shadow the tree's
+    sps, ms = run_code(code, tree).split()[-2:]
+    return float(sps), float(ms)
+
+
+def run_code(code: str, tree: pathlib.Path) -> str:
+    """stdout of ``python -c code`` in a fresh process started outside the checkout (whose ``trl_nav`` must not
+    shadow ``tree``'s); its stderr's end in the error when it fails."""
+    with tempfile.TemporaryDirectory() as cwd:
         out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
     if out.returncode:
         raise RuntimeError(f"bench in {tree} failed:\n{out.stderr[-2000:]}")
-    sps, ms = out.stdout.split()[-2:]
-    return float(sps), float(ms)
+    return out.stdout
 
 
 @contextlib.contextmanager

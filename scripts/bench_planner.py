@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,11 +38,10 @@ def cell_in(tree: pathlib.Path, recipe: str, scenario: str, threads: int) -> tup
             f"r = load_recipe({recipe!r}); m = next(k for k, v in r.models.items() if v.strategy == 'dwa'); "
             f"c = Harness(r, tempfile.mkdtemp()).compute_cell({scenario!r}, m, r.trackers[0]); "
             "print(c['wall_s'], c['SR'])")
-    with tempfile.TemporaryDirectory() as cwd:  # not the checkout: its trl_nav must not shadow the tree's
-        out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
-    if out.returncode:
-        raise RuntimeError(f"cell in {tree} failed:\n{out.stderr[-2000:]}")
-    wall, sr = out.stdout.split()[-2:]
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    from bench_env import run_code
+
+    wall, sr = run_code(code, tree).split()[-2:]
     return float(wall), float(sr)
 
 

@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import subprocess
 import sys
-import tempfile
 import time
 
 import torch
@@ -56,7 +54,7 @@ def hybrid_and_arp_ms(checkpoint: str, batch: int, steps: int) -> tuple[float, f
 def compare_revisions(args) -> None:
     here = pathlib.Path(__file__).resolve().parent
     sys.path.insert(0, str(here))
-    from bench_env import worktree
+    from bench_env import run_code, worktree
 
     ckpt = str(pathlib.Path(args.checkpoint).resolve())
     print(f"| B | {args.against} hybrid ms | {args.against} ARP ms | this checkout hybrid ms | this checkout ARP ms | "
@@ -72,11 +70,7 @@ def compare_revisions(args) -> None:
                             f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
                             f"from bench_transforms import hybrid_and_arp_ms; "
                             f"print(*hybrid_and_arp_ms({ckpt!r}, {b}, {steps}))")
-                    with tempfile.TemporaryDirectory() as cwd:
-                        res = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
-                    if res.returncode:
-                        raise RuntimeError(f"bench in {tree} failed:\n{res.stderr[-2000:]}")
-                    h, a = map(float, res.stdout.split()[-2:])
+                    h, a = map(float, run_code(code, tree).split()[-2:])
                     old = best.get(key, (float("inf"), float("inf")))
                     best[key] = (min(old[0], h), min(old[1], a))
             (h0, a0), (h1, a1) = best["base"], best["new"]
