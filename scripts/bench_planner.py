@@ -15,9 +15,9 @@ the wall times, the SR of each and the ratio.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import pathlib
 import sys
-import tempfile
 import time
 
 import torch
@@ -51,7 +51,7 @@ def compare_cells(args) -> None:
     from bench_env import worktree
 
     trees = {"this checkout": here}
-    with worktree(args.against) if args.against else tempfile.TemporaryDirectory() as base:
+    with worktree(args.against) if args.against else contextlib.nullcontext() as base:
         if args.against:
             trees = {args.against: pathlib.Path(base), **trees}
         best = {k: (float("inf"), 0.0) for k in trees}

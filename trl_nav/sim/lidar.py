@@ -38,22 +38,16 @@ def cast_rays(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tenso
     d = unit_vector(theta)  # (B, N, 2)
     a = segments[..., 0:2] - origins[:, None, :]  # (B, K, 2), relative to the sensor
     e = segments[..., 2:4] - segments[..., 0:2]
-    dd, aa, ee = d[:, :, None, :], a[:, None, :, :], e[:, None, :, :]
-    denom = cross2(dd, ee)  # (B, N, K)
-    ok = denom.abs() > 1e-9
-    inv = 1.0 / torch.where(ok, denom, 1.0)
-    t = cross2(aa, ee) * inv
-    u = cross2(aa, dd) * inv
-    hit = ok & (t >= 0) & (u >= 0) & (u <= 1)
-    best = torch.where(hit, t, range_max).amin(-1)
+    best = _hit_t(d[:, :, None, :], a[:, None, :, :], e[:, None, :, :], range_max).amin(-1)  # over (B, N, K)
     if circles is not None and circles.shape[1] > 0:
         best = torch.minimum(best, disc_hits(origins, d, range_max, circles).amin(-1))
     return best.clamp(0.0, range_max)
 
 
 def _hit_t(d: torch.Tensor, a: torch.Tensor, e: torch.Tensor, range_max: float) -> torch.Tensor:
-    """Ray parameter of each (ray ``d``, segment ``a`` + u ``e``) pair, ``range_max`` where it misses: the
-    arithmetic of :func:`cast_rays` on broadcast operands ``(..., 2)`` (so the same values, bit for bit)."""
+    """Ray parameter of each (unit ray ``d``, segment ``a`` + u ``e`` relative to the sensor) pair, ``range_max``
+    where it misses; broadcast operands ``(..., 2)``. The arithmetic of every segment cast (:func:`cast_rays`,
+    :func:`cast_rays_windowed`): the same values whatever pairs are evaluated."""
     denom = cross2(d, e)
     ok = denom.abs() > 1e-9
     inv = 1.0 / torch.where(ok, denom, 1.0)
@@ -146,12 +140,15 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
 
 
 def _disc_t(d: torch.Tensor, oc: torch.Tensor, r: torch.Tensor, range_max: float) -> torch.Tensor:
-    """:func:`disc_hits`' arithmetic for broadcast rays ``d`` ``(..., 2)``, centres ``oc`` ``(..., 2)`` relative to
-    the sensor and radii ``r`` (the same values, bit for bit)."""
+    """Hit distance of unit rays ``d`` ``(..., 2)`` on discs of centres ``oc`` ``(..., 2)`` relative to the sensor and
+    radii ``r`` (broadcast; see :func:`disc_hits`). Coordinates as separate tensors, not sums over a last dimension
+    of 2 (the same products and sums, an eager kernel less per term)."""
     ox, oy = oc[..., 0], oc[..., 1]
-    q = (ox * ox + oy * oy) - r * r
+    q = (ox * ox + oy * oy) - r * r  # < 0 when inside
     m = d[..., 0] * ox + d[..., 1] * oy
     h2 = m * m - q
+    # sqrt(max(h2, 0)) without square roots of 0: on this CPU's vector unit a zero operand costs ~5x a
+    # normal one, and most rays miss most discs (h2 < 0). The same values (a miss's root is never used).
     pos = h2 > 0
     tc = m - torch.where(pos, torch.where(pos, h2, 1.0).sqrt(), 0.0)
     present = r > 0
@@ -166,22 +163,8 @@ def disc_hits(origins: torch.Tensor, directions: torch.Tensor, range_max: float,
     ``circles`` ``(B, M, 3)`` = (x, y, radius), radius ≤ 0 = absent; no hit → ``range_max``; a ray
     starting inside a disc hits it at 0.
     """
-    # Coordinates as separate (B, N, M) / (B, M) tensors, not sums over a last dimension of 2 (the same
-    # products and sums, an eager kernel less per term).
-    ox = circles[..., 0] - origins[:, None, 0]  # (B, M)
-    oy = circles[..., 1] - origins[:, None, 1]
-    r = circles[..., 2]
-    q = (ox * ox + oy * oy) - r * r  # (B, M), < 0 when inside
-    m = directions[..., 0, None] * ox[:, None, :] + directions[..., 1, None] * oy[:, None, :]  # (B, N, M)
-    h2 = m * m - q[:, None, :]
-    # sqrt(max(h2, 0)) without square roots of 0: on this CPU's vector unit a zero operand costs ~5x a
-    # normal one, and most rays miss most discs (h2 < 0). The same values (a miss's root is never used).
-    pos = h2 > 0
-    tc = m - torch.where(pos, torch.where(pos, h2, 1.0).sqrt(), 0.0)
-    present = (r > 0)[:, None, :]
-    inside = present & (q <= 0)[:, None, :]
-    hitc = present & (h2 >= 0) & (tc >= 0)
-    return torch.where(inside, 0.0, torch.where(hitc, tc, range_max))
+    oc = circles[..., 0:2] - origins[:, None, :]  # (B, M, 2)
+    return _disc_t(directions[:, :, None, :], oc[:, None], circles[:, None, :, 2], range_max)
 
 
 def reachable_discs(origins: torch.Tensor, circles: torch.Tensor, range_max: float) -> torch.Tensor | None:
