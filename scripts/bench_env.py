@@ -1,15 +1,16 @@
 """Env throughput: env-steps/s (B × steps/s) of the bare NavEnv with lidar, by batch, map and crowd.
 
 Usage: python scripts/bench_env.py [--quick] [--threads N] [--batches 1 64 1024 4096] [--agents 0 20 100]
-                                   [--compile] [--geodesic]
+                                   [--compile] [--geodesic] [--episode-pool N]
 
 ``--compile`` also times the torch.compile'd kernels, ``--geodesic`` the env with the geodesic progress
 reward (a path-distance field per reset goal, a lookup per step), ``--sfm-neighbours K`` the SFM with a
 neighbour list (the K nearest within 4.5 m) instead of the exact pair sum, ``--denormal`` the env with
 float32 subnormals kept (``flush_denormal=False``, "plain") against flushed to zero (the default),
 ``--lidar-chunk N`` one ray-casting call over the batch ("plain", ``lidar_chunk=0``) against blocks of N
-rows, ``--sfm-chunk N`` the same for the pedestrian step, each in the same run as the plain env, with the
-ratio.
+rows, ``--sfm-chunk N`` the same for the pedestrian step, ``--episode-pool N`` partial resets from a pool of N
+episodes (``NavEnvConfig.episode_pool``; with ``--geodesic`` both sides have the geodesic reward) against a fresh
+draw per reset, each in the same run as the plain env, with the ratio.
 
 ``--against REV`` times every configuration with this checkout's ``trl_nav`` and with the one of git revision
 REV (a temporary worktree), each in a fresh process, alternating, ``--rounds`` times (best of them): the
@@ -41,7 +42,7 @@ from trl_nav.sim.reward import RewardWeights
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
           geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64,
-          sfm_chunk: int = 256, lidar_trim: bool = True):
+          sfm_chunk: int = 256, lidar_trim: bool = True, episode_pool: int | None = None):
     if compile:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
@@ -53,9 +54,13 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
                                                                          "procedural_seed")}
     env = NavEnv(NavEnvConfig(**{"map": map_name, **pool}, num_agents=agents, agent_model="sfm", compile=compile,
                               reward=reward, sfm_neighbours=sfm_neighbours, flush_denormal=flush_denormal,
-                              lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk, lidar_trim=lidar_trim),
+                              lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk, lidar_trim=lidar_trim,
+                              episode_pool=episode_pool),
                  batch_size=batch, device=device, seed=0)
     td = env.reset()
+    if env.pool_size:  # the pool is drawn at the first partial reset: before the timed region
+        env._reset(TensorDict({"_reset": torch.zeros(batch, 1, dtype=torch.bool, device=device)}, batch_size=[batch],
+                              device=device))
     gen = torch.Generator(device=device).manual_seed(0)
     low, high = env.action_spec.space.low, env.action_spec.space.high
     actions = [low + (high - low) * torch.rand(batch, 2, generator=gen, device=device) for _ in range(steps + 3)]
@@ -144,6 +149,8 @@ def main() -> None:
     ap.add_argument("--lidar-trim", action="store_true",
                     help="time every row over the padded candidate lists (plain) vs sorted blocks over their own "
                          "(the ray cast and the pedestrians' wall distances)")
+    ap.add_argument("--episode-pool", type=int, default=0,
+                    help="time per-reset draws (plain) vs a pool of N episodes (with --geodesic: both geodesic)")
     ap.add_argument("--against", metavar="REV", help="time this checkout against git revision REV (same run)")
     ap.add_argument("--rounds", type=int, default=3, help="with --against: alternating rounds (best of)")
     args = ap.parse_args()
@@ -152,14 +159,15 @@ def main() -> None:
         print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
               f"threads {args.threads}", flush=True)
         return compare_revisions(args)
-    if sum((args.compile, args.geodesic, args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0,
-            args.sfm_chunk > 0, args.lidar_trim)) > 1:
-        ap.error("--compile, --geodesic, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: one comparison "
-                 "per run")
+    if sum((args.compile, args.geodesic and not args.episode_pool, args.episode_pool > 0, args.sfm_neighbours > 0,
+            args.denormal, args.lidar_chunk > 0, args.sfm_chunk > 0, args.lidar_trim)) > 1:
+        ap.error("--compile, --geodesic, --episode-pool, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: "
+                 "one comparison per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)
-    other = "compiled" if args.compile else "geodesic reward" if args.geodesic else \
+    other = f"pool of {args.episode_pool}" if args.episode_pool else "compiled" if args.compile else \
+        "geodesic reward" if args.geodesic else \
         f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else "flush-to-zero" if args.denormal else \
         f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else \
         f"SFM blocks of {args.sfm_chunk}" if args.sfm_chunk else "sorted lidar blocks" if args.lidar_trim else None
@@ -177,13 +185,15 @@ def main() -> None:
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
                 sps, ms = bench(m, b, a, steps, args.device, flush_denormal=not args.denormal,
                                 lidar_chunk=0 if args.lidar_chunk else 64, sfm_chunk=0 if args.sfm_chunk else 256,
-                                lidar_trim=not args.lidar_trim)
+                                lidar_trim=not args.lidar_trim, geodesic=args.geodesic and args.episode_pool > 0,
+                                episode_pool=0 if args.episode_pool else None)
                 if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue
                 csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic,
                                   sfm_neighbours=args.sfm_neighbours,  # flush-to-zero: the default
-                                  lidar_chunk=args.lidar_chunk or 64, sfm_chunk=args.sfm_chunk or 256)
+                                  lidar_chunk=args.lidar_chunk or 64, sfm_chunk=args.sfm_chunk or 256,
+                                  episode_pool=args.episode_pool or None)
                 print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
                       flush=True)
 

@@ -1,7 +1,7 @@
 """CUDA end to end (issue 16): runs where a GPU exists; elsewhere every case is reported as skipped.
 
-- no host synchronisation inside a step (every strategy preset) or a training update, checked by CUDA
-  itself (``torch.cuda.set_sync_debug_mode("error")``);
+- no host synchronisation inside a step (every strategy preset), a partial reset (from the env's pool of
+  episodes) or a training update, checked by CUDA itself (``torch.cuda.set_sync_debug_mode("error")``);
 - a CPU and a CUDA env stepped from the same state with the same actions agree within float tolerance;
 - a short training run and an evaluation cell on ``device: cuda``.
 
@@ -53,6 +53,25 @@ def test_a_cuda_step_makes_no_host_sync(actor, scenario, preset, tracker):
             for _ in range(5):
                 td = env.step(actor(td))["next"]
     assert td["lidar"].device.type == "cuda" and bool(torch.isfinite(td["lidar"]).all())
+
+
+@pytest.mark.parametrize("scenario, kw", [("empty_ed_35", {}), ("building2_pd_20", {"episode_pool": 64}),
+                                          ("mixed", {"num_agents": 20, "agent_model": "sfm",
+                                                     "reward": {"distg_mode": "geodesic"}})])
+def test_a_cuda_partial_reset_makes_no_host_sync(scenario, kw):
+    """The env's partial reset from its pool of episodes (the accelerator's default; TorchRL's ``reset`` wrapper
+    around it reads the mask, checked apart in tests/test_host_syncs.py)."""
+    from tensordict import TensorDict
+
+    env = make_env(scenario, batch_size=64, seed=0, device="cuda", **kw).base_env
+    env.reset()
+    mask = torch.arange(64, device="cuda") % 3 == 0
+    td = TensorDict({"_reset": mask[:, None]}, batch_size=[64], device="cuda")
+    env._reset(td)  # the first partial reset draws the pool
+    with sync_errors():
+        out = env._reset(td)
+    assert bool((env.steps[mask] == 0).all()) and bool(torch.isfinite(out["lidar"]).all())
+    env.check_resets()
 
 
 def test_a_cuda_training_update_makes_no_host_sync(tmp_path):

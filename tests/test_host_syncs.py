@@ -84,6 +84,31 @@ def test_a_step_makes_no_host_sync_on_the_accelerator_path(actor, scenario, pres
     assert not calls, dict(calls)
 
 
+@pytest.mark.parametrize("scenario, preset, tracker", [*CASES, ("mixed", "op_ddpg", "gt")])
+def test_a_pooled_partial_reset_makes_no_host_sync_in_trl_nav(actor, scenario, preset, tracker):
+    """The env's ``_reset`` and every transform's ``_reset`` read nothing back with a pool of episodes
+    (``episode_pool``, the accelerator's default). TorchRL's own ``EnvBase.reset`` reads the reset mask and
+    checks the done flags after it (4 reads per partial reset with torchrl 0.14), outside this code."""
+    params = {"sfm_delta": {"obstacle_a": 8.0, "obstacle_b": 0.4}} if preset != "op_ddpg" else {}
+    kw = {"num_agents": 20, "agent_model": "sfm", "reward": {"distg_mode": "geodesic"}} if scenario == "mixed" else {}
+    env = with_strategy(make_env(scenario, batch_size=4, seed=0, episode_pool=32, **kw), preset, policy=actor,
+                        tracker=tracker, **params)
+    td = env.reset()
+    with torch.no_grad():
+        td = env.step(actor(td))["next"]
+        td.set("_reset", torch.tensor([False, True, False, False])[:, None])
+        td = env.reset(td)  # the first partial reset draws the pool (once per seed and goal range)
+        for _ in range(3):
+            td = env.step(actor(td))["next"]
+        td.set("_reset", torch.tensor([True, False, True, False])[:, None])
+        spy = HostSyncSpy()
+        with no_host_syncs(), spy:
+            out = env.reset(td)
+    ours = {k: v for k, v in spy.calls.items() if k[1] != "torchrl/tensordict"}
+    assert not ours, ours
+    assert bool(torch.isfinite(out["lidar"]).all())
+
+
 def test_a_crowd_on_a_pool_of_maps_steps_without_host_sync(actor):
     env = make_env("mixed", batch_size=4, seed=0, num_agents=40, agent_model="sfm", agent_density_range=(5.0, 15.0))
     with no_host_syncs():

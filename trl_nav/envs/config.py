@@ -90,6 +90,11 @@ class NavEnvConfig:
     # PD start/goal pairs cached on disk ($TRL_NAV_CACHE or ~/.cache/trl_nav; trl_nav.envs.pd_cache): a hit is
     # bit-identical to planning them again.
     pd_cache: bool = True
+    # [PROP] Episodes (start, goal, heading; with geodesic shaping their distance fields) drawn once per seed and
+    # goal range on the env's device and indexed by the partial resets of a roll-out, so that they make no host
+    # synchronisation (issue 16); a reset of every row (no ``_reset`` mask) draws afresh. None: 4096 (ED) / 1024
+    # (PD) on an accelerator, 0 on CPU (a fresh draw per reset, as every table is measured).
+    episode_pool: int | None = None
     flush_denormal: bool = True  # torch.set_flush_denormal(True) when the env is built (float32 subnormals are slow)
 
     @property
@@ -123,6 +128,8 @@ class NavEnvConfig:
                          ("sfm_chunk", 0)):
             v = getattr(self, key)
             require(v >= low, key, f"an integer >= {low}", v)
+        require(self.episode_pool is None or self.episode_pool >= 0, "episode_pool",
+                "None (4096 on an accelerator, 0 on CPU) or an integer >= 0 (episodes)", self.episode_pool)
         lo, hi = self.agent_speed_range
         require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_speed_range", "(low, high) with 0 <= low <= high",
                 self.agent_speed_range)

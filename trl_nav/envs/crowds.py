@@ -42,6 +42,9 @@ def _crowds(pos: torch.Tensor, active: torch.Tensor, start: torch.Tensor, goal: 
 class Crowd:
     """Base crowd: no agents (P = 0) unless a subclass spawns some."""
 
+    #: The per-row state a reset writes (``(B, ...)`` attributes): what :meth:`reset_where` keeps for the other rows.
+    STATE: tuple[str, ...] = ("pos", "vel", "active")
+
     def __init__(self, cfg, world: WorldMap, batch: int, device: torch.device) -> None:
         self.cfg, self.world, self.device = cfg, world, device
         self.num_agents = p = cfg.num_agents
@@ -63,6 +66,32 @@ class Crowd:
             ``agent_start_clearance``), or None when every row is clear by construction.
         """
         return None
+
+    def reset_where(self, mask: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+                    gen: torch.Generator) -> torch.Tensor | None:
+        """Respawn the agents of the rows where ``mask`` ``(B,)``, with no host read (issue 16): every row is
+        drawn (``start``/``goal`` ``(B, 2)``) and the others keep their state.
+
+        Returns:
+            ``(B,)`` bool, the rows of ``mask`` whose start or goal an agent crowds, or None (see :meth:`reset`).
+        """
+        if not self.num_agents:
+            return None
+        old = {k: getattr(self, k).clone() for k in self.STATE}
+        crowded = self.reset(torch.arange(mask.shape[0], device=mask.device), start, goal, gen)
+        for k, v in old.items():
+            new = getattr(self, k)
+            setattr(self, k, torch.where(mask.view(-1, *(1,) * (new.dim() - 1)), new, v))
+        self._after_reset_where()
+        return None if crowded is None else crowded & mask
+
+    def _after_reset_where(self) -> None:
+        """Derive what :data:`STATE` does not hold (a replayed crowd's positions from its clock)."""
+
+    def crowding(self, start: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """``(B,)``: rows whose ``start`` or ``goal`` ``(B, 2)`` is closer than ``agent_start_clearance`` to an
+        active agent, as the crowd stands now."""
+        return _crowds(self.pos, self.active, start, goal, self.cfg.agent_start_clearance)
 
     def _crowding(self, rows: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         """Rows whose start or goal is closer than ``agent_start_clearance`` to an active agent."""
@@ -188,6 +217,7 @@ class CrossingCrowd(Crowd):
             self.walls = world.segment_index(1.5).to(device)
             self.direction = torch.zeros(batch, self.num_agents, 2, device=device)
             self.v0 = torch.full((batch, self.num_agents), float(cfg.crossing_speed), device=device)
+            self.STATE = (*Crowd.STATE, "direction")
 
     def reset(self, rows, start, goal, gen):
         """See :meth:`Crowd.reset`."""
@@ -219,6 +249,8 @@ def _guard_subset(pos: torch.Tensor, cfg) -> bool:
 
 class SocialForceCrowd(Crowd):
     """Helbing–Molnár pedestrians following geodesic waypoints through the map (SPEC §3.1–3.3)."""
+
+    STATE = (*Crowd.STATE, "v0", "target")
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
@@ -288,6 +320,8 @@ class ReplayCrowd(Crowd):
     or goal (rows where none qualifies are reported to the env, which draws another start/goal).
     """
 
+    STATE = ("t0", "t")
+
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
         self.tracks: ReplayTracks = load_tracks(cfg.replay_file, cfg.replay_fps, cfg.dt, cfg.replay_offset,
@@ -317,6 +351,9 @@ class ReplayCrowd(Crowd):
         # A pedestrian entering the recording (or a slot taking its next track) appears; it is not
         # swept from wherever the slot was before. Slots keep a free step between tracks (load_tracks).
         self.teleported = self.active & ~prev
+
+    def _after_reset_where(self) -> None:
+        self._apply()
 
     def _apply(self) -> None:
         pos, vel, active = self.tracks.at(self.t0 + self.t)

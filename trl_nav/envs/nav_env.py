@@ -29,6 +29,9 @@ from trl_nav.sim.sampling import SamplingError
 from trl_nav.typed_config import require
 
 TRUTH_KEYS = ("robot_pose", "goal_pos", "agent_pos", "agent_vel")
+#: [PROP] Episodes of a pool on an accelerator (``NavEnvConfig.episode_pool = None``), per goal mode: a PD pool is
+#: planned with the RRT once per seed and goal range.
+POOL_DEFAULT = {"ed": 4096, "pd": 1024}
 
 
 class NavEnv(EnvBase):
@@ -104,6 +107,13 @@ class NavEnv(EnvBase):
         self._swept = torch.compile(swept_wall_distance, dynamic=False) if cfg.compile else swept_wall_distance
         self.ranges = torch.full((b, cfg.num_beams), cfg.range_max, device=self.device)  # last noise-free scan
         self._last_tracked: tuple[torch.Tensor, ...] | None = None  # the last step's tracked people (see _reset)
+        # Episodes drawn once on the device and indexed by resets (NavEnvConfig.episode_pool; see _reset_where).
+        self.pool_size = cfg.episode_pool if cfg.episode_pool is not None else \
+            0 if self.device.type == "cpu" else POOL_DEFAULT[cfg.goal_mode]
+        self._pool: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        #: Reset rows that found no episode clear of the crowd (pooled resets count them on the device instead
+        #: of raising at once; :meth:`check_resets` raises).
+        self.unresolved_resets = torch.zeros((), dtype=torch.long, device=self.device)
         self._make_spec()
         self.set_seed(0 if seed is None else seed)
 
@@ -144,15 +154,29 @@ class NavEnv(EnvBase):
         if not 0 < low_m <= high_m:
             raise ValueError(f"goal distance range must satisfy 0 < low <= high [m], got ({low_m}, {high_m})")
         self.goals.dist_range = (float(low_m), float(high_m))
+        self._pool = None  # a pool of episodes is drawn again for the new range at the next reset
+
+    def check_resets(self) -> None:
+        """Raise :class:`SamplingError` if a pooled reset left rows with a start or goal crowded by pedestrians
+        (a host read: call it outside the step loop, e.g. where a trainer logs)."""
+        n = int(self.unresolved_resets)
+        if n:
+            raise SamplingError(f"map {self.world.name!r}: {n} pooled reset(s) found no episode of the pool with "
+                                f"start and goal {self.cfg.agent_start_clearance} m (agent_start_clearance) clear "
+                                f"of every pedestrian; the crowd is too dense for this clearance")
 
     def _set_seed(self, seed: int | None) -> None:
         self.rng.manual_seed(int(seed) if seed is not None else 0)
+        self._pool = None  # same seed, same pool of episodes
 
     # ----------------------------------------------------------------- core
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         b, cfg = self.batch_size[0], self.cfg
-        if tensordict is not None and "_reset" in tensordict.keys():
-            rows = tensordict["_reset"].reshape(b).nonzero().squeeze(-1)
+        mask = tensordict["_reset"].reshape(b) if tensordict is not None and "_reset" in tensordict.keys() else None
+        if mask is not None and self.pool_size:  # the resets inside a roll-out: no host read (a first one: afresh)
+            return self._reset_where(mask)
+        if mask is not None:
+            rows = mask.nonzero().squeeze(-1)
         else:
             rows = torch.arange(b, device=self.device)
         if rows.numel():
@@ -184,6 +208,56 @@ class NavEnv(EnvBase):
         else:
             tracked = None
         return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
+
+    def _reset_where(self, mask: torch.Tensor, rounds: int = 16) -> TensorDictBase:
+        """Reset the rows where ``mask`` ``(B,)`` with episodes of the pool, making no host read (issue 16): every
+        row draws an entry (uniformly, with replacement) and the same kernels run for all rows, merged with
+        ``torch.where``; a row whose start or goal the new crowd crowds draws other entries for a fixed number of
+        ``rounds`` (those left are counted in :attr:`unresolved_resets`). The pool is drawn at the first such
+        reset after a new seed or goal range, by the host sampler (the law of a fresh draw)."""
+        b, cfg, dev = self.batch_size[0], self.cfg, self.device
+        if self._pool is None:  # once per seed and goal range (host-side planning, outside the step loop)
+            self._pool = self._draw_episodes(self.pool_size)
+            if self.geodesic is not None:
+                self.geodesic.use_pool(self._pool[1])
+        n = self._pool[0].shape[0]
+        entry = torch.randint(0, n, (b,), generator=self.rng, device=dev)
+        start, goal, heading = (t[entry] for t in self._pool)
+        crowded = self.crowd.reset_where(mask, start, goal, self.rng)
+        if crowded is not None:
+            for _ in range(rounds):  # a fixed count: no host read decides when to stop
+                entry = torch.where(crowded, torch.randint(0, n, (b,), generator=self.rng, device=dev), entry)
+                start, goal, heading = (t[entry] for t in self._pool)
+                crowded = crowded & self.crowd.crowding(start, goal)
+            self.unresolved_resets += crowded.sum()
+        m2 = mask[:, None]
+        self.pose = torch.where(m2, torch.cat((start, heading[:, None]), -1), self.pose)
+        self.goal_pos = torch.where(m2, goal, self.goal_pos)
+        self.vel = torch.where(m2, 0.0, self.vel)
+        self.steps = torch.where(mask, 0, self.steps)
+        lo, hi = cfg.v_max_scale_range
+        if (lo, hi) != (1.0, 1.0):
+            u = torch.rand(b, generator=self.rng, device=dev)
+            self.v_cap = torch.where(mask, cfg.v_max * (lo + (hi - lo) * u), self.v_cap)
+        self.goal_dist = torch.where(mask, torch.linalg.vector_norm(goal - start, dim=-1), self.goal_dist)
+        if self.geodesic is not None:
+            self.geodesic.assign(mask, entry)
+            self.path_dist = torch.where(mask, self.geodesic(self.pose[:, :2]), self.path_dist)
+        if host_reads_ok(mask):  # on CPU only the reset rows are cast (the same ranges; the draws are the same)
+            rows = mask.nonzero().squeeze(-1)
+            if rows.numel():
+                self.ranges = self.ranges.index_put((rows,), self._scan(rows))  # out of place, as in _reset
+        else:
+            self.ranges = torch.where(m2, self._scan(), self.ranges)
+        zeros = torch.zeros(b, device=dev)
+        false = torch.zeros(b, dtype=torch.bool, device=dev)
+        tracked, self._last_tracked = self._last_tracked, None
+        if tracked is not None and self.crowd.num_agents:
+            tracked = tuple(torch.where(mask.view(-1, *(1,) * (t.dim() - 1)), n_, t)
+                            for t, n_ in zip(tracked, self._tracked()))
+        else:
+            tracked = None
+        return self._observation(self.ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
 
     def _draw_episodes(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``n`` (start, goal, heading) episodes: the scripted one, or sampled from the goal sampler."""

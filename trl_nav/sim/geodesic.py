@@ -84,15 +84,17 @@ def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflat
 
 
 def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] | torch.Tensor,
-           res_m: float) -> torch.Tensor:
+           res_m: float, index: torch.Tensor | None = None) -> torch.Tensor:
     """Bilinear interpolation of per-row fields ``(B, nx, ny)`` (values at cell centres) at points ``(B, 2)``
     (or ``(B, M, 2)``, M points per row);
     ``origin`` is the fields' lower-left corner, one for all rows or ``(B, 2)``, one per row.
+    ``index`` ``(B,)``: row ``b`` reads field ``index[b]`` of ``fields`` ``(N, nx, ny)`` (a pool of fields)
+    instead of field ``b``.
 
     Blocked (∞) corners are left out and the weights of the others renormalised; ``∞`` when all four
     corners are blocked (a point deep inside an obstacle).
     """
-    b, nx, ny = fields.shape
+    _, nx, ny = fields.shape
     many = xy.dim() == 3  # (B, M, 2): M points per row
     ox: torch.Tensor | float
     oy: torch.Tensor | float
@@ -107,7 +109,7 @@ def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] |
     fu = (u - i0).clamp(0, 1)
     fv = (v - j0).clamp(0, 1)
     i0, j0 = i0.long(), j0.long()
-    rows = torch.arange(b, device=fields.device)
+    rows = torch.arange(xy.shape[0], device=fields.device) if index is None else index
     if many:
         rows = rows[:, None]
     corners = torch.stack((fields[rows, i0, j0], fields[rows, i0 + 1, j0],
@@ -146,27 +148,60 @@ class GeodesicDistance:
         shape = (max(t.free.shape[0] for t in self.tiles), max(t.free.shape[1] for t in self.tiles))
         self.fields = torch.full((batch_size, *shape), float("inf"), device=device)
         self.origins = torch.tensor(world.raster_origin, device=device, dtype=torch.float32).repeat(batch_size, 1)
+        # ``fields`` holds ``n_pool`` entries of a pool of goals (use_pool) then one field per row; row b reads
+        # field ``slot[b]`` at origin ``origins[b]`` (``_origins``: the origin of every field).
+        self.n_pool = 0
+        self.slot = torch.arange(batch_size, device=device)
+        self._origins = self.origins.clone()
 
     def set_goals(self, rows: torch.Tensor, goals: torch.Tensor) -> None:
-        """New goals ``(R, 2)`` for ``rows`` ``(R,)``: recompute their distance fields."""
+        """New goals ``(R, 2)`` for ``rows`` ``(R,)``: recompute their distance fields (host-side Dijkstra)."""
+        fields, origins = self._fields_for(goals)
+        own = rows + self.n_pool  # a row's own field follows the pool's entries
+        self.fields[own] = fields.to(self.fields.device)
+        self._origins[own] = origins.to(self._origins.device)
+        self.slot[rows] = own
+        self.origins = self._origins[self.slot]
+
+    def use_pool(self, goals: torch.Tensor) -> None:
+        """Compute the fields of a pool of goals ``(N, 2)`` once (replacing any earlier pool); rows then take
+        pool entries with :meth:`assign`, so that a reset needs no host-side planning (issue 16). Each row keeps
+        reading the field it has until then."""
+        fields, origins = self._fields_for(goals)
+        dev = self.fields.device
+        own, own_o = self.fields[self.slot], self._origins[self.slot]
+        self.fields = torch.cat((fields.to(dev), own))
+        self._origins = torch.cat((origins.to(dev), own_o))
+        self.n_pool = goals.shape[0]
+        self.slot = self.n_pool + torch.arange(self.slot.shape[0], device=dev)
+
+    def assign(self, mask: torch.Tensor, entry: torch.Tensor) -> None:
+        """Rows where ``mask`` ``(B,)`` read pool entry ``entry`` ``(B,)`` from now on (no host read)."""
+        self.slot = torch.where(mask, entry, self.slot)
+        self.origins = self._origins[self.slot]
+
+    def _fields_for(self, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(R, nx, ny)`` distance fields to ``goals`` ``(R, 2)`` and their origins ``(R, 2)``, on the CPU."""
         g = goals.detach().cpu().double()
         if len(self.tiles) == 1:
             which = torch.zeros(g.shape[0], dtype=torch.long)
         else:
             bounds = torch.tensor([t.bounds for t in getattr(self.world, "tiles", [])], dtype=torch.float64)
             which = tile_index(bounds, g)
+        fields = torch.full((g.shape[0], *self.fields.shape[1:]), float("inf"))
+        origins = torch.zeros(g.shape[0], 2, dtype=self.origins.dtype)
         for k in which.unique().tolist():  # a loop over the maps present, not over robots
             sel = (which == k).nonzero().squeeze(-1)
             t = self.tiles[k]
             f = distances_from(t, g[sel].numpy(), self.radius_m, *self.inflation)
-            field = torch.full((sel.numel(), *self.fields.shape[1:]), float("inf"))
-            field[:, : f.shape[1], : f.shape[2]] = torch.as_tensor(f, dtype=field.dtype)
-            r = rows[sel.to(rows.device)]
-            self.fields[r] = field.to(self.fields.device)
-            self.origins[r] = torch.tensor(t.raster_origin, dtype=self.origins.dtype, device=self.origins.device)
+            fields[sel, : f.shape[1], : f.shape[2]] = torch.as_tensor(f, dtype=fields.dtype)
+            origins[sel] = torch.tensor(t.raster_origin, dtype=origins.dtype)
+        return fields, origins
 
     def __call__(self, xy: torch.Tensor) -> torch.Tensor:
         """``(B,)`` path distance [m] from the points ``(B, 2)`` to each row's goal (∞ inside obstacles)."""
+        if self.n_pool:
+            return lookup(self.fields, xy, self.origins, self.world.raster_res_m, index=self.slot)
         return lookup(self.fields, xy, self.origins, self.world.raster_res_m)
 
 

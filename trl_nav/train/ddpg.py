@@ -287,6 +287,9 @@ class Trainer:
                 bar.update(n)
                 row = None
                 if self.frames >= next_log:
+                    base = getattr(self.env, "base_env", self.env)
+                    if hasattr(base, "check_resets"):  # pooled resets count crowded rows on the device
+                        base.check_resets()
                     now = time.perf_counter()
                     fps = cfg.logger.log_every_frames / max(1e-9, now - t_last)
                     t_last = now
