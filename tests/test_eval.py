@@ -371,3 +371,25 @@ def test_killing_a_parallel_eval_leaves_no_worker_behind(tiny_recipe):
                  open(f"/proc/{w}/stat").read().split()[2] != "Z"]
         time.sleep(0.5)
     assert not alive, f"workers {alive} outlived their driver"
+
+
+def test_a_new_arp_version_recomputes_only_arp_cells(tmp_path, monkeypatch):
+    """ARP's roll-out version is part of its cells' model id: a changed roll-out recomputes ARP's stored cells and
+    keeps the others (the weights did not change)."""
+    import yaml
+
+    import trl_nav.transforms.robot_pedestrian_propagation as arp_mod
+    from trl_nav.eval.harness import Harness, load_recipe
+
+    path, recipe = write_tiny_eval_recipe(tmp_path)
+    recipe["scenarios"] = {"empty-6": recipe["scenarios"]["empty-6"]}
+    recipe["models"]["arp"] = {"strategy": "arp", "checkpoint": recipe["models"]["op"]["checkpoint"]}
+    path.write_text(yaml.safe_dump(recipe))
+    first = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert first["empty-6/arp/gt"]["policy"]["strategy_version"] == arp_mod.ARP_VERSION
+    assert "strategy_version" not in first["empty-6/op/gt"]["policy"]
+    monkeypatch.setattr(arp_mod, "ARP_VERSION", "arp-test")
+    again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert again["empty-6/arp/gt"]["policy"]["strategy_version"] == "arp-test"
+    assert again["empty-6/op/gt"]["wall_s"] == first["empty-6/op/gt"]["wall_s"]  # kept, not recomputed
+    assert again["empty-6/hyb/gt"]["wall_s"] == first["empty-6/hyb/gt"]["wall_s"]

@@ -342,6 +342,40 @@ def test_arp_roll_out_on_tensors_is_the_tensordict_roll_out():
     assert torch.equal(run(True), run(False))
 
 
+def test_arp_rolls_out_only_the_live_rows_and_their_actions_are_unchanged():
+    """With ``episode_live`` in its input ARP rolls out only the live rows: their actions are those of the whole
+    batch's roll-out up to float rounding (the vectorised kernels round a tensor's tail elements differently);
+    the other rows keep the input action, and no live row means no roll-out."""
+    import trl_nav.transforms.robot_pedestrian_propagation as arp_mod
+    from trl_nav.envs.episodes import LIVE_KEY
+    from trl_nav.train.policy import load_actor
+    from trl_nav.transforms.strategy import with_strategy
+
+    actor = load_actor("checkpoints/op_ddpg.pt")[0]
+    env = with_strategy(make_env("building2_pd_20", batch_size=12, seed=4), "arp", policy=actor,
+                        sfm_delta={"obstacle_a": 8.0, "obstacle_b": 0.4, "obstacle_d_max": 1.0})
+    arp = next(t for t in env.transform if isinstance(t, arp_mod.RobotPedestrianPropagation))
+    td = env.reset()
+    with torch.no_grad():
+        for _ in range(4):
+            td = env.step(actor(td))["next"]
+        td = actor(td)
+        gen = torch.Generator().manual_seed(0)
+        for n_live in (12, 7, 1, 0):
+            sfm_in = td.clone()
+            for t in reversed(list(env.transform)):  # the inverse chain down to ARP's input
+                if t is arp:
+                    break
+                sfm_in = t.inv(sfm_in)
+            ref = arp.inv(sfm_in.clone())["action"]
+            live = torch.zeros(12, dtype=torch.bool)
+            live[torch.randperm(12, generator=gen)[:n_live]] = True
+            got = arp.inv(sfm_in.clone().set(LIVE_KEY, live))["action"]
+            torch.testing.assert_close(got[live], ref[live], atol=1e-4, rtol=0)
+            assert torch.equal(got[~live], sfm_in["action"][~live]), n_live
+            assert torch.equal(arp.last_k[~live], torch.zeros(12 - n_live, dtype=torch.long))
+
+
 def test_sfm_delta_on_tensors_is_its_inv():
     gen = torch.Generator().manual_seed(0)
     b, k = 16, 5

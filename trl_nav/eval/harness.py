@@ -216,7 +216,12 @@ class Harness:
                                "version": PLANNER_VERSION}, sort_keys=True)
             return {"file": "dwa (map-based planner)", "sha256": hashlib.sha256(conf.encode()).hexdigest()[:12],
                     "frames": None}
-        return self._policy_id(model.checkpoint)
+        pid = self._policy_id(model.checkpoint)
+        if "arp" in _strategy_names(model):  # a changed roll-out recomputes ARP's cells (the weights did not change)
+            from trl_nav.transforms.robot_pedestrian_propagation import ARP_VERSION
+
+            pid = {**pid, "strategy_version": ARP_VERSION}
+        return pid
 
     def _policy_id(self, ckpt: str | None) -> dict:
         """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
@@ -305,12 +310,17 @@ class Harness:
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
         done = self.results["cells"]
-        # A stored cell counts only if the same weights produced it (a retrained policy recomputes it).
-        todo = [c for c in cells if "/".join(c) not in done or done["/".join(c)].get("policy", {}).get("sha256")
-                != self._model_id(r.models[c[1]])["sha256"]]
+        # A stored cell counts only if the same weights (and strategy version) produced it: a retrained policy or
+        # a changed ARP recomputes it.
+        def outdated(c):
+            have, want = done["/".join(c)].get("policy", {}), self._model_id(r.models[c[1]])
+            return have.get("sha256") != want["sha256"] or have.get("strategy_version") != want.get("strategy_version")
+
+        todo = [c for c in cells if "/".join(c) not in done or outdated(c)]
         stale = sum("/".join(c) in done for c in todo)
         if stale:
-            log.info("%s: %d stored cells came from other weights; recomputing them", r.name, stale)
+            log.info("%s: %d stored cells came from other weights or strategy versions; recomputing them", r.name,
+                     stale)
         if workers > 1 or ray:  # longest first, so that no worker is left with a long cell at the end
             todo = self._longest_first(todo)
         if ray and todo:

@@ -6,7 +6,10 @@ tracked agents (CVM discs), roll the robot forward ``horizon`` steps with the sa
 was closest to an obstacle. Reads the scan (``lidar_real`` when APP runs, else ``lidar``), ``goal``,
 ``robot_vel``, ``agents`` and the hybrid ``action``; writes the action the env receives (inverse
 path); the chosen roll-out step of the last call is kept on the transform as ``last_k`` for
-inspection. Stateless across steps.
+inspection. Stateless across steps. Where the input carries ``episode_live`` ``(B,)`` (an evaluation's rows whose
+first episode still runs, :func:`~trl_nav.envs.episodes.run_first_episodes`), the other rows keep the hybrid
+action and cost no roll-out (the live rows' actions are those of a whole-batch roll-out up to float rounding:
+see ``ARP_VERSION``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 
+from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
 from trl_nav.sim.device import host_reads_ok
@@ -25,6 +29,11 @@ from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
 from trl_nav.transforms.action_transform import ActionTransform
 from trl_nav.transforms.social_force_delta import SocialForceDelta
+
+#: Part of an evaluation cell's model id: a new version recomputes ARP's stored cells. ``arp-2``: an evaluation's
+#: finished rows are not rolled out (the live rows' actions then differ from a whole-batch roll-out in the last
+#: bits of float32: the vectorised transcendental kernels round the elements of a tensor's tail differently).
+ARP_VERSION = "arp-2"
 
 
 def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_pos: torch.Tensor,
@@ -106,6 +115,27 @@ class RobotPedestrianPropagation(ActionTransform):
 
     @torch.no_grad()
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
+        # Rows whose episode is over (``episode_live`` False, written by run_first_episodes) keep the hybrid action:
+        # nothing reads what they do, and the roll-out is ARP's whole cost (a host read, so on CPU only).
+        live = td.get(LIVE_KEY, None)
+        if live is not None and host_reads_ok(live) and not bool(live.all()):
+            live = live.reshape(-1)
+            rows = live.nonzero().squeeze(-1)
+            chosen = td["action"].clone()
+            kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
+            if rows.numel():
+                keys = [k for k in ("lidar", "lidar_real", "agents", "robot_vel", "goal", "action") if k in td.keys()]
+                c, k = self._choose(td.select(*keys)[rows])
+                chosen, kstar = chosen.index_put((rows,), c), kstar.index_put((rows,), k)
+        else:
+            chosen, kstar = self._choose(td)
+        self.last_k = kstar
+        td.set("action", chosen)
+        return td
+
+    def _choose(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """The action ARP executes now ``(R, 2)`` and the roll-out step it was taken from ``(R,)``, for the rows
+        of ``td``."""
         scan = td.get("lidar_real", None)
         scan = td["lidar"] if scan is None else scan
         n = self.angles.shape[0]
@@ -172,6 +202,4 @@ class RobotPedestrianPropagation(ActionTransform):
         if self.gated:
             threat = dk.amin(1) < self.robot_radius + 0.3
             chosen = torch.where(threat[:, None], chosen, td["action"])
-        self.last_k = kstar
-        td.set("action", chosen)
-        return td
+        return chosen, kstar
