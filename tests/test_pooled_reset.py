@@ -157,3 +157,14 @@ def test_the_pool_size_defaults_to_off_on_cpu_and_is_checked():
     assert NavEnv(NavEnvConfig(), batch_size=1).pool_size == 0
     with pytest.raises(ValueError, match="episode_pool"):
         NavEnvConfig(episode_pool=-1)
+
+
+@pytest.mark.parametrize("scenario, kw", [("train", {"history": 3}), ("building2_pd_20", {"num_agents": 4})])
+def test_pooled_envs_pass_torchrl_spec_checks_and_roll_out_with_partial_resets(scenario, kw):
+    from torchrl.envs.utils import check_env_specs
+
+    env = make_env(scenario, batch_size=3, seed=0, episode_pool=16, max_steps=6, **kw)
+    check_env_specs(env)
+    td = env.rollout(20, break_when_any_done=False)  # an episode ends every 6 steps: partial resets
+    assert int(td["next", "done"].sum()) >= 6 and env.base_env._pool is not None
+    assert bool(torch.isfinite(td["lidar"]).all())
