@@ -90,7 +90,7 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     cfg = base.cfg
     # A finished row's robot moves on (no resets); only pedestrians that react to it could carry that into the
     # shared generator's draws (their arrivals decide how many targets are drawn), so only then do all rows work.
-    blind = not getattr(cfg, "agents_see_robot", False)
+    blind = not cfg.agents_see_robot
     p = td["truth", "agent_pos"].shape[1]
     window = max(1, int(round(1.0 / cfg.dt)))  # steps in the last second
     seen = torch.zeros(b, p, window, dtype=torch.bool, device=dev)  # ring of per-agent visibility

@@ -197,17 +197,20 @@ class NavEnv(EnvBase):
             # Only the reset rows need a new scan; the others keep theirs. Out of place: the scan
             # returned by the step that ended these episodes must keep describing its own state.
             self.ranges = self.ranges.index_put((rows,), self._scan(rows))
-        ranges = self.ranges
+        return self._reset_observation(
+            (lambda old: tuple(t.index_put((rows,), n) for t, n in zip(old, self._tracked(rows))))
+            if rows.numel() < b else None)
+
+    def _reset_observation(self, merge) -> TensorDictBase:
+        """What a reset returns. The rows that keep their episode keep the people they tracked at the step just
+        before (their state has not changed since): ``merge(last_tracked)`` puts in the reset rows' people tracked
+        anew (None: every row is tracked anew)."""
+        b = self.batch_size[0]
         zeros = torch.zeros(b, device=self.device)
         false = torch.zeros(b, dtype=torch.bool, device=self.device)
-        # The rows that keep their episode keep the people they tracked at the step just before (their state
-        # has not changed since): only the reset rows are tracked anew.
         tracked, self._last_tracked = self._last_tracked, None
-        if tracked is not None and rows.numel() < b and self.crowd.num_agents:
-            tracked = tuple(t.index_put((rows,), n) for t, n in zip(tracked, self._tracked(rows)))
-        else:
-            tracked = None
-        return self._observation(ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
+        tracked = merge(tracked) if tracked is not None and merge is not None and self.crowd.num_agents else None
+        return self._observation(self.ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
 
     def _reset_where(self, mask: torch.Tensor, rounds: int = 16) -> TensorDictBase:
         """Reset the rows where ``mask`` ``(B,)`` with episodes of the pool, making no host read (issue 16): every
@@ -249,15 +252,8 @@ class NavEnv(EnvBase):
                 self.ranges = self.ranges.index_put((rows,), self._scan(rows))  # out of place, as in _reset
         else:
             self.ranges = torch.where(m2, self._scan(), self.ranges)
-        zeros = torch.zeros(b, device=dev)
-        false = torch.zeros(b, dtype=torch.bool, device=dev)
-        tracked, self._last_tracked = self._last_tracked, None
-        if tracked is not None and self.crowd.num_agents:
-            tracked = tuple(torch.where(mask.view(-1, *(1,) * (t.dim() - 1)), n_, t)
-                            for t, n_ in zip(tracked, self._tracked()))
-        else:
-            tracked = None
-        return self._observation(self.ranges, {t: zeros for t in TERMS}, false, false, false, tracked)
+        return self._reset_observation(lambda old: tuple(torch.where(mask.view(-1, *(1,) * (t.dim() - 1)), n, t)
+                                                         for t, n in zip(old, self._tracked())))
 
     def _draw_episodes(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``n`` (start, goal, heading) episodes: the scripted one, or sampled from the goal sampler."""

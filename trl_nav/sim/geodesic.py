@@ -200,9 +200,7 @@ class GeodesicDistance:
 
     def __call__(self, xy: torch.Tensor) -> torch.Tensor:
         """``(B,)`` path distance [m] from the points ``(B, 2)`` to each row's goal (∞ inside obstacles)."""
-        if self.n_pool:
-            return lookup(self.fields, xy, self.origins, self.world.raster_res_m, index=self.slot)
-        return lookup(self.fields, xy, self.origins, self.world.raster_res_m)
+        return lookup(self.fields, xy, self.origins, self.world.raster_res_m, index=self.slot)
 
 
 def _tile_worlds(atlas) -> list[WorldMap]:

@@ -124,8 +124,7 @@ class RobotPedestrianPropagation(ActionTransform):
             chosen = td["action"].clone()
             kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
             if rows.numel():
-                keys = [k for k in ("lidar", "lidar_real", "agents", "robot_vel", "goal", "action") if k in td.keys()]
-                c, k = self._choose(td.select(*keys)[rows])
+                c, k = self._choose(td.select(*self.in_keys, "action", strict=False)[rows])  # the declared keys
                 chosen, kstar = chosen.index_put((rows,), c), kstar.index_put((rows,), k)
         else:
             chosen, kstar = self._choose(td)
