@@ -64,6 +64,7 @@ def test_partial_reset_tracks_only_the_reset_rows_and_returns_what_a_full_recomp
     for env in envs:
         env.reset()
     gen = torch.Generator().manual_seed(0)
+    tracked = 0
     for i in range(12):
         action = torch.rand(8, 2, generator=gen) * torch.tensor([0.5, 2.0]) - torch.tensor([0.0, 1.0])
         mask = torch.rand(8, 1, generator=gen) < 0.3
@@ -74,7 +75,8 @@ def test_partial_reset_tracks_only_the_reset_rows_and_returns_what_a_full_recomp
                 env._last_tracked = None  # force the full recompute
             outs.append(env._reset(TensorDict({"_reset": mask}, batch_size=[8])))
         assert (outs[0] == outs[1]).all(), f"reset {i}"
-        assert bool(outs[0]["agents", "mask"].any())
+        tracked += int(outs[0]["agents", "mask"].sum())
+    assert tracked > 0  # people were tracked: the comparison covers them
 
 
 def test_history_transform_refills_on_partial_reset():

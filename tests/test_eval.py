@@ -393,3 +393,58 @@ def test_a_new_arp_version_recomputes_only_arp_cells(tmp_path, monkeypatch):
     assert again["empty-6/arp/gt"]["policy"]["strategy_version"] == "arp-test"
     assert again["empty-6/op/gt"]["wall_s"] == first["empty-6/op/gt"]["wall_s"]  # kept, not recomputed
     assert again["empty-6/hyb/gt"]["wall_s"] == first["empty-6/hyb/gt"]["wall_s"]
+
+
+def test_a_new_crowd_version_recomputes_only_the_cells_with_that_crowd(tmp_path, monkeypatch):
+    """A cell stores the version of its crowd (``world``): a changed crowd recomputes the cells of scenarios with
+    that crowd and keeps the static ones; cells stored before crowds had versions count as another version."""
+    import json
+
+    from trl_nav.envs.crowds import SocialForceCrowd
+    from trl_nav.eval.harness import Harness, load_recipe
+
+    path, _ = write_tiny_eval_recipe(tmp_path)
+    first = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert first["empty-6/op/gt"]["world"] == {"crowd_version": SocialForceCrowd.VERSION}
+    assert first["train/op/gt"]["world"] == {}
+    monkeypatch.setattr(SocialForceCrowd, "VERSION", "sfm-test")
+    again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert again["empty-6/op/gt"]["world"] == {"crowd_version": "sfm-test"}
+    assert again["train/op/gt"]["wall_s"] == first["train/op/gt"]["wall_s"]  # kept, not recomputed
+    store = tmp_path / "out" / "results.json"
+    data = json.loads(store.read_text())
+    for cell in data["cells"].values():
+        cell.pop("world")  # as stored by an older harness
+        cell["wall_s"] = -1.0
+    store.write_text(json.dumps(data))
+    old = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert old["empty-6/hyb/gt"]["wall_s"] >= 0 and old["train/hyb/gt"]["wall_s"] == -1.0
+
+
+def test_shortest_paths_are_measured_once_per_pair_and_equal_a_fresh_dijkstra(monkeypatch):
+    """The harness measures SPL's shortest paths of the same episodes for every model: the second cell's call
+    runs no Dijkstra and returns the same lengths as a fresh world (straight pairs need none)."""
+    import dataclasses
+
+    import numpy as np
+
+    import trl_nav.eval.difficulty as diff
+    from trl_nav.maps import load_map
+
+    world = load_map("building2")
+    fresh = dataclasses.replace(world, _cache={})
+    env = make_env("building2_pd", batch_size=12, seed=7)
+    td = env.reset()
+    start = td["truth", "robot_pose"][:, :2].numpy().astype(np.float64)
+    goal = td["truth", "goal_pos"].numpy().astype(np.float64)
+    calls = []
+    real = diff.dijkstra
+    monkeypatch.setattr(diff, "dijkstra", lambda *a, **k: calls.append(len(k["indices"])) or real(*a, **k))
+    first = diff.shortest_path_m(fresh, start, goal)
+    los = diff.line_of_sight(fresh, start, goal, 0.3)
+    assert calls == [len(np.unique(start[~los], axis=0))] and 0 < calls[0] < 12  # only the pairs behind walls
+    again = diff.shortest_path_m(fresh, start, goal)
+    assert len(calls) == 1 and np.array_equal(first, again)
+    assert np.array_equal(first, np.where(los, np.linalg.norm(goal - start, axis=-1),
+                                          diff.geodesic_distance(dataclasses.replace(world, _cache={}), start, goal,
+                                                                 0.3)))

@@ -156,11 +156,12 @@ def test_neighbour_list_sfm_against_the_exact_pair_sum():
     full = (pairs & (d <= 4.5)).sum(-1) <= 16
     assert bool(full.any()) and bool((~full).any())
     assert float(err[full].max()) < 1e-3  # m/s²; median |F| is ~0.6 m/s²
-    assert float(err.median()) < 1e-3 and float(err.max()) < 0.1
+    # The most bunched agent loses its farthest pairs: ~0.1 m/s² here (k = 8 loses ~6, k = 2 ~12).
+    assert float(err.median()) < 1e-3 and float(err.max()) < 0.25
     every = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=69, cutoff_m=1e3)).sum(2)
     assert torch.equal(every, exact)  # k >= P - 1 is the exact kernel
     crude = _ped_ped_forces(c.pos, c.vel, c.active, SocialForceParams(neighbours=2)).sum(2)
-    assert float((crude - exact).norm(dim=-1).max()) > 0.05  # the tolerance above can fail
+    assert float((crude - exact).norm(dim=-1).max()) > 0.25  # the tolerance above can fail
 
 
 def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():

@@ -27,6 +27,7 @@ from trl_nav.sim.geometry import heading_velocity, unit_vector
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, nearest_walls_sorted, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
+from trl_nav.sim.streams import stream_keys, stream_uniform
 from trl_nav.sim.world_map import WorldMap
 
 
@@ -98,8 +99,19 @@ class Crowd:
         return _crowds(self.pos[rows], self.active[rows], start, goal, self.cfg.agent_start_clearance)
 
     def step(self, robot_pos: torch.Tensor, robot_cmd: torch.Tensor, robot_heading: torch.Tensor,
-             gen: torch.Generator) -> None:
-        """Advance every agent by one env step."""
+             gen: torch.Generator, live: torch.Tensor | None = None) -> None:
+        """Advance the agents by one env step.
+
+        ``live`` ``(B,)`` bool, optional: the rows whose episode still runs. A crowd whose rows draw nothing from
+        ``gen`` while stepping (:attr:`steps_rows_apart`) advances only those and freezes the others, which is
+        what an evaluation's finished rows need (on a device the host may read; elsewhere every row steps).
+        """
+
+    #: Whether :meth:`step` can advance a subset of rows with the same result for them as in the whole batch.
+    steps_rows_apart = False
+    #: Bumped when the same seed gives other pedestrians (stored with evaluation cells: a changed crowd
+    #: recomputes them); None: unchanged since the first tables.
+    VERSION: str | None = None
 
     def _spawn(self, start: torch.Tensor, goal: torch.Tensor, gen: torch.Generator, rounds: int = 8,
                with_bad: bool = False):
@@ -164,7 +176,7 @@ class ConstantVelocityCrowd(Crowd):
         spd = lo + (hi - lo) * torch.rand(n, self.num_agents, generator=gen, device=self.device)
         return unit_vector(ang) * spd[..., None]
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
         """See :meth:`Crowd.step`."""
         if not self.num_agents:
             return
@@ -229,7 +241,7 @@ class CrossingCrowd(Crowd):
             self.direction[rows] = vel / torch.linalg.vector_norm(vel, dim=-1, keepdim=True).clamp_min(1e-9)
         return None  # the cases start outside the map by design (forced crossings)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
         """See :meth:`Crowd.step`."""
         if not self.sfm:
             self.pos = self.pos + self.vel * self.cfg.dt
@@ -247,10 +259,24 @@ def _guard_subset(pos: torch.Tensor, cfg) -> bool:
     return host_reads_ok(pos) and not cfg.compile and pos.shape[0] * pos.shape[1] >= 128
 
 
+def _live_rows(live: torch.Tensor | None) -> torch.Tensor | None:
+    """The 1-D index of the ``live`` rows when that is a proper subset and the host may read it, else None
+    (step every row)."""
+    if live is None or not host_reads_ok(live) or bool(live.all()):
+        return None
+    return live.nonzero().squeeze(-1)
+
+
 class SocialForceCrowd(Crowd):
     """Helbing–Molnár pedestrians following geodesic waypoints through the map (SPEC §3.1–3.3)."""
 
-    STATE = (*Crowd.STATE, "v0", "target")
+    #: ``stream``/``redraws``: each agent's target redraws come from its own stream (:mod:`trl_nav.sim.streams`;
+    #: key drawn at reset, counter = redraws so far), so rows step apart and an agent's k-th target is the same
+    #: whatever the robot does.
+    STATE = (*Crowd.STATE, "v0", "target", "stream", "redraws")
+    steps_rows_apart = True
+    VERSION = "sfm-streams-1"  # per-agent target streams (the shared generator before)
+    TARGET_TRIES = 8
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
@@ -259,6 +285,8 @@ class SocialForceCrowd(Crowd):
                                         neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m)
         self.v0 = torch.zeros(batch, self.num_agents, device=device)
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
+        self.stream = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
+        self.redraws = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
         self._sorted_walls = False
         if self.num_agents:
             self.field = WaypointField.for_map(world, cfg.agent_radius, device)
@@ -281,22 +309,35 @@ class SocialForceCrowd(Crowd):
         self.v0[rows] = lo + (hi - lo) * torch.rand(n, p, generator=gen, device=self.device)
         self.target[rows] = self.field.draw_targets(pos, gen)
         self.active[rows] = True if self.cfg.agent_density_range is None else self._density_active(start, bad, gen)
+        self.stream[rows] = stream_keys((n, p), gen, self.device)
+        self.redraws[rows] = 0
         return self._crowding(rows, start, goal)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen):
-        """See :meth:`Crowd.step`."""
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
+        """See :meth:`Crowd.step`. Draws nothing from ``gen``: targets come from the agents' own streams."""
         if not self.num_agents:
             return
+        rows = _live_rows(live)
+        if rows is not None and not rows.numel():
+            return
+        pick = (lambda t: t) if rows is None else (lambda t: t[rows])
         robot = _robot_repeller(self.cfg, robot_pos, robot_cmd, robot_heading)
-        direction, arrived = self.field.direction(self.pos, self.target)
+        if robot is not None:
+            robot = (pick(robot[0]), pick(robot[1]))
+        pos, vel, v0, active = pick(self.pos), pick(self.vel), pick(self.v0), pick(self.active)
+        target, stream, redraws = pick(self.target), pick(self.stream), pick(self.redraws)
+        direction, arrived = self.field.direction(pos, target)
         # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
         # (On an accelerator: a dense draw merged in, no host read; trl_nav.sim.device.)
+        tries = self.TARGET_TRIES
         if not host_reads_ok(arrived):
-            self.target = torch.where(arrived, self.field.draw_targets(self.pos, gen), self.target)
+            u = stream_uniform(stream, redraws, tries)
+            target = torch.where(arrived, self.field.draw_targets(pos, tries=tries, u=u), target)
         elif bool(arrived.any()):
             idx = arrived.nonzero(as_tuple=True)
-            self.target = self.target.index_put(idx, self.field.draw_targets(self.pos[idx], gen))
-        pos, vel, v0, active = self.pos, self.vel, self.v0, self.active
+            u = stream_uniform(stream[idx], redraws[idx], tries)
+            target = target.index_put(idx, self.field.draw_targets(pos[idx], tries=tries, u=u))
+        redraws = redraws + arrived.long()
         sorted_walls = self._sorted_walls and host_reads_ok(pos)
         guard_subset = _guard_subset(pos, self.cfg)
 
@@ -309,7 +350,13 @@ class SocialForceCrowd(Crowd):
                              guard_subset)
 
         chunk = self.cfg.sfm_chunk if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
-        self.pos, self.vel = in_row_blocks(block, pos.shape[0], chunk)
+        pos, vel = in_row_blocks(block, pos.shape[0], chunk)
+        if rows is None:
+            self.pos, self.vel, self.target, self.redraws = pos, vel, target, redraws
+        else:  # the finished rows keep their state
+            self.pos, self.vel = self.pos.index_copy(0, rows, pos), self.vel.index_copy(0, rows, vel)
+            self.target = self.target.index_copy(0, rows, target)
+            self.redraws = self.redraws.index_copy(0, rows, redraws)
 
 
 class ReplayCrowd(Crowd):
@@ -343,7 +390,7 @@ class ReplayCrowd(Crowd):
         self._apply()
         return ~ok.any(-1)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
         """See :meth:`Crowd.step`."""
         prev = self.active
         self.t += 1
@@ -360,10 +407,14 @@ class ReplayCrowd(Crowd):
         self.pos, self.vel, self.active = pos, vel, active
 
 
+def crowd_class(cfg) -> type[Crowd]:
+    """The crowd class for ``cfg.agent_model`` (the empty :class:`Crowd` when ``cfg.num_agents == 0``)."""
+    if cfg.num_agents == 0:
+        return Crowd
+    return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd,
+            "crossing": CrossingCrowd}[cfg.agent_model]
+
+
 def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:
     """The crowd for ``cfg.agent_model`` (an empty crowd when ``cfg.num_agents == 0``)."""
-    if cfg.num_agents == 0:
-        return Crowd(cfg, world, batch, device)
-    return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd,
-            "crossing": CrossingCrowd}[cfg.agent_model](
-        cfg, world, batch, device)
+    return crowd_class(cfg)(cfg, world, batch, device)

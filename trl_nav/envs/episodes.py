@@ -13,9 +13,9 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 
 OUTCOMES = ("success", "collision", "timeout")
-#: ``(B,)`` bool written into the input of every step by :func:`run_first_episodes` where nothing a finished row
-#: does can reach another row (pedestrians blind to the robot): rows whose first episode still runs. Transforms
-#: may skip the others' work (ARP does: the roll-out is its whole cost).
+#: ``(B,)`` bool written into the input of every step by :func:`run_first_episodes`: rows whose first episode
+#: still runs. Nothing a finished row does reaches another row (the pedestrians draw from per-agent streams), so
+#: the env's crowd steps only these rows and transforms may skip the others' work (ARP's roll-out does).
 LIVE_KEY = "episode_live"
 
 
@@ -88,9 +88,6 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     goal = td["truth", "goal_pos"].clone()
     prev_cmd = td["robot_vel"].clone()
     cfg = base.cfg
-    # A finished row's robot moves on (no resets); only pedestrians that react to it could carry that into the
-    # shared generator's draws (their arrivals decide how many targets are drawn), so only then do all rows work.
-    blind = not cfg.agents_see_robot
     p = td["truth", "agent_pos"].shape[1]
     window = max(1, int(round(1.0 / cfg.dt)))  # steps in the last second
     seen = torch.zeros(b, p, window, dtype=torch.bool, device=dev)  # ring of per-agent visibility
@@ -101,11 +98,10 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
         for _ in range(limit + 1):
             live = outcome < 0
             prev_xy = td["truth", "robot_pose"][:, :2]
-            if blind:
-                td.set(LIVE_KEY, live)
+            td.set(LIVE_KEY, live)
             td = policy(td)
-            # No resets: finished rows keep stepping with frozen outcomes, so every model consumes the
-            # env's generator identically (paired evaluation: same noise draws for the same episode).
+            # No resets: finished rows keep stepping with frozen outcomes (their pedestrians stand still), so every
+            # model consumes the env's generator identically (paired evaluation: same noise draws per episode).
             td = env.step(td)
             nxt = td["next"]
             if on_step is not None:

@@ -15,6 +15,7 @@ from torchrl.envs import EnvBase
 
 from trl_nav.envs.config import ENV_VERSION, NavEnvConfig
 from trl_nav.envs.crowds import make_crowd
+from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.pd_cache import DiskPairStore
 from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
@@ -297,7 +298,8 @@ class NavEnv(EnvBase):
 
         p0 = self.pose[:, :2]
         q0 = self.crowd.pos.clone()
-        self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng)
+        live = tensordict.get(LIVE_KEY, None)  # an evaluation's unfinished rows: the others need no physics
+        self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng, live)
         new_pose = step_unicycle(self.pose, action, cfg.dt)
         p1 = new_pose[:, :2]
 
@@ -320,7 +322,10 @@ class NavEnv(EnvBase):
         self.steps += 1
         prev = self.goal_dist
         self.goal_dist = torch.linalg.vector_norm(self.goal_pos - p1, dim=-1)
-        self.ranges = ranges = self._scan()
+        rows = None if live is None or cfg.compile or not host_reads_ok(live) or bool(live.all()) else \
+            live.nonzero().squeeze(-1)
+        # Finished rows keep their last scan (the same ranges for the others: rows are cast independently).
+        self.ranges = ranges = self._scan() if rows is None else self.ranges.index_copy(0, rows, self._scan(rows))
         if self.geodesic is None:
             dist, prev_dist = self.goal_dist, prev
         else:  # progress along the shortest path; no shaping on a step that ends inside an obstacle

@@ -59,17 +59,26 @@ def line_of_sight(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m
 
 
 def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float) -> np.ndarray:
-    """``(B,)`` shortest path length [m] start→goal through cells of clearance ≥ ``radius_m`` (∞ if none)."""
+    """``(B,)`` shortest path length [m] start→goal through cells of clearance ≥ ``radius_m`` (∞ if none).
+
+    The lengths of node pairs already measured on this world are kept on it (``world._cache``): every model of a
+    table meets the same episodes, so a harness process runs one Dijkstra per start once, not once per cell.
+    """
     graph, node = grid_graph(world, radius_m)
     si, sj = _cells(world, start)
     gi, gj = _cells(world, goal)
     src, dst = node[si, sj], node[gi, gj]
     out = np.full(src.shape, np.inf)
     valid = (src >= 0) & (dst >= 0)
-    if valid.any():
-        uniq, inv = np.unique(src[valid], return_inverse=True)
+    known: dict = world._cache.setdefault(("geodesic_pairs", round(radius_m, 4)), {})
+    pairs = [(int(a), int(b)) for a, b in zip(src[valid], dst[valid])]
+    todo = [k for k in pairs if k not in known]
+    if todo:
+        todo_src, todo_dst = np.array([a for a, _ in todo]), np.array([b for _, b in todo])
+        uniq, inv = np.unique(todo_src, return_inverse=True)
         dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))
-        out[valid] = dist[inv, dst[valid]]
+        known.update(zip(todo, dist[inv, todo_dst].tolist()))
+    out[valid] = [known[k] for k in pairs]
     return out
 
 
@@ -80,9 +89,10 @@ def shortest_path_m(world: WorldMap, start, goal, radius_m: float = 0.3) -> np.n
     start, goal = np.asarray(start, np.float64), np.asarray(goal, np.float64)
     eu = np.linalg.norm(goal - start, axis=-1)
     los = line_of_sight(world, start, goal, radius_m)
-    if los.all():
-        return eu
-    return np.where(los, eu, geodesic_distance(world, start, goal, radius_m))
+    out = eu.copy()
+    if not los.all():
+        out[~los] = geodesic_distance(world, start[~los], goal[~los], radius_m)
+    return out
 
 
 def episode_difficulty(world: WorldMap, start: np.ndarray, goal: np.ndarray, radius_m: float = 0.3) -> Difficulty:

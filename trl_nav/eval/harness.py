@@ -223,6 +223,17 @@ class Harness:
             pid = {**pid, "strategy_version": ARP_VERSION}
         return pid
 
+    def _world_id(self, scenario: str) -> dict:
+        """What of the simulator's own version a cell depends on beyond its spec: the crowd's ``VERSION`` when it
+        has one (``{}`` for a world unchanged since the first tables)."""
+        from trl_nav.envs.crowds import crowd_class
+        from trl_nav.envs.scenarios import scenario_config
+
+        scen = self.recipe.scenarios[scenario]
+        ov = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
+        version = crowd_class(scenario_config(scen.scenario, **ov)[0]).VERSION
+        return {} if version is None else {"crowd_version": version}
+
     def _policy_id(self, ckpt: str | None) -> dict:
         """Which weights produced a cell: file name, sha256 prefix and training frames of the checkpoint."""
         key = ckpt or self.default_checkpoint
@@ -259,7 +270,7 @@ class Harness:
         shortest = shortest_path_m(base.world, res.start.cpu().numpy(), res.goal.cpu().numpy(), base.cfg.robot_radius)
         return {
             "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
-            "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]),
+            "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]), "world": self._world_id(s),
             "spec": self._cell_spec(s, m, t),
             **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                         res.path_length.tolist(), res.min_agent_dist.tolist(),
@@ -310,17 +321,20 @@ class Harness:
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
         done = self.results["cells"]
-        # A stored cell counts only if the same weights (and strategy version) produced it: a retrained policy or
-        # a changed ARP recomputes it.
+        # A stored cell counts only if the same weights (and strategy version) produced it in the same world: a
+        # retrained policy, a changed ARP or a changed crowd recomputes it.
         def outdated(c):
-            have, want = done["/".join(c)].get("policy", {}), self._model_id(r.models[c[1]])
-            return have.get("sha256") != want["sha256"] or have.get("strategy_version") != want.get("strategy_version")
+            cell = done["/".join(c)]
+            have, want = cell.get("policy", {}), self._model_id(r.models[c[1]])
+            return have.get("sha256") != want["sha256"] or \
+                have.get("strategy_version") != want.get("strategy_version") or \
+                cell.get("world", {}) != self._world_id(c[0])
 
         todo = [c for c in cells if "/".join(c) not in done or outdated(c)]
         stale = sum("/".join(c) in done for c in todo)
         if stale:
-            log.info("%s: %d stored cells came from other weights or strategy versions; recomputing them", r.name,
-                     stale)
+            log.info("%s: %d stored cells came from other weights, strategy or crowd versions; recomputing them",
+                     r.name, stale)
         if workers > 1 or ray:  # longest first, so that no worker is left with a long cell at the end
             todo = self._longest_first(todo)
         if ray and todo:

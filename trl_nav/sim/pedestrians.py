@@ -289,20 +289,32 @@ class WaypointField:
         direction = delta / torch.linalg.vector_norm(delta, dim=-1, keepdim=True).clamp_min(1e-6)
         return direction, dist_t < self.arrive_m
 
-    def draw_targets(self, pos: torch.Tensor, gen: torch.Generator, tries: int = 8) -> torch.Tensor:
-        """Random target ids ``pos.shape[:-1]``, reachable and ≥ ``min_target_dist_m`` away when possible."""
+    def draw_targets(self, pos: torch.Tensor, gen: torch.Generator | None = None, tries: int = 8,
+                     u: torch.Tensor | None = None) -> torch.Tensor:
+        """Random target ids ``pos.shape[:-1]``, reachable and ≥ ``min_target_dist_m`` away when possible.
+
+        The ``tries`` candidates come from ``gen``, or from the uniforms ``u`` ``(*pos.shape[:-1], tries)`` in
+        ``[0, 1)`` when given (per-agent streams, :mod:`trl_nav.sim.streams`).
+        """
         g = self.targets.shape[0]
         node = self._node_of_cell[self._cell(pos)]
+        if u is None and gen is None:
+            raise ValueError("draw_targets: pass a generator (gen) or the uniforms (u)")
+        if u is not None and u.shape != (*pos.shape[:-1], tries):
+            raise ValueError(f"draw_targets: u has shape {tuple(u.shape)}, expected {(*pos.shape[:-1], tries)}")
         if self.per_component:
             comp = self._comp_of_node[node.clamp_min(0)]
             count = self._comp_count[comp]
-            u = torch.rand((*pos.shape[:-1], tries), generator=gen, device=pos.device)
+            if u is None:
+                u = torch.rand((*pos.shape[:-1], tries), generator=gen, device=pos.device)
             k = (u * count[..., None]).floor().long().clamp_max((count - 1).clamp_min(0)[..., None])
             cand = torch.where(count[..., None] > 0, self._targets_by_comp[(self._comp_offset[comp][..., None] + k)
                                                                            .clamp_max(g - 1)],
                                torch.zeros_like(k))
-        else:
+        elif u is None:
             cand = torch.randint(0, g, (*pos.shape[:-1], tries), generator=gen, device=pos.device)
+        else:
+            cand = (u * g).floor().long().clamp_max(g - 1)
         d = torch.linalg.vector_norm(self.targets[cand] - pos[..., None, :], dim=-1)
         reach = torch.where(node[..., None] >= 0, self.reach_ok[cand, node.clamp_min(0)[..., None]],
                             torch.ones_like(d, dtype=torch.bool))
