@@ -110,3 +110,20 @@ def test_pooled_partial_reset_keeps_the_other_rows_streams():
     assert torch.equal(base.crowd.redraws[~mask], before[1][~mask])
     assert not bool((base.crowd.stream[mask] == before[0][mask]).any())  # fresh streams
     assert int(base.crowd.redraws[mask].sum()) == 0
+
+
+def test_dwa_plans_only_unfinished_rows_with_the_same_commands(monkeypatch):
+    """NS-DWA skips an evaluation's finished rows: the episodes equal those of planning every row, bit for bit."""
+    import trl_nav.envs.episodes as episodes
+    from trl_nav.planners import DWAPlanner
+
+    def run():
+        env = make_env("building2_pd", batch_size=8, seed=11, max_steps=200)
+        return run_first_episodes(env, DWAPlanner(env))
+
+    skipping = run()
+    monkeypatch.setattr(episodes, "LIVE_KEY", "not_read_by_the_env")  # every row is planned and stepped
+    stepping = run()
+    assert len(set(skipping.steps.tolist())) > 3
+    for name in ("outcome", "steps", "path_length", "dw_sum"):
+        assert torch.equal(getattr(skipping, name), getattr(stepping, name)), name

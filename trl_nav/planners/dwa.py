@@ -45,7 +45,9 @@ from typing import TYPE_CHECKING
 import torch
 from tensordict import TensorDictBase
 
+from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.sim.blocks import in_row_blocks
+from trl_nav.sim.device import host_reads_ok
 from trl_nav.sim.geodesic import GeodesicDistance, lookup
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
@@ -238,13 +240,28 @@ class DWAPlanner(torch.nn.Module):
             self.plan(rows, pose[rows, :2], goal[rows])
             self.blocked[rows] = 0
             self.memory[rows] = 1.0e4
-        td.set("action", self._act(td))
+        # An evaluation's finished rows (``episode_live`` False) stand still and cost nothing: rows are planned
+        # independently, so the others get the same commands bit for bit.
+        live = td.get(LIVE_KEY, None)
+        if live is None or not host_reads_ok(live) or bool(live.all()):
+            td.set("action", self._act(td))
+        elif bool(live.any()):
+            rows = live.reshape(-1).nonzero().squeeze(-1)
+            action = torch.zeros(live.numel(), 2, device=live.device)
+            td.set("action", action.index_copy(0, rows, self._act(td, rows)))
+        else:
+            td.set("action", torch.zeros(live.numel(), 2, device=live.device))
         return td
 
-    def _act(self, td: TensorDictBase) -> torch.Tensor:
+    def _act(self, td: TensorDictBase, rows: torch.Tensor | None = None) -> torch.Tensor:
+        """Commands ``(B, 2)`` (or ``(len(rows), 2)`` for the 1-D index ``rows``; the others' state is kept)."""
         cfg = self.cfg
-        pose, vel, lidar = td["truth", "robot_pose"], td["robot_vel"], td["lidar"]
-        goal, path = self.goal, self.path
+
+        def sel(t: torch.Tensor) -> torch.Tensor:
+            return t if rows is None else t[rows]
+
+        pose, vel, lidar = sel(td["truth", "robot_pose"]), sel(td["robot_vel"]), sel(td["lidar"])
+        goal, path = sel(self.goal), sel(self.path)
         b = pose.shape[0]
         dev = pose.device
         # 1. dynamic window, sampled
@@ -287,7 +304,7 @@ class DWAPlanner(torch.nn.Module):
         hits = torch.where(ret[..., None], hits, torch.full_like(hits, 1.0e4))  # a beam without a return: none
         # Raytrace clearing: a remembered return that the current scan sees through (inside the field of view,
         # nearer than the current beam's return) is gone.
-        old_pts = self.memory[:, 1:]  # (B, M-1, N, 2)
+        old_pts = sel(self.memory)[:, 1:]  # (B, M-1, N, 2)
         rel = old_pts - pose[:, None, None, :2]
         dist = torch.linalg.vector_norm(rel, dim=-1)
         bearing = wrap_angle(torch.atan2(rel[..., 1], rel[..., 0]) - pose[:, 2, None, None])
@@ -299,7 +316,7 @@ class DWAPlanner(torch.nn.Module):
         cleared = in_fov & (dist < seen_range - res)
         old_pts = torch.where(cleared[..., None], torch.full_like(old_pts, 1.0e4), old_pts)
         mem = torch.cat((old_pts, hits[:, None]), 1)
-        self.memory = mem
+        self.memory = mem if rows is None else self.memory.index_copy(0, rows, mem)
         occ = self._occupancy(pts, mem, pose[:, :2], vhi * cfg.sim_time + cfg.inflation_radius + res)  # (B, S)
         # simple_trajectory_generator.cpp: a sample that neither moves (min_vel_trans) nor turns (min_vel_theta)
         # is no trajectory, so standing still is never the best choice while something else is admissible.
@@ -340,11 +357,11 @@ class DWAPlanner(torch.nn.Module):
         front_goal = torch.where(is_final[:, None], local_goal + push, local_goal)
         goal_far = goal_dist > cfg.forward_point_distance
         field = self.goal_field
-        f_rows, o_rows = field.fields, field.origins
-        lg_pot = lookup(f_rows, local_goal, o_rows, self.world.raster_res_m)[:, None]
+        f_rows, o_rows = field.fields, sel(field.origins)  # rows read their own fields by index
+        lg_pot = lookup(f_rows, local_goal, o_rows, self.world.raster_res_m, index=rows)[:, None]
 
         def goal_dist_of(q):  # path length from q to the local goal (through the free space; ∞ inside walls)
-            d_ = lookup(f_rows, q, o_rows, self.world.raster_res_m) - lg_pot
+            d_ = lookup(f_rows, q, o_rows, self.world.raster_res_m, index=rows) - lg_pot
             return torch.where(torch.isfinite(d_), d_.clamp_min(0.0), torch.full_like(d_, 1.0e3))
 
         near_goal = is_final[:, None] & (goal_dist <= cfg.local_goal_distance)[:, None]
@@ -356,21 +373,23 @@ class DWAPlanner(torch.nn.Module):
         score = score + torch.where(goal_far[:, None], align, torch.zeros_like(align))
         score = torch.where(admissible, score, torch.full_like(score, float("inf")))
         best = score.argmin(-1)
-        rows = torch.arange(b, device=dev)
+        every = torch.arange(b, device=dev)
         ok = admissible.any(-1)
-        v = torch.where(ok, vs[rows, best], torch.zeros_like(v0))
-        w = torch.where(ok, ws[rows, best], torch.zeros_like(w0))
+        v = torch.where(ok, vs[every, best], torch.zeros_like(v0))
+        w = torch.where(ok, ws[every, best], torch.zeros_like(w0))
         # 5. recovery: stopped and blocked for a while -> rotate toward the local goal (and replan)
-        self.blocked = torch.where(ok, torch.zeros_like(self.blocked), self.blocked + 1)
-        recover = self.blocked >= cfg.recovery_after
+        blocked = sel(self.blocked)
+        blocked = torch.where(ok, torch.zeros_like(blocked), blocked + 1)
+        recover = blocked >= cfg.recovery_after
         if bool(recover.any()):
             bearing = wrap_angle(torch.atan2(local_goal[:, 1] - pose[:, 1], local_goal[:, 0] - pose[:, 0]) - pose[:, 2])
             spin = torch.sign(bearing) * torch.clamp(bearing.abs() / self.period, cfg.min_vel_theta, self.w_max)
             spin = torch.clamp(spin, w0 - cfg.acc_lim_theta * self.period, w0 + cfg.acc_lim_theta * self.period)
             w = torch.where(recover, spin, w)
             rows_r = recover.nonzero().squeeze(-1)
-            self.plan(rows_r, pose[rows_r, :2], goal[rows_r], new_goal=False)
-            self.blocked[rows_r] = 0
+            self.plan(rows_r if rows is None else rows[rows_r], pose[rows_r, :2], goal[rows_r], new_goal=False)
+            blocked = torch.where(recover, torch.zeros_like(blocked), blocked)
+        self.blocked = blocked if rows is None else self.blocked.index_copy(0, rows, blocked)
         return torch.stack((v, w), -1)
 
     def _occupancy(self, pts: torch.Tensor, marks: torch.Tensor, origin: torch.Tensor,
