@@ -112,18 +112,35 @@ def test_pooled_partial_reset_keeps_the_other_rows_streams():
     assert int(base.crowd.redraws[mask].sum()) == 0
 
 
-def test_dwa_plans_only_unfinished_rows_with_the_same_commands(monkeypatch):
-    """NS-DWA skips an evaluation's finished rows: the episodes equal those of planning every row, bit for bit."""
-    import trl_nav.envs.episodes as episodes
+def test_dwa_plans_only_unfinished_rows():
+    """NS-DWA skips an evaluation's finished rows (``episode_live`` False: command (0, 0), state kept); the running
+    rows get the commands of planning every row, up to float rounding (vectorised sin / cos and the cost GEMM round
+    a tensor's tail and a block's shape differently: not bit for bit, PLANNER_VERSION dwa-3)."""
     from trl_nav.planners import DWAPlanner
 
-    def run():
-        env = make_env("building2_pd", batch_size=8, seed=11, max_steps=200)
-        return run_first_episodes(env, DWAPlanner(env))
-
-    skipping = run()
-    monkeypatch.setattr(episodes, "LIVE_KEY", "not_read_by_the_env")  # every row is planned and stepped
-    stepping = run()
-    assert len(set(skipping.steps.tolist())) > 3
-    for name in ("outcome", "steps", "path_length", "dw_sum"):
-        assert torch.equal(getattr(skipping, name), getattr(stepping, name)), name
+    env = make_env("building2_pd", batch_size=8, seed=11)
+    every, some = DWAPlanner(env), DWAPlanner(env)
+    td = env.reset()
+    live = torch.ones(8, dtype=torch.bool)
+    for step in range(40):
+        if step == 5:
+            live = torch.arange(8) % 2 == 1
+            frozen = (some.memory[~live].clone(), some.blocked[~live].clone())
+        full = every(td.clone())["action"]
+        part = some(td.clone().set(LIVE_KEY, live))["action"]
+        torch.testing.assert_close(part[live], full[live], rtol=0, atol=1e-4)
+        assert bool((part[~live] == 0).all())
+        assert torch.equal(some.blocked[live], every.blocked[live])
+        td = env.step(td.set("action", full))["next"]
+    assert torch.equal(some.memory[~live], frozen[0]) and torch.equal(some.blocked[~live], frozen[1])
+    assert float(full[live, 0].abs().sum()) > 0  # the running rows drive
+    # A scan that blocks every trajectory, until the recovery replans: only the running rows replan.
+    paths, spun = some.path[~live].clone(), False
+    for _ in range(every.cfg.recovery_after + 1):
+        blocked_td = td.clone().set("lidar", torch.full_like(td["lidar"], 0.2))
+        full = every(blocked_td.clone())["action"]
+        part = some(blocked_td.clone().set(LIVE_KEY, live))["action"]
+        torch.testing.assert_close(part[live], full[live], rtol=0, atol=1e-4)
+        spun |= bool((full[:, 1] != 0).any())
+    assert spun  # the rotate recovery ran
+    assert torch.equal(some.path[~live], paths) and torch.equal(some.blocked[live], every.blocked[live])

@@ -55,7 +55,10 @@ from trl_nav.typed_config import check_types, require
 
 # Bumped when the planner's commands change for the same configuration (its harness cells are then recomputed):
 # dwa-2: every robot's trajectories sampled with v_max's point count (before: its block of 8's fastest robot's).
-PLANNER_VERSION = "dwa-2"
+# dwa-3: an evaluation's finished rows are not planned; the running rows' commands then differ in the last float
+# bits (vectorised sin / cos and the cost GEMM round a tensor's tail and a block's shape differently), which moved 3
+# timed-out episodes of Table 1's 400 by a few centimetres and no outcome.
+PLANNER_VERSION = "dwa-3"
 
 
 @dataclass
@@ -241,7 +244,7 @@ class DWAPlanner(torch.nn.Module):
             self.blocked[rows] = 0
             self.memory[rows] = 1.0e4
         # An evaluation's finished rows (``episode_live`` False) stand still and cost nothing: rows are planned
-        # independently, so the others get the same commands bit for bit.
+        # independently, so the others get the same commands up to float rounding (dwa-3).
         live = td.get(LIVE_KEY, None)
         if live is None or not host_reads_ok(live) or bool(live.all()):
             td.set("action", self._act(td))
