@@ -29,20 +29,16 @@ from trl_nav.train.policy import load_actor
 
 
 def cell_in(tree: pathlib.Path, recipe: str, scenario: str, threads: int) -> tuple[float, float]:
-    """Wall time [s] and SR of the recipe's NS-DWA cell on ``scenario``, in a fresh process on ``tree``'s trl_nav."""
-    recipe = str(pathlib.Path(recipe).resolve())
-    code = (f"import sys; sys.path[:0] = [{str(tree)!r}]; import torch; torch.set_num_threads({threads}); "
-            f"torch.set_flush_denormal(True); import trl_nav; "
-            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
-            "import tempfile; from trl_nav.eval.harness import Harness, load_recipe; "
-            f"r = load_recipe({recipe!r}); m = next(k for k, v in r.models.items() if v.strategy == 'dwa'); "
-            f"c = Harness(r, tempfile.mkdtemp()).compute_cell({scenario!r}, m, r.trackers[0]); "
-            "print(c['wall_s'], c['SR'])")
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-    from bench_env import run_code
+    """Wall time [s] and SR of the recipe's NS-DWA cell on ``scenario``, in a fresh process on ``tree``'s trl_nav
+    (``scripts/bench_eval.py``'s runner)."""
+    from trl_nav.eval.harness import load_recipe
 
-    wall, sr = run_code(code, tree).split()[-2:]
-    return float(wall), float(sr)
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    from bench_eval import cell_in as eval_cell_in
+
+    r = load_recipe(recipe)
+    model = next(k for k, v in r.models.items() if v.strategy == "dwa")
+    return eval_cell_in(tree, recipe, scenario, model, r.trackers[0], threads)
 
 
 def compare_cells(args) -> None:
