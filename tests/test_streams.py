@@ -144,3 +144,13 @@ def test_dwa_plans_only_unfinished_rows():
         spun |= bool((full[:, 1] != 0).any())
     assert spun  # the rotate recovery ran
     assert torch.equal(some.path[~live], paths) and torch.equal(some.blocked[live], every.blocked[live])
+
+
+def test_live_rows_is_the_index_of_a_proper_subset_else_none():
+    from trl_nav.sim.device import live_rows, no_host_syncs
+
+    assert live_rows(None) is None and live_rows(torch.ones(4, dtype=torch.bool)) is None
+    assert torch.equal(live_rows(torch.tensor([[True], [False], [True]])), torch.tensor([0, 2]))
+    assert live_rows(torch.zeros(3, dtype=torch.bool)).numel() == 0
+    with no_host_syncs():  # an accelerator's path: every row, no host read
+        assert live_rows(torch.tensor([True, False])) is None

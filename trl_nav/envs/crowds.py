@@ -99,16 +99,14 @@ class Crowd:
         return _crowds(self.pos[rows], self.active[rows], start, goal, self.cfg.agent_start_clearance)
 
     def step(self, robot_pos: torch.Tensor, robot_cmd: torch.Tensor, robot_heading: torch.Tensor,
-             gen: torch.Generator, live: torch.Tensor | None = None) -> None:
+             gen: torch.Generator, rows: torch.Tensor | None = None) -> None:
         """Advance the agents by one env step.
 
-        ``live`` ``(B,)`` bool, optional: the rows whose episode still runs. A crowd whose rows draw nothing from
-        ``gen`` while stepping (:attr:`steps_rows_apart`) advances only those and freezes the others, which is
-        what an evaluation's finished rows need (on a device the host may read; elsewhere every row steps).
+        ``rows``, optional: the 1-D index of the rows whose episode still runs (an evaluation's; None: all). A crowd
+        whose rows draw nothing from ``gen`` while stepping (:class:`SocialForceCrowd`) advances only those and
+        freezes the others; the others step every row.
         """
 
-    #: Whether :meth:`step` can advance a subset of rows with the same result for them as in the whole batch.
-    steps_rows_apart = False
     #: Bumped when the same seed gives other pedestrians (stored with evaluation cells: a changed crowd
     #: recomputes them); None: unchanged since the first tables.
     VERSION: str | None = None
@@ -176,7 +174,7 @@ class ConstantVelocityCrowd(Crowd):
         spd = lo + (hi - lo) * torch.rand(n, self.num_agents, generator=gen, device=self.device)
         return unit_vector(ang) * spd[..., None]
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, rows=None):
         """See :meth:`Crowd.step`."""
         if not self.num_agents:
             return
@@ -241,7 +239,7 @@ class CrossingCrowd(Crowd):
             self.direction[rows] = vel / torch.linalg.vector_norm(vel, dim=-1, keepdim=True).clamp_min(1e-9)
         return None  # the cases start outside the map by design (forced crossings)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, rows=None):
         """See :meth:`Crowd.step`."""
         if not self.sfm:
             self.pos = self.pos + self.vel * self.cfg.dt
@@ -259,14 +257,6 @@ def _guard_subset(pos: torch.Tensor, cfg) -> bool:
     return host_reads_ok(pos) and not cfg.compile and pos.shape[0] * pos.shape[1] >= 128
 
 
-def _live_rows(live: torch.Tensor | None) -> torch.Tensor | None:
-    """The 1-D index of the ``live`` rows when that is a proper subset and the host may read it, else None
-    (step every row)."""
-    if live is None or not host_reads_ok(live) or bool(live.all()):
-        return None
-    return live.nonzero().squeeze(-1)
-
-
 class SocialForceCrowd(Crowd):
     """Helbing–Molnár pedestrians following geodesic waypoints through the map (SPEC §3.1–3.3)."""
 
@@ -274,7 +264,6 @@ class SocialForceCrowd(Crowd):
     #: key drawn at reset, counter = redraws so far), so rows step apart and an agent's k-th target is the same
     #: whatever the robot does.
     STATE = (*Crowd.STATE, "v0", "target", "stream", "redraws")
-    steps_rows_apart = True
     VERSION = "sfm-streams-1"  # per-agent target streams (the shared generator before)
     TARGET_TRIES = 8
 
@@ -313,11 +302,10 @@ class SocialForceCrowd(Crowd):
         self.redraws[rows] = 0
         return self._crowding(rows, start, goal)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, rows=None):
         """See :meth:`Crowd.step`. Draws nothing from ``gen``: targets come from the agents' own streams."""
         if not self.num_agents:
             return
-        rows = _live_rows(live)
         if rows is not None and not rows.numel():
             return
         pick = (lambda t: t) if rows is None else (lambda t: t[rows])
@@ -390,7 +378,7 @@ class ReplayCrowd(Crowd):
         self._apply()
         return ~ok.any(-1)
 
-    def step(self, robot_pos, robot_cmd, robot_heading, gen, live=None):
+    def step(self, robot_pos, robot_cmd, robot_heading, gen, rows=None):
         """See :meth:`Crowd.step`."""
         prev = self.active
         self.t += 1

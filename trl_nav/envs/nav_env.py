@@ -19,7 +19,7 @@ from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.pd_cache import DiskPairStore
 from trl_nav.maps import load_pool
 from trl_nav.sim.collision import swept_disc_distance, swept_wall_distance
-from trl_nav.sim.device import host_reads_ok
+from trl_nav.sim.device import host_reads_ok, live_rows
 from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.sim.geometry import heading_velocity, point_segment_distance, rotate_to_frame, wrap_angle
 from trl_nav.sim.goals import GoalSampler
@@ -298,8 +298,10 @@ class NavEnv(EnvBase):
 
         p0 = self.pose[:, :2]
         q0 = self.crowd.pos.clone()
-        live = tensordict.get(LIVE_KEY, None)  # an evaluation's unfinished rows: the others need no physics
-        self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng, live)
+        # An evaluation's unfinished rows (one host read; not compiled: a kernel per subset shape): the others need
+        # no crowd or lidar.
+        rows = None if cfg.compile else live_rows(tensordict.get(LIVE_KEY, None))
+        self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng, rows)
         new_pose = step_unicycle(self.pose, action, cfg.dt)
         p1 = new_pose[:, :2]
 
@@ -322,8 +324,6 @@ class NavEnv(EnvBase):
         self.steps += 1
         prev = self.goal_dist
         self.goal_dist = torch.linalg.vector_norm(self.goal_pos - p1, dim=-1)
-        rows = None if live is None or cfg.compile or not host_reads_ok(live) or bool(live.all()) else \
-            live.nonzero().squeeze(-1)
         # Finished rows keep their last scan (the same ranges for the others: rows are cast independently).
         self.ranges = ranges = self._scan() if rows is None else self.ranges.index_copy(0, rows, self._scan(rows))
         if self.geodesic is None:

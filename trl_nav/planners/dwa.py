@@ -47,7 +47,7 @@ from tensordict import TensorDictBase
 
 from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.sim.blocks import in_row_blocks
-from trl_nav.sim.device import host_reads_ok
+from trl_nav.sim.device import live_rows
 from trl_nav.sim.geodesic import GeodesicDistance, lookup
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
@@ -245,15 +245,12 @@ class DWAPlanner(torch.nn.Module):
             self.memory[rows] = 1.0e4
         # An evaluation's finished rows (``episode_live`` False) stand still and cost nothing: rows are planned
         # independently, so the others get the same commands up to float rounding (dwa-3).
-        live = td.get(LIVE_KEY, None)
-        if live is None or not host_reads_ok(live) or bool(live.all()):
+        running = live_rows(td.get(LIVE_KEY, None))
+        if running is None:
             td.set("action", self._act(td))
-        elif bool(live.any()):
-            rows = live.reshape(-1).nonzero().squeeze(-1)
-            action = torch.zeros(live.numel(), 2, device=live.device)
-            td.set("action", action.index_copy(0, rows, self._act(td, rows)))
         else:
-            td.set("action", torch.zeros(live.numel(), 2, device=live.device))
+            action = torch.zeros(pose.shape[0], 2, device=pose.device)
+            td.set("action", action.index_copy(0, running, self._act(td, running)) if running.numel() else action)
         return td
 
     def _act(self, td: TensorDictBase, rows: torch.Tensor | None = None) -> torch.Tensor:

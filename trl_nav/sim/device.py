@@ -23,6 +23,15 @@ def host_reads_ok(t: torch.Tensor) -> bool:
     return t.device.type == "cpu" and not _forced
 
 
+def live_rows(live: torch.Tensor | None) -> torch.Tensor | None:
+    """The 1-D index of the True rows of ``live`` ``(B,)`` (or ``(B, 1)``) when they are a proper subset and the
+    host may read them (a kernel then works on those rows only); None means every row (no mask, all True, or an
+    accelerator)."""
+    if live is None or not host_reads_ok(live) or bool(live.all()):
+        return None
+    return live.reshape(-1).nonzero().squeeze(-1)
+
+
 @contextmanager
 def no_host_syncs() -> Iterator[None]:
     """Take the accelerator's sync-free paths on every device inside the block."""

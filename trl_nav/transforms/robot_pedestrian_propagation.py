@@ -23,7 +23,7 @@ from tensordict.nn import TensorDictModule
 from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
-from trl_nav.sim.device import host_reads_ok
+from trl_nav.sim.device import host_reads_ok, live_rows
 from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
@@ -117,10 +117,8 @@ class RobotPedestrianPropagation(ActionTransform):
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         # Rows whose episode is over (``episode_live`` False, written by run_first_episodes) keep the hybrid action:
         # nothing reads what they do, and the roll-out is ARP's whole cost (a host read, so on CPU only).
-        live = td.get(LIVE_KEY, None)
-        if live is not None and host_reads_ok(live) and not bool(live.all()):
-            live = live.reshape(-1)
-            rows = live.nonzero().squeeze(-1)
+        rows = live_rows(td.get(LIVE_KEY, None))
+        if rows is not None:
             chosen = td["action"].clone()
             kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
             if rows.numel():
