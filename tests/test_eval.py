@@ -430,6 +430,7 @@ def test_shortest_paths_are_measured_once_per_pair_and_equal_a_fresh_dijkstra(mo
 
     import trl_nav.eval.difficulty as diff
     from trl_nav.maps import load_map
+    from trl_nav.sim.geodesic import grid_graph
 
     world = load_map("building2")
     fresh = dataclasses.replace(world, _cache={})
@@ -439,12 +440,18 @@ def test_shortest_paths_are_measured_once_per_pair_and_equal_a_fresh_dijkstra(mo
     goal = td["truth", "goal_pos"].numpy().astype(np.float64)
     calls = []
     real = diff.dijkstra
-    monkeypatch.setattr(diff, "dijkstra", lambda *a, **k: calls.append(len(k["indices"])) or real(*a, **k))
+    monkeypatch.setattr(diff, "dijkstra", lambda *a, **k: calls.append(int(k["indices"])) or real(*a, **k))
     first = diff.shortest_path_m(fresh, start, goal)
     los = diff.line_of_sight(fresh, start, goal, 0.3)
-    assert calls == [len(np.unique(start[~los], axis=0))] and 0 < calls[0] < 12  # only the pairs behind walls
+    graph, node = grid_graph(fresh, 0.3)
+    i, j = diff._cells(fresh, start[~los])
+    assert set(calls) == set(node[i, j].tolist()) and 0 < len(set(calls)) < 12  # only the pairs behind walls
+    n = len(calls)
     again = diff.shortest_path_m(fresh, start, goal)
-    assert len(calls) == 1 and np.array_equal(first, again)
-    assert np.array_equal(first, np.where(los, np.linalg.norm(goal - start, axis=-1),
-                                          diff.geodesic_distance(dataclasses.replace(world, _cache={}), start, goal,
-                                                                 0.3)))
+    assert len(calls) == n and np.array_equal(first, again)
+    # Bounded searches give exactly an unbounded Dijkstra's lengths.
+    gi, gj = diff._cells(fresh, goal[~los])
+    full = real(graph, directed=False, indices=node[i, j])[np.arange(int((~los).sum())), node[gi, gj]]
+    expected = np.linalg.norm(goal - start, axis=-1)
+    expected[~los] = full
+    assert np.array_equal(first, expected)

@@ -122,3 +122,69 @@ def test_inflation_makes_paths_near_walls_cost_more():
     assert infl[mid] == pytest.approx(plain[mid])  # 1.35 m from every wall: plain length
     with pytest.raises(ValueError, match="inflation"):
         RewardWeights(distg_mode="geodesic", path_inflation_m=-1.0)
+
+
+def test_bounded_pair_searches_equal_unbounded_dijkstra_through_detours_and_walls(monkeypatch):
+    """SPL's shortest paths search the map only so far (doubling the bound when a goal is not reached): the
+    lengths are an unbounded Dijkstra's bit for bit, behind a long detour and for a goal sealed off (∞, no
+    search)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    import trl_nav.eval.difficulty as diff
+    from trl_nav.sim.geodesic import grid_graph
+
+    sealed = box(7.0, 4.0, 9.5, 6.5).difference(box(7.2, 4.2, 9.3, 6.3))  # a closed room east of the wall
+    world = world_map_from_polygons("gap+room", (0.0, 0.0, 10.0, 10.0), [WALL, sealed])
+    start = np.array([[4.5, 1.0], [1.0, 9.0], [2.0, 2.0], [2.0, 2.0]])
+    goal = np.array([[5.5, 1.0], [9.0, 9.0], [3.0, 2.5], [8.25, 5.25]])  # 1 m apart through the wall; in the room
+    searched = []
+    monkeypatch.setattr(diff, "dijkstra", lambda *a, **k: searched.append(k["limit"]) or dijkstra(*a, **k))
+    got = diff.geodesic_distance(world, start, goal, 0.3)
+    graph, node = grid_graph(world, 0.3)
+    si, sj = diff._cells(world, start)
+    gi, gj = diff._cells(world, goal)
+    full = dijkstra(graph, directed=False, indices=node[si, sj])[np.arange(4), node[gi, gj]]
+    assert np.array_equal(got, full)
+    assert got[0] > 14.0 and math.isinf(got[3])  # around the wall's end; the sealed room
+    assert len(searched) == 3 + 3 and max(searched) == 24.0  # the detour's bound doubled 3 -> 24 m, not unbounded
+
+
+def test_distance_fields_are_planned_once_per_goal_and_equal_fresh_ones(monkeypatch):
+    """A process-wide cache keeps fields by map content, graph and goal cell: the second request of a goal runs
+    no Dijkstra and returns the same values as a fresh search (float32, as GeodesicDistance holds them); the
+    cache stays within its bytes, oldest out first."""
+    import trl_nav.sim.geodesic as geo_mod
+    from trl_nav.sim.geodesic import FieldCache, distance_fields
+
+    world = _gap_world()
+    cache = FieldCache(max_bytes=10**9)
+    calls = []
+    real = geo_mod.dijkstra
+    monkeypatch.setattr(geo_mod, "dijkstra", lambda *a, **k: calls.append(len(k["indices"])) or real(*a, **k))
+    goals = np.array([[8.0, 2.0], [2.0, 7.0], [8.0, 2.01]])  # the first and the last share a cell
+    a = distance_fields(world, goals, 0.15, 0.8, 3.0, cache=cache)
+    assert calls == [2]  # two distinct goal cells
+    b = distance_fields(world, goals[::-1], 0.15, 0.8, 3.0, cache=cache)
+    assert calls == [2] and cache.hits == 2
+    assert torch.equal(b, a.flip(0))
+    fresh = torch.as_tensor(distances_from(world, goals, 0.15, 0.8, 3.0), dtype=torch.float32)
+    assert a.dtype == torch.float32 and torch.equal(a, fresh)
+    distance_fields(world, goals[:1], 0.15, cache=cache)  # another graph (no inflation): another field
+    assert calls == [2, 2, 1]  # (the second: distances_from above)
+    one = next(iter(cache._items.values())).nbytes
+    small = FieldCache(max_bytes=2 * one)
+    distance_fields(world, np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]), 0.15, cache=small)
+    assert small.bytes == 2 * one and len(small._items) == 2
+    with pytest.raises(ValueError, match="max_bytes"):
+        FieldCache(-1)
+
+
+def test_field_cache_size_comes_from_the_environment(monkeypatch):
+    import trl_nav.sim.geodesic as geo_mod
+
+    monkeypatch.setenv("TRL_NAV_FIELD_CACHE_MB", "12")
+    assert geo_mod._cache_mb() == 12
+    for bad in ("lots", "-3", "1.5"):
+        monkeypatch.setenv("TRL_NAV_FIELD_CACHE_MB", bad)
+        with pytest.raises(ValueError, match="TRL_NAV_FIELD_CACHE_MB"):
+            geo_mod._cache_mb()

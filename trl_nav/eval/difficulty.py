@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from trl_nav.sim.geodesic import grid_graph
 from trl_nav.sim.world_map import WorldMap
@@ -64,7 +64,7 @@ def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radi
     The lengths of node pairs already measured on this world are kept on it (``world._cache``): every model of a
     table meets the same episodes, so a harness process runs one Dijkstra per start once, not once per cell.
     """
-    graph, node = grid_graph(world, radius_m)
+    _, node = grid_graph(world, radius_m)
     si, sj = _cells(world, start)
     gi, gj = _cells(world, goal)
     src, dst = node[si, sj], node[gi, gj]
@@ -74,11 +74,45 @@ def geodesic_distance(world: WorldMap, start: np.ndarray, goal: np.ndarray, radi
     pairs = [(int(a), int(b)) for a, b in zip(src[valid], dst[valid])]
     todo = [k for k in pairs if k not in known]
     if todo:
-        todo_src, todo_dst = np.array([a for a, _ in todo]), np.array([b for _, b in todo])
-        uniq, inv = np.unique(todo_src, return_inverse=True)
-        dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))
-        known.update(zip(todo, dist[inv, todo_dst].tolist()))
+        known.update(zip(todo, _pair_lengths(world, radius_m, todo).tolist()))
     out[valid] = [known[k] for k in pairs]
+    return out
+
+
+# Dijkstra from a start explores the map only up to this multiple of its farthest goal's straight distance
+# (+ SEARCH_SLACK_M) first; a goal not reached within that bound is searched again with the bound doubled.
+SEARCH_FACTOR, SEARCH_SLACK_M = 2.0, 1.0
+
+
+def _pair_lengths(world: WorldMap, radius_m: float, pairs: list[tuple[int, int]]) -> np.ndarray:
+    """Shortest path lengths of ``(start node, goal node)`` pairs by bounded Dijkstra searches (``limit``: a node
+    farther than the bound is never expanded, so every length found within it is exactly the unbounded
+    search's), the bound doubled for the goals a search did not reach; pairs in different connected components
+    are ∞ without a search."""
+    graph, node = grid_graph(world, radius_m)
+    src = np.array([a for a, _ in pairs])
+    dst = np.array([b for _, b in pairs])
+    key = ("graph_components", round(radius_m, 4))
+    if key not in world._cache:
+        world._cache[key] = connected_components(graph, directed=False)[1]
+    label = world._cache[key]
+    cell = np.stack(np.nonzero(node >= 0), -1)  # node ids run row-major over the valid cells (grid_graph)
+    straight = np.linalg.norm(cell[src] - cell[dst], axis=-1) * world.raster_res_m
+    bound = SEARCH_FACTOR * straight + SEARCH_SLACK_M
+    out = np.full(src.shape[0], np.inf)
+    todo = label[src] == label[dst]  # connected: a search with a bound above the path's length finds it
+    while todo.any():
+        rows = np.nonzero(todo)[0]
+        uniq, inv = np.unique(src[rows], return_inverse=True)
+        lim = np.zeros(uniq.shape[0])
+        np.maximum.at(lim, inv, bound[rows])
+        # One call per start: scipy takes one limit per call (a loop over the episodes' starts when a cell is
+        # scored, not in a step).
+        for k, u in enumerate(uniq):
+            r = rows[inv == k]
+            out[r] = dijkstra(graph, directed=False, indices=int(u), limit=float(lim[k]))[dst[r]]
+        todo &= np.isinf(out)
+        bound = bound * 2.0
     return out
 
 

@@ -9,9 +9,17 @@ Distances are shortest 8-connected paths through raster cells whose clearance is
 A field holds the distance of every cell to one goal cell; :func:`lookup` interpolates fields
 bilinearly at world points. Batched: one scipy multi-source Dijkstra for all goals of a reset, one
 gather for all robots of a step.
+
+Fields are kept in a process-wide cache (:data:`FIELD_CACHE`, least recently used first out, bounded in bytes by
+``$TRL_NAV_FIELD_CACHE_MB``, default 1024; 0 turns it off): every model of an evaluation table meets the same
+goals on the same map, so a process plans each goal once, not once per cell. A cached field is the very array a
+fresh Dijkstra returns (keyed by the map's content, the graph's parameters and the goal's cell).
 """
 
 from __future__ import annotations
+
+import os
+from collections import OrderedDict
 
 import numpy as np
 import torch
@@ -61,20 +69,107 @@ def grid_graph(world: WorldMap, radius_m: float, inflation_m: float = 0.0,
     return world._cache[key]
 
 
+class FieldCache:
+    """Distance fields by key, least recently used evicted first, at most ``max_bytes`` in all (0: keep none)."""
+
+    def __init__(self, max_bytes: int) -> None:
+        if max_bytes < 0:
+            raise ValueError(f"FieldCache: max_bytes must be >= 0, got {max_bytes}")
+        self.max_bytes, self.bytes = int(max_bytes), 0
+        self._items: OrderedDict = OrderedDict()
+        self.hits = self.misses = 0
+
+    def get(self, key) -> np.ndarray | None:
+        """The field kept under ``key`` (now the most recently used), or None."""
+        item = self._items.get(key)
+        if item is None:
+            self.misses += 1
+            return None
+        self._items.move_to_end(key)
+        self.hits += 1
+        return item
+
+    def put(self, key, value: np.ndarray) -> None:
+        """Keep ``value`` (read-only from now on) under ``key``, evicting the least recently used beyond the bound;
+        a field larger than the whole bound is not kept."""
+        if value.nbytes > self.max_bytes or key in self._items:
+            return
+        value.setflags(write=False)  # shared by every caller: nobody may change it in place
+        self._items[key] = value
+        self.bytes += value.nbytes
+        while self.bytes > self.max_bytes:
+            _, old = self._items.popitem(last=False)
+            self.bytes -= old.nbytes
+
+    def clear(self) -> None:
+        """Drop every field and reset the counters."""
+        self._items.clear()
+        self.bytes = self.hits = self.misses = 0
+
+
+def _cache_mb() -> int:
+    raw = os.environ.get("TRL_NAV_FIELD_CACHE_MB", "1024")
+    try:
+        mb = int(raw)
+    except ValueError:
+        mb = -1
+    if mb < 0:
+        raise ValueError(f"$TRL_NAV_FIELD_CACHE_MB must be a whole number of megabytes >= 0, got {raw!r}")
+    return mb
+
+
+FIELD_CACHE = FieldCache(_cache_mb() * 2**20)
+
+
+def _source_nodes(world: WorldMap, sources: np.ndarray, radius_m: float, node: np.ndarray) -> np.ndarray:
+    """Graph node of each source point ``(B, 2)``: its cell's, or for a cell below the clearance the nearest
+    valid cell's."""
+    key = ("nearest_node", round(radius_m, 4))
+    if key not in world._cache:  # nearest valid cell of every cell (for sources just inside the margin)
+        _, (ni, nj) = ndimage.distance_transform_edt(node < 0, return_indices=True)
+        world._cache[key] = node[ni, nj]
+    si, sj = world.world_to_cell(torch.as_tensor(np.ascontiguousarray(sources, np.float64)))
+    return world._cache[key][si.numpy(), sj.numpy()]
+
+
+def _graph_for(world: WorldMap, radius_m: float, inflation_m: float, inflation_cost: float):
+    graph, node = grid_graph(world, radius_m, inflation_m, inflation_cost)
+    if graph.shape[0] == 0:
+        raise ValueError(f"map {world.name!r}: no raster cell has clearance >= {radius_m} m")
+    return graph, node
+
+
+def distance_fields(world: WorldMap, sources: np.ndarray, radius_m: float, inflation_m: float = 0.0,
+                    inflation_cost: float = 0.0, cache: FieldCache | None = None) -> torch.Tensor:
+    """:func:`distances_from` as a float32 tensor ``(B, nx, ny)`` (the fields :class:`GeodesicDistance` reads),
+    each source's field planned once per process and kept in ``cache`` (default :data:`FIELD_CACHE`)."""
+    cache = FIELD_CACHE if cache is None else cache
+    graph, node = _graph_for(world, radius_m, inflation_m, inflation_cost)
+    src = _source_nodes(world, sources, radius_m, node)
+    uniq, inv = np.unique(src, return_inverse=True)
+    tag = (world.fingerprint(), round(radius_m, 4), round(inflation_m, 4), round(inflation_cost, 4))
+    found = [cache.get((tag, int(u))) for u in uniq]
+    todo = [i for i, f in enumerate(found) if f is None]
+    if todo:
+        # float64 distances rounded to float32, as every reader of the fields holds them
+        fresh = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq[todo])).astype(np.float32)
+        for i, row in zip(todo, fresh):
+            found[i] = row
+            cache.put((tag, int(uniq[i])), row)
+    out = torch.full((src.shape[0], *node.shape), float("inf"))
+    rows = [f for f in found if f is not None]
+    assert len(rows) == len(found)
+    out[:, torch.as_tensor(node >= 0)] = torch.from_numpy(np.stack(rows))[torch.as_tensor(inv)]
+    return out
+
+
 def distances_from(world: WorldMap, sources: np.ndarray, radius_m: float, inflation_m: float = 0.0,
                    inflation_cost: float = 0.0) -> np.ndarray:
     """``(B, nx, ny)`` path distance [m] of every cell from each source point ``(B, 2)`` (∞ where blocked
     or unreachable; a path cost with inflation, see :func:`grid_graph`). A source in a cell below the
     clearance starts from the nearest cell above it."""
-    graph, node = grid_graph(world, radius_m, inflation_m, inflation_cost)
-    if graph.shape[0] == 0:
-        raise ValueError(f"map {world.name!r}: no raster cell has clearance >= {radius_m} m")
-    key = ("nearest_node", round(radius_m, 4))
-    if key not in world._cache:  # nearest valid cell of every cell (for sources just inside the margin)
-        _, (ni, nj) = ndimage.distance_transform_edt(node < 0, return_indices=True)
-        world._cache[key] = node[ni, nj]
-    si, sj = world.world_to_cell(torch.as_tensor(np.asarray(sources, np.float64)))
-    src = world._cache[key][si.numpy(), sj.numpy()]
+    graph, node = _graph_for(world, radius_m, inflation_m, inflation_cost)
+    src = _source_nodes(world, sources, radius_m, node)
     uniq, inv = np.unique(src, return_inverse=True)
     dist = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq))  # (U, nodes)
     out = np.full((src.shape[0], *node.shape), np.inf)
@@ -183,18 +278,19 @@ class GeodesicDistance:
     def _fields_for(self, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(R, nx, ny)`` distance fields to ``goals`` ``(R, 2)`` and their origins ``(R, 2)``, on the CPU."""
         g = goals.detach().cpu().double()
-        if len(self.tiles) == 1:
-            which = torch.zeros(g.shape[0], dtype=torch.long)
-        else:
-            bounds = torch.tensor([t.bounds for t in getattr(self.world, "tiles", [])], dtype=torch.float64)
-            which = tile_index(bounds, g)
+        if len(self.tiles) == 1:  # one map: its fields are the whole raster
+            t = self.tiles[0]
+            return (distance_fields(t, g.numpy(), self.radius_m, *self.inflation),
+                    torch.tensor(t.raster_origin, dtype=self.origins.dtype).repeat(g.shape[0], 1))
+        bounds = torch.tensor([t.bounds for t in getattr(self.world, "tiles", [])], dtype=torch.float64)
+        which = tile_index(bounds, g)
         fields = torch.full((g.shape[0], *self.fields.shape[1:]), float("inf"))
         origins = torch.zeros(g.shape[0], 2, dtype=self.origins.dtype)
         for k in which.unique().tolist():  # a loop over the maps present, not over robots
             sel = (which == k).nonzero().squeeze(-1)
             t = self.tiles[k]
-            f = distances_from(t, g[sel].numpy(), self.radius_m, *self.inflation)
-            fields[sel, : f.shape[1], : f.shape[2]] = torch.as_tensor(f, dtype=fields.dtype)
+            f = distance_fields(t, g[sel].numpy(), self.radius_m, *self.inflation)
+            fields[sel, : f.shape[1], : f.shape[2]] = f
             origins[sel] = torch.tensor(t.raster_origin, dtype=origins.dtype)
         return fields, origins
 
