@@ -188,3 +188,26 @@ def test_field_cache_size_comes_from_the_environment(monkeypatch):
         monkeypatch.setenv("TRL_NAV_FIELD_CACHE_MB", bad)
         with pytest.raises(ValueError, match="TRL_NAV_FIELD_CACHE_MB"):
             geo_mod._cache_mb()
+
+
+def test_host_lookup_equals_torch_lookup_bit_for_bit():
+    """lookup_numpy (the path descent's host lookup) gives lookup's float32 values exactly: blocked corners,
+    points outside the raster, per-row origins, pooled fields by index, one or many points per row."""
+    from trl_nav.sim.geodesic import lookup_numpy
+
+    gen = torch.Generator().manual_seed(0)
+    kinds = set()
+    for res in (0.1, 0.05, 0.25):
+        f = torch.rand(5, 41, 33, generator=gen) * 50
+        f[torch.rand(5, 41, 33, generator=gen) < 0.2] = float("inf")
+        f[:, 5:30, 5:25] = float("inf")  # an obstacle: points deep inside read ∞
+        index = torch.randint(0, 5, (6,), generator=gen)
+        origin = torch.randn(6, 2, generator=gen)
+        span = torch.tensor([41 * res, 33 * res])
+        xy = origin[:, None] + torch.rand(6, 50, 2, generator=gen) * 1.4 * span - 0.2 * span
+        for q in (xy, xy[:, 0]):
+            a = lookup(f, q, origin, res, index=index)
+            b = lookup_numpy(f.numpy(), q.numpy(), origin.numpy(), res, index=index.numpy())
+            assert b.dtype == np.float32 and torch.equal(a, torch.from_numpy(b))
+            kinds |= {bool(v) for v in torch.isinf(a).flatten()}
+    assert kinds == {True, False}  # both kinds of points were checked

@@ -125,3 +125,31 @@ def test_dwa_and_dwa_app_run_as_harness_models(tmp_path, monkeypatch):
         path.write_text(yaml.safe_dump(recipe))
         with pytest.raises(ConfigError, match=match):
             load_recipe(path)
+
+
+def test_the_host_path_descent_is_the_torch_descent_bit_for_bit():
+    """The global path's steepest descent runs in numpy on the CPU (per-point loop): the same points, bit for
+    bit, as the torch loop it replaces there (which stays for other devices), from robots' starts and a row
+    that starts on its goal."""
+    import math
+
+    from trl_nav.sim.geometry import unit_vector
+
+    env = make_env("train", batch_size=9, seed=4)
+    td = env.reset()
+    planner = DWAPlanner(env)
+    rows = torch.arange(9)
+    start, goal = td["truth", "robot_pose"][:, :2].clone(), td["truth", "goal_pos"]
+    start[8] = goal[8]
+    planner.potential.set_goals(rows, goal)
+    dirs = unit_vector(torch.arange(16) * (2 * math.pi / 16)) * 0.1
+    res = planner.world.raster_res_m
+    sub = torch.tensor([2, 5, 8])
+    for r in (rows, sub):
+        ref = dwa_module._descend(planner.potential.fields[r], planner.potential.origins[r], start[r], goal[r],
+                                  dirs, res, 0.1, 400)
+        host = dwa_module._descend_numpy(planner.potential.fields.numpy(), planner.potential.origins.numpy(),
+                                         r.numpy(), start[r].numpy(), goal[r].numpy(), dirs.numpy(), res, 0.1, 400)
+        assert torch.equal(ref, torch.from_numpy(host))
+        assert torch.equal(ref[:, -1], goal[r])  # every path reached its goal within 40 m
+        assert (ref[:, 1:] - ref[:, :-1]).norm(dim=-1).max() <= 0.1 + 1e-5

@@ -42,13 +42,14 @@ import math
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 
 from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.device import live_rows
-from trl_nav.sim.geodesic import GeodesicDistance, lookup
+from trl_nav.sim.geodesic import GeodesicDistance, lookup, lookup_numpy
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.typed_config import check_types, require
@@ -208,28 +209,16 @@ class DWAPlanner(torch.nn.Module):
         if new_goal:
             self.potential.set_goals(rows, goal)
             self.goal_field.set_goals(rows, goal)
-        fields, origins = self.potential.fields[rows], self.potential.origins[rows]
-        res = self.world.raster_res_m
         ang = torch.arange(16, device=start.device) * (2 * math.pi / 16)
         dirs = unit_vector(ang) * cfg.path_step  # (16, 2)
-        p = start.clone()
-        out = torch.empty(rows.numel(), cfg.path_max_points, 2, device=start.device)
-        n = rows.numel()
-        here = lookup(fields, p, origins, res)
-        at_goal = lookup(fields, goal, origins, res)
-        for i in range(cfg.path_max_points):  # a loop over path points, vectorised over robots and directions
-            out[:, i] = p
-            cand = p[:, None, :] + dirs[None]  # (R, 16, 2)
-            vals = lookup(fields, cand, origins, res)  # (R, 16)
-            best = vals.argmin(-1)
-            nxt = cand[torch.arange(n), best]
-            down = vals.gather(1, best[:, None])[:, 0]
-            arrived = (torch.linalg.vector_norm(p - goal, dim=-1) <= cfg.path_step) | ~(down < here)
-            p = torch.where(arrived[:, None], goal, nxt)
-            here = torch.where(arrived, at_goal, down)  # the potential at the new point (looked up already)
-            if bool(arrived.all()):
-                out[:, i + 1:] = goal[:, None]
-                break
+        if start.device.type == "cpu":  # the same descent in numpy, bit for bit (a per-point loop: torch's
+            # per-call overhead would be most of it)
+            out = torch.from_numpy(_descend_numpy(
+                self.potential.fields.numpy(), self.potential.origins.numpy(), rows.numpy(), start.detach().numpy(),
+                goal.detach().numpy(), dirs.numpy(), self.world.raster_res_m, cfg.path_step, cfg.path_max_points))
+        else:
+            out = _descend(self.potential.fields[rows], self.potential.origins[rows], start, goal, dirs,
+                           self.world.raster_res_m, cfg.path_step, cfg.path_max_points)
         self.path[rows] = out
         self.goal[rows] = goal
 
@@ -439,3 +428,57 @@ def _unique_cells(points: torch.Tensor, centre: torch.Tensor, res: float, reach:
     out = torch.stack(((cx + 0.5) * res, (cy + 0.5) * res), -1)
     return torch.where(valid[..., None], out, torch.full_like(out, far))
 
+
+def _descend(fields: torch.Tensor, origins: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+             dirs: torch.Tensor, res: float, step: float, max_points: int) -> torch.Tensor:
+    """Steepest descent of each row's potential ``fields`` ``(R, nx, ny)`` from ``start`` to ``goal`` ``(R, 2)``:
+    ``(R, max_points, 2)`` points, each the best of ``start + dirs`` one step on; a row that arrives (within
+    ``step`` of its goal, or no direction lowers the potential) repeats its goal."""
+    p = start.clone()
+    n = p.shape[0]
+    out = torch.empty(n, max_points, 2, device=start.device)
+    here = lookup(fields, p, origins, res)
+    at_goal = lookup(fields, goal, origins, res)
+    for i in range(max_points):  # a loop over path points, vectorised over robots and directions
+        out[:, i] = p
+        cand = p[:, None, :] + dirs[None]  # (R, 16, 2)
+        vals = lookup(fields, cand, origins, res)  # (R, 16)
+        best = vals.argmin(-1)
+        nxt = cand[torch.arange(n), best]
+        down = vals.gather(1, best[:, None])[:, 0]
+        arrived = (torch.linalg.vector_norm(p - goal, dim=-1) <= step) | ~(down < here)
+        p = torch.where(arrived[:, None], goal, nxt)
+        here = torch.where(arrived, at_goal, down)  # the potential at the new point (looked up already)
+        if bool(arrived.all()):
+            out[:, i + 1:] = goal[:, None]
+            break
+    return out
+
+
+def _descend_numpy(fields: np.ndarray, origins: np.ndarray, rows: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                   dirs: np.ndarray, res: float, step: float, max_points: int) -> np.ndarray:
+    """:func:`_descend` in numpy on the host (rows ``rows`` of the whole ``fields``), the same float32 operations
+    in the same order: the same path bit for bit (tested)."""
+    p = start.copy()
+    n = p.shape[0]
+    every = np.arange(n)
+    org = origins[rows]
+    out = np.empty((n, max_points, 2), np.float32)
+    here = lookup_numpy(fields, p, org, res, index=rows)
+    at_goal = lookup_numpy(fields, goal, org, res, index=rows)
+    step32 = np.float32(step)
+    for i in range(max_points):
+        out[:, i] = p
+        cand = p[:, None, :] + dirs[None]
+        vals = lookup_numpy(fields, cand, org, res, index=rows)
+        best = vals.argmin(-1)
+        nxt = cand[every, best]
+        down = vals[every, best]
+        d = p - goal
+        arrived = (np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) <= step32) | ~(down < here)
+        p = np.where(arrived[:, None], goal, nxt)
+        here = np.where(arrived, at_goal, down)
+        if arrived.all():
+            out[:, i + 1:] = goal[:, None]
+            break
+    return out

@@ -219,6 +219,40 @@ def lookup(fields: torch.Tensor, xy: torch.Tensor, origin: tuple[float, float] |
     return torch.where(total > 0, val, torch.full_like(val, float("inf")))
 
 
+def lookup_numpy(fields: np.ndarray, xy: np.ndarray, origin: np.ndarray, res_m: float,
+                 index: np.ndarray | None = None) -> np.ndarray:
+    """:func:`lookup` in numpy for float32 arrays on the host, bit for bit the same values (the same float32
+    operations in the same order; tested): for the small sequential lookups of a path descent, where torch's
+    per-call overhead is most of the cost. ``origin`` is ``(B, 2)``; ``index`` as in :func:`lookup`."""
+    _, nx, ny = fields.shape
+    f32 = np.float32
+    many = xy.ndim == 3
+    ox, oy = (origin[:, None, 0], origin[:, None, 1]) if many else (origin[:, 0], origin[:, 1])
+    u = (xy[..., 0] - ox) / f32(res_m) - f32(0.5)
+    v = (xy[..., 1] - oy) / f32(res_m) - f32(0.5)
+    zero, one = f32(0), f32(1)
+    # min(max(.)) rather than np.clip: the same values, without np.clip's per-call overhead
+    i0 = np.minimum(np.maximum(np.floor(u), zero), f32(nx - 2))
+    j0 = np.minimum(np.maximum(np.floor(v), zero), f32(ny - 2))
+    fu = np.minimum(np.maximum(u - i0, zero), one)
+    fv = np.minimum(np.maximum(v - j0, zero), one)
+    i, j = i0.astype(np.int64), j0.astype(np.int64)
+    rows = np.arange(xy.shape[0]) if index is None else index
+    if many:
+        rows = rows[:, None]
+    corners = (fields[rows, i, j], fields[rows, i + 1, j], fields[rows, i, j + 1], fields[rows, i + 1, j + 1])
+    weights = ((one - fu) * (one - fv), fu * (one - fv), (one - fu) * fv, fu * fv)
+    total = np.zeros_like(u)
+    val = np.zeros_like(u)
+    for c, w in zip(corners, weights):  # four corners, summed in lookup's order
+        finite = np.isfinite(c)
+        w = np.where(finite, w + f32(1e-6), zero)
+        total = total + w
+        val = val + np.where(finite, c, zero) * w
+    val = val / np.maximum(total, f32(1e-12))
+    return np.where(total > 0, val, f32(np.inf))
+
+
 class GeodesicDistance:
     """Path distance of robots to their goals on one map: fields set per row at reset, read per step.
 
