@@ -287,6 +287,20 @@ def test_collision_forensics_tell_who_closed_in_and_whether_the_lidar_saw_it():
     assert abs(float(c["bearing"][0])) < 0.1 and ahead["abs_bearing_mean_deg"] < 6
 
 
+def test_a_free_worker_keeps_to_its_scenario_and_leaves_the_others_theirs():
+    """Parallel workers take cells of the map they ran last (its distance fields and shortest paths stay in their
+    memory); a new worker or one whose map is done takes a scenario nobody is on; failing that, the longest."""
+    from trl_nav.eval.harness import next_cell
+
+    pending = [("B1", "m1", "gt"), ("B3", "m1", "gt"), ("B1", "m2", "gt"), ("B2", "m1", "gt"), ("B3", "m2", "gt")]
+    assert next_cell(pending, None, set()) == ("B1", "m1", "gt")
+    assert next_cell(pending, None, {"B1"}) == ("B3", "m1", "gt")
+    assert next_cell(pending, "B3", {"B1"}) == ("B3", "m1", "gt")
+    assert next_cell(pending, "B2", {"B1"}) == ("B2", "m1", "gt")
+    assert next_cell(pending, "B9", {"B1", "B3", "B2"}) == ("B1", "m1", "gt")
+    assert next_cell(pending[1:2], "B1", {"B3"}) == ("B3", "m1", "gt")
+
+
 def test_parallel_cell_workers_give_the_serial_results(tiny_recipe):
     """`trl-nav eval RECIPE --workers 2`: cells in spawned processes, stored by the parent; equal to serial."""
     path, tmp, _ = tiny_recipe

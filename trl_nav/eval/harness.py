@@ -299,18 +299,41 @@ class Harness:
 
     def _run_parallel(self, todo: list[tuple[str, str, str]], workers: int) -> None:
         """Cells in ``workers`` processes (spawned, one torch thread each); this process stores each cell as it
-        finishes, so the results are those of a serial run (each cell has its own env and seed)."""
+        finishes, so the results are those of a serial run (each cell has its own env and seed). A free worker
+        takes the next cell of the scenario it ran last when there is one (:func:`next_cell`): it keeps that
+        map's distance fields and shortest paths in memory (trl_nav.sim.geodesic.FIELD_CACHE)."""
         import concurrent.futures as cf
         import multiprocessing as mp
         import os
 
         args = (self.recipe, str(self.out), self.default_checkpoint, os.getpid())
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                    initializer=_worker_init, initargs=args) as pool:
-            futures = {pool.submit(_worker_cell, *c): c for c in todo}
-            for fut in tqdm(cf.as_completed(futures), total=len(futures), desc=f"{self.recipe.name} cells",
-                            unit="cell"):
-                self._store(*futures[fut], fut.result())
+        ctx = mp.get_context("spawn")
+        pools = [cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init, initargs=args)
+                 for _ in range(min(workers, len(todo)))]
+        pending = list(todo)
+        last: list[str | None] = [None] * len(pools)
+        running: dict = {}
+
+        def feed(w: int) -> None:
+            if pending:
+                cell = next_cell(pending, last[w], {last[o] for o in range(len(pools)) if o != w})
+                pending.remove(cell)
+                last[w] = cell[0]
+                running[pools[w].submit(_worker_cell, *cell)] = (w, cell)
+        try:
+            with tqdm(total=len(todo), desc=f"{self.recipe.name} cells", unit="cell") as bar:
+                for w in range(len(pools)):
+                    feed(w)
+                while running:
+                    finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                    for fut in finished:
+                        w, cell = running.pop(fut)
+                        self._store(*cell, fut.result())
+                        bar.update()
+                        feed(w)
+        finally:
+            for pool in pools:
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def run(self, workers: int = 1, ray: bool = False, ray_address: str | None = None) -> dict:
         """Run every missing cell (in ``workers`` processes when > 1, or as Ray tasks with ``ray``: on a local
@@ -481,6 +504,16 @@ def _exit_when_orphaned(parent: int, period_s: float = 1.0) -> None:
             _time.sleep(period_s)
 
     threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
+
+
+def next_cell(pending: list[tuple[str, str, str]], mine: str | None, others: set) -> tuple[str, str, str]:
+    """The cell a free worker takes from ``pending`` (cost order, longest first): the first of the scenario it
+    ran last (``mine``), else the first of a scenario no other worker is on (``others``), else the first."""
+    for keep in (lambda c: c[0] == mine, lambda c: c[0] not in others):
+        for cell in pending:
+            if keep(cell):
+                return cell
+    return pending[0]
 
 
 def _worker_init(recipe: EvalRecipe, out_dir: str, checkpoint: str, parent: int | None = None) -> None:
