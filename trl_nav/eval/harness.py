@@ -312,7 +312,7 @@ class Harness:
                  for _ in range(min(workers, len(todo)))]
         pending = list(todo)
         last: list[str | None] = [None] * len(pools)
-        running: dict = {}
+        running: dict[cf.Future, tuple[int, tuple[str, str, str]]] = {}
 
         def feed(w: int) -> None:
             if pending:
