@@ -28,16 +28,21 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from bench_env import run_code, worktree  # noqa: E402
 
 
+def _preamble(tree: pathlib.Path, recipe: str, threads: int) -> str:
+    """The start of a fresh process's code: ``tree``'s trl_nav first on the path (checked), ``threads`` torch threads,
+    the recipe loaded as ``r``."""
+    return (f"import sys; sys.path[:0] = [{str(tree)!r}]; import torch; torch.set_num_threads({threads}); "
+            f"torch.set_flush_denormal(True); import trl_nav; "
+            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
+            "import dataclasses, hashlib, json, tempfile, time; from trl_nav.eval.harness import Harness, load_recipe; "
+            f"r = load_recipe({str(pathlib.Path(recipe).resolve())!r}); ")
+
+
 def cell_in(tree: pathlib.Path, recipe: str, scenario: str, model: str, tracker: str, threads: int
             ) -> tuple[float, float]:
     """Wall time [s] and SR of one cell, in a fresh process on ``tree``'s trl_nav."""
-    recipe = str(pathlib.Path(recipe).resolve())
-    code = (f"import sys; sys.path[:0] = [{str(tree)!r}]; import torch; torch.set_num_threads({threads}); "
-            f"torch.set_flush_denormal(True); import trl_nav; "
-            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
-            "import tempfile; from trl_nav.eval.harness import Harness, load_recipe; "
-            f"r = load_recipe({recipe!r}); "
-            f"c = Harness(r, tempfile.mkdtemp()).compute_cell({scenario!r}, {model!r}, {tracker!r}); "
+    code = (_preamble(tree, recipe, threads)
+            + f"c = Harness(r, tempfile.mkdtemp()).compute_cell({scenario!r}, {model!r}, {tracker!r}); "
             "print(c['wall_s'], c['SR'])")
     wall, sr = run_code(code, tree).split()[-2:]
     return float(wall), float(sr)
@@ -46,13 +51,8 @@ def cell_in(tree: pathlib.Path, recipe: str, scenario: str, model: str, tracker:
 def run_in(tree: pathlib.Path, recipe: str, scenarios: list[str], models: list[str], workers: int) -> tuple[float, str]:
     """Wall time [s] of one harness run of ``scenarios`` x ``models`` in a fresh process on ``tree``, and a digest of
     its cells' episodes (outcomes and path lengths)."""
-    recipe = str(pathlib.Path(recipe).resolve())
-    code = (f"import sys; sys.path[:0] = [{str(tree)!r}]; import torch; torch.set_num_threads(1); "
-            f"torch.set_flush_denormal(True); import trl_nav; "
-            f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
-            "import dataclasses, hashlib, json, tempfile, time; from trl_nav.eval.harness import Harness, load_recipe; "
-            f"r = load_recipe({recipe!r}); "
-            f"r = dataclasses.replace(r, scenarios={{k: r.scenarios[k] for k in {scenarios!r}}}, "
+    code = (_preamble(tree, recipe, 1)
+            + f"r = dataclasses.replace(r, scenarios={{k: r.scenarios[k] for k in {scenarios!r}}}, "
             f"models={{k: r.models[k] for k in {models!r}}}); "
             f"t = time.perf_counter(); cells = Harness(r, tempfile.mkdtemp()).run(workers={workers})['cells']; "
             "wall = time.perf_counter() - t; "

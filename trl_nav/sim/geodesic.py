@@ -150,12 +150,13 @@ def distance_fields(world: WorldMap, sources: np.ndarray, radius_m: float, infla
     tag = (world.fingerprint(), round(radius_m, 4), round(inflation_m, 4), round(inflation_cost, 4))
     found = [cache.get((tag, int(u))) for u in uniq]
     todo = [i for i, f in enumerate(found) if f is None]
-    if todo:
+    for c in range(0, len(todo), 16):  # 16 goals per search call: float64 rows of a big map are 8 MB each
+        part = todo[c:c + 16]
         # float64 distances rounded to float32, as every reader of the fields holds them
-        fresh = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq[todo])).astype(np.float32)
-        for i, row in zip(todo, fresh):
+        fresh = np.atleast_2d(dijkstra(graph, directed=False, indices=uniq[part])).astype(np.float32)
+        for i, row in zip(part, fresh):
             found[i] = row
-            cache.put((tag, int(uniq[i])), row)
+            cache.put((tag, int(uniq[i])), row.copy())  # its own memory: a view would keep all of `fresh`
     out = torch.full((src.shape[0], *node.shape), float("inf"))
     rows = [f for f in found if f is not None]
     assert len(rows) == len(found)
