@@ -34,7 +34,9 @@ def _preamble(tree: pathlib.Path, recipe: str, threads: int) -> str:
     return (f"import sys; sys.path[:0] = [{str(tree)!r}]; import torch; torch.set_num_threads({threads}); "
             f"torch.set_flush_denormal(True); import trl_nav; "
             f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
-            "import dataclasses, hashlib, json, tempfile, time; from trl_nav.eval.harness import Harness, load_recipe; "
+            "import dataclasses, hashlib, json, os, tempfile, time; "
+            "from trl_nav.eval.harness import Harness, load_recipe; "
+            f"os.chdir({str(tree)!r}); "  # the recipe's checkpoint paths are the tree's own
             f"r = load_recipe({str(pathlib.Path(recipe).resolve())!r}); ")
 
 

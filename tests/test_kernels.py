@@ -68,6 +68,27 @@ def test_segment_index_is_complete():
     assert index.cells.shape[1] < len(world.segments) / 5  # the index really prunes
 
 
+def test_segment_index_lists_every_segment_within_reach_and_no_other():
+    """Each cell lists exactly the segments within the radius (+ half a cell diagonal) of its centre, ascending: the
+    bounding-box prefilter of build_segment_index leaves out only segments that are farther, on a random soup of
+    long and short segments and on a map without any."""
+    from trl_nav.sim.world_map import _segment_distances_np, build_segment_index
+
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0, 40, (300, 2))
+    segs = np.concatenate((a, a + rng.normal(0, 1.0, (300, 2)) * rng.choice([0.2, 3.0, 15.0], (300, 1))), 1)
+    for radius in (0.5, 5.0):
+        index = build_segment_index(segs, (0.0, 0.0, 40.0, 30.0), radius, 1.0)
+        cx, cy = np.meshgrid(np.arange(40) + 0.5, np.arange(30) + 0.5, indexing="ij")
+        d = _segment_distances_np(np.stack((cx, cy), -1).reshape(-1, 2), segs)
+        cells = index.cells.numpy()
+        for i, row in enumerate(d):
+            want = np.nonzero(row <= radius + math.sqrt(2) / 2)[0]
+            assert np.array_equal(cells[i, : len(want)], want) and (cells[i, len(want):] == len(segs)).all()
+    empty = build_segment_index(np.zeros((0, 4)), (0.0, 0.0, 5.0, 5.0), 1.0)
+    assert empty.cells.shape == (25, 1) and (empty.cells == 0).all()
+
+
 def test_beam_layout():
     a = beam_angles(64, 220.0)
     assert a.shape == (64,)

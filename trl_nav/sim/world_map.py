@@ -112,11 +112,18 @@ def build_segment_index(segments: np.ndarray, bounds: tuple[float, float, float,
     cy = ymin + (np.arange(ny) + 0.5) * cell_m
     centres = np.stack(np.meshgrid(cx, cy, indexing="ij"), -1).reshape(-1, 2)
     reach = radius_m + cell_m * math.sqrt(2) / 2
+    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    lo = np.minimum(segments[:, 0:2], segments[:, 2:4])  # (S, 2) bounding boxes
+    hi = np.maximum(segments[:, 0:2], segments[:, 2:4])
     lists: list[np.ndarray] = []
     for start in range(0, len(centres), 1024):
-        d = _segment_distances_np(centres[start:start + 1024], segments) if len(segments) else \
-            np.zeros((len(centres[start:start + 1024]), 0))
-        lists.extend(np.nonzero(row <= reach)[0] for row in d)
+        pts = centres[start:start + 1024]
+        # Only the segments whose bounding box comes within reach of this block's: no point of the block is nearer
+        # to any other (1 µm of slack for rounding), so the lists are those of every segment, in the same order.
+        gap = np.maximum(np.maximum(lo - pts.max(0), pts.min(0) - hi), 0.0)
+        near = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= reach + 1e-6)[0]
+        d = _segment_distances_np(pts, segments[near])
+        lists.extend(near[row <= reach] for row in d)
     k = max(1, max((len(x) for x in lists), default=1))
     pad = len(segments)
     cells = np.full((len(lists), k), pad, dtype=np.int64)
