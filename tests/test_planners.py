@@ -127,7 +127,7 @@ def test_dwa_and_dwa_app_run_as_harness_models(tmp_path, monkeypatch):
             load_recipe(path)
 
 
-def test_the_host_path_descent_is_the_torch_descent_bit_for_bit():
+def test_the_host_path_descent_is_the_torch_descent_bit_for_bit(monkeypatch):
     """The global path's steepest descent runs in numpy on the CPU (per-point loop): the same points, bit for
     bit, as the torch loop it replaces there (which stays for other devices), from robots' starts and a row
     that starts on its goal."""
@@ -153,3 +153,15 @@ def test_the_host_path_descent_is_the_torch_descent_bit_for_bit():
         assert torch.equal(ref, torch.from_numpy(host))
         assert torch.equal(ref[:, -1], goal[r])  # every path reached its goal within 40 m
         assert (ref[:, 1:] - ref[:, :-1]).norm(dim=-1).max() <= 0.1 + 1e-5
+    # plan() takes the host descent where the host may read, the torch loop on an accelerator's path: one path.
+    from trl_nav.sim.device import no_host_syncs
+
+    used = []
+    for name in ("_descend", "_descend_numpy"):
+        real = getattr(dwa_module, name)
+        monkeypatch.setattr(dwa_module, name, lambda *a, _r=real, _n=name: used.append(_n) or _r(*a))
+    planner.plan(sub, start[sub], goal[sub], new_goal=False)
+    host_path = planner.path[sub].clone()
+    with no_host_syncs():
+        planner.plan(sub, start[sub], goal[sub], new_goal=False)
+    assert used == ["_descend_numpy", "_descend"] and torch.equal(planner.path[sub], host_path)

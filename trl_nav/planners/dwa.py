@@ -48,7 +48,7 @@ from tensordict import TensorDictBase
 
 from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.sim.blocks import in_row_blocks
-from trl_nav.sim.device import live_rows
+from trl_nav.sim.device import host_reads_ok, live_rows
 from trl_nav.sim.geodesic import GeodesicDistance, lookup, lookup_numpy
 from trl_nav.sim.geometry import unit_vector, wrap_angle
 from trl_nav.sim.lidar import beam_angles
@@ -211,8 +211,8 @@ class DWAPlanner(torch.nn.Module):
             self.goal_field.set_goals(rows, goal)
         ang = torch.arange(16, device=start.device) * (2 * math.pi / 16)
         dirs = unit_vector(ang) * cfg.path_step  # (16, 2)
-        if start.device.type == "cpu":  # the same descent in numpy, bit for bit (a per-point loop: torch's
-            # per-call overhead would be most of it)
+        if host_reads_ok(start):  # the same descent in numpy on the host, bit for bit (a per-point loop: torch's
+            # per-call overhead would be most of it); elsewhere (an accelerator) the torch loop
             out = torch.from_numpy(_descend_numpy(
                 self.potential.fields.numpy(), self.potential.origins.numpy(), rows.numpy(), start.detach().numpy(),
                 goal.detach().numpy(), dirs.numpy(), self.world.raster_res_m, cfg.path_step, cfg.path_max_points))
