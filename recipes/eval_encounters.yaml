@@ -3,8 +3,8 @@
 # avoid) crossing half-way, with jitter over 50 repetitions; navigation time and minimum robot-person
 # distance (mean ± std) for the map-based DWA (ROS dwa_local_planner, Noetic defaults; trl_nav.planners),
 # DWA with APP's circles in its costmap, the hybrid model and APP. The "SFM person" rows: the same person as a
-# social-force pedestrian who keeps to its crossing velocity unless pushed off it and sees the robot (it is a
-# β term of its social force, SPEC §3.3 peds_see_robot): a person who notices the robot and yields.
+# social-force pedestrian who keeps to its crossing velocity unless pushed off it and sees the robot (Ferrer's
+# spherical person-robot force, SPEC §3.2 / §3.3 agents_see_robot): a person who notices the robot and yields.
 #   trl-nav eval recipes/eval_encounters.yaml --out experiments/encounters
 name: encounters
 episodes: 50

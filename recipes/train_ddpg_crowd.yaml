@@ -1,8 +1,9 @@
 # OP-DDPG trained among people (issue 12, item 6; beyond the paper, which trains on static maps only): the
 # shipped recipe (recipes/train_ddpg.yaml) unchanged but for SFM crowds of random density in training.
 # Per episode a density ρ ~ U[0, 15] agents per 100 m² of the start's free part is drawn (at most 40 agents,
-# spawned in the robot's own map of the pool, walking to waypoint targets of that map, blind to the robot:
-# the evaluation crowds' default, SPEC O-17); collisions with them end the episode with r_col, as walls do.
+# spawned in the robot's own map of the pool, walking to waypoint targets of that map, blind to the robot
+# (the evaluation crowds' default until 12-22, SPEC O-17; pinned below); collisions with them end the episode
+# with r_col, as walls do.
 # [PROP] the range spans the buildings of Table 2 (1-5 per 100 m²) to the empty map of Table 3 at 50 agents
 # (14 per 100 m²); it is not tuned on any table. Trained from random weights:
 #   trl-nav train recipes/train_ddpg_crowd.yaml
@@ -21,6 +22,8 @@ env:
     agent_model: sfm                    # Helbing-Molnar pedestrians (SPEC §3)
     num_agents: 40                      # agent slots; the density below decides how many walk
     agent_density_range: [0.0, 15.0]    # [agents per 100 m² of the start's free part] per episode
+    agents_see_robot: false             # blind pedestrians: how checkpoints/op_ddpg_crowd.pt was trained (the
+                                        # default became robot-aware after it; SPEC O-17, docs/environment.md)
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]

@@ -419,11 +419,12 @@ def test_a_new_crowd_version_recomputes_only_the_cells_with_that_crowd(tmp_path,
 
     path, _ = write_tiny_eval_recipe(tmp_path)
     first = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
-    assert first["empty-6/op/gt"]["world"] == {"crowd_version": SocialForceCrowd.VERSION}
+    robot = "+robot-spherical(2.66,0.79,0.4,0.59)"  # the default law of pedestrians that see the robot
+    assert first["empty-6/op/gt"]["world"] == {"crowd_version": SocialForceCrowd.VERSION + robot}
     assert first["train/op/gt"]["world"] == {}
     monkeypatch.setattr(SocialForceCrowd, "VERSION", "sfm-test")
     again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
-    assert again["empty-6/op/gt"]["world"] == {"crowd_version": "sfm-test"}
+    assert again["empty-6/op/gt"]["world"] == {"crowd_version": "sfm-test" + robot}
     assert again["train/op/gt"]["wall_s"] == first["train/op/gt"]["wall_s"]  # kept, not recomputed
     store = tmp_path / "out" / "results.json"
     data = json.loads(store.read_text())

@@ -9,7 +9,7 @@ from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
 from trl_nav.maps import load_map
 from trl_nav.sim.geometry import point_segment_distance
-from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, social_force_step
+from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, robot_spherical_force, social_force_step
 from trl_nav.sim.replay import load_tracks
 
 
@@ -69,6 +69,58 @@ def test_robot_awareness_flag():
         env.crowd.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
         outs.append(env.crowd.pos.clone())
     assert not torch.equal(outs[0], outs[1])
+
+
+def test_robot_spherical_force_formula():
+    """Ferrer's person-robot force (SPEC §3.2): A exp((d0 - d)/B) along robot -> person, weighted 1 for a robot
+    straight ahead of the walking direction, λ behind, λ + (1 - λ)/2 to the side."""
+    p = SocialForceParams(robot_force="spherical")
+    pos = torch.tensor([[[1.0, 0.0], [1.0, 0.0], [0.0, 1.5]]])
+    direction = torch.tensor([[[-1.0, 0.0], [1.0, 0.0], [1.0, 0.0]]])  # toward, away, across
+    f = robot_spherical_force(pos, direction, torch.zeros(1, 2), p)[0]
+    mag = lambda d: p.robot_a * math.exp((p.robot_d0 - d) / p.robot_b)
+    expect = torch.tensor([[mag(1.0), 0.0], [p.robot_lambda * mag(1.0), 0.0],
+                           [0.0, (p.robot_lambda + 0.5 * (1 - p.robot_lambda)) * mag(1.5)]])
+    torch.testing.assert_close(f, expect)
+
+
+@pytest.mark.parametrize("law", ["hm", "spherical"])
+def test_pedestrian_meeting_a_stopped_robot(law):
+    """A pedestrian (1 m/s) aimed 0.3 m off the centre of a stopped robot: under the HM β term (point bodies) it
+    brushes through the 0.6 m contact distance, under the spherical person-robot force it passes clear."""
+    p = SocialForceParams(robot_force=law)
+    pos, vel = torch.tensor([[[0.0, 0.3]]]), torch.tensor([[[1.0, 0.0]]])
+    direction, walls = torch.tensor([[[1.0, 0.0]]]), torch.full((1, 1, 1, 4), 1e6)
+    robot = (torch.tensor([[4.0, 0.0]]), torch.zeros(1, 2))
+    closest = float("inf")
+    for _ in range(60):
+        pos, vel = social_force_step(pos, vel, direction, torch.ones(1, 1), torch.ones(1, 1, dtype=torch.bool),
+                                     walls, p, 0.2, robot)
+        closest = min(closest, float(torch.linalg.vector_norm(pos[0, 0] - robot[0][0])))
+    assert float(pos[0, 0, 0]) > 8.0  # it got past
+    assert (closest < 0.6) if law == "hm" else (closest > 0.7)
+
+
+def test_robot_force_config_and_crowd_version():
+    from trl_nav.envs.crowds import SocialForceCrowd, crowd_version
+
+    default = NavEnvConfig(map="empty", num_agents=3)
+    assert default.agents_see_robot and default.agent_robot_force == "spherical"  # SPEC O-17's decision
+    blind = NavEnvConfig(map="empty", num_agents=3, agents_see_robot=False)
+    hm = NavEnvConfig(map="empty", num_agents=3, agent_robot_force="hm")
+    # cells of blind and HM-aware crowds keep their stored version; the spherical law is named in it
+    assert crowd_version(blind) == crowd_version(hm) == SocialForceCrowd.VERSION
+    assert crowd_version(default) == f"{SocialForceCrowd.VERSION}+robot-spherical(2.66,0.79,0.4,0.59)"
+    assert crowd_version(NavEnvConfig(map="empty", num_agents=3, agent_robot_sphere=(3.0, 0.79, 0.4, 0.59))) \
+        != crowd_version(default)
+    with pytest.raises(ValueError, match="agent_robot_force"):
+        NavEnvConfig(map="empty", agent_robot_force="ferrer")
+    with pytest.raises(ValueError, match="robot_force"):
+        SocialForceParams(robot_force="ferrer")
+    with pytest.raises(ValueError, match="agent_robot_sphere"):
+        NavEnvConfig(map="empty", agent_robot_sphere=(2.66, 0.0, 0.4, 0.59))
+    with pytest.raises(ValueError, match="agent_robot_sphere"):
+        NavEnvConfig(map="empty", agent_robot_sphere=(2.66, 0.79, 0.4, 1.5))
 
 
 def test_waypoint_field_leads_around_walls():
@@ -177,8 +229,9 @@ def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():
 
 
 def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
-    """E6 with ``crossing_model='sfm'`` (+ agents_see_robot): the person keeps its crossing velocity in free
-    space but slows and steps aside for a robot standing on its line; the CVM person walks straight through."""
+    """E6 with ``crossing_model='sfm'`` (+ agents_see_robot, the spherical person-robot force): the person keeps its
+    crossing velocity in free space but slows and stops outside the contact distance of a robot standing on its
+    line, stepping aside where it is aimed off the robot's centre; the CVM person walks straight into contact."""
     from trl_nav.envs.scenarios import make_env
 
     def run(scenario, steps=60):
@@ -187,6 +240,7 @@ def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
         env.reset()
         crowd = base.crowd
         start = crowd.pos[:, 0].clone()
+        offset = (start[:, 1] - base.pose[:, 1]).abs()
         dmin, speed_near, lateral = torch.full((4,), 1e9), torch.zeros(4), torch.zeros(4)
         for _ in range(steps):
             base.crowd.step(base.pose[:, :2], torch.zeros(4, 2), base.pose[:, 2], base.rng)  # robot stands still
@@ -195,16 +249,18 @@ def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
             speed_near = torch.where(closer, torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), speed_near)
             dmin = torch.minimum(dmin, d)
             lateral = torch.maximum(lateral, (crowd.pos[:, 0, 1] - start[:, 1]).abs())
-        return dmin, speed_near, lateral, crowd
+        return dmin, speed_near, lateral, crowd, offset
 
-    d_cvm, v_cvm, lat_cvm, _ = run("encounter_frontal")
-    d_sfm, v_sfm, lat_sfm, crowd = run("encounter_frontal_sfm")
+    d_cvm, v_cvm, lat_cvm, _, _ = run("encounter_frontal")
+    d_sfm, v_sfm, lat_sfm, crowd, offset = run("encounter_frontal_sfm")
     assert crowd.sfm and not crowd.teleported.any()
     assert bool((v_cvm == 1.0).all()) and float(lat_cvm.max()) == 0.0  # CVM: 1 m/s on its line
-    assert bool((d_sfm > d_cvm).all()) and bool((v_sfm < 0.8).all()) and bool((lat_sfm > 0.05).all())
-    # far from the robot it walks its crossing velocity: the perpendicular person passes at 1 m/s
-    _, _, _, crowd = run("encounter_perpendicular_sfm", steps=10)
-    assert torch.allclose(torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), torch.ones(4), atol=1e-3)
+    assert bool((d_sfm > 0.6).all()) and bool((d_cvm < 0.6).all()) and bool((v_sfm < 0.8).all())
+    assert bool((offset > 0.1).any()) and bool((lat_sfm[offset > 0.1] > 0.5).all())  # off-centre: steps aside
+    # far from the robot it walks its crossing velocity: the perpendicular person passes at 1 m/s (the spherical
+    # force reaches far, B = 0.79 m: 3-4 m away it still costs the person ~1 mm/s)
+    _, _, _, crowd, _ = run("encounter_perpendicular_sfm", steps=10)
+    assert torch.allclose(torch.linalg.vector_norm(crowd.vel[:, 0], dim=-1), torch.ones(4), atol=5e-3)
 
 
 def test_wall_guard_on_the_agents_near_walls_only_is_the_full_guard():

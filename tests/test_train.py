@@ -259,6 +259,8 @@ def test_crowd_trained_policy_loads_and_matches_its_recipe():
     assert ckpt["frames"] == recipe.collector.total_frames and cfg.init_from is None
     a, b = to_dict(recipe), to_dict(cfg)
     a["logger"]["dir"] = b["logger"]["dir"] = None
+    # The recipe pins the blind pedestrians it was trained among (the default then; robot-aware since, SPEC O-17)
+    assert a["env"]["overrides"].pop("agents_see_robot") is False and "agents_see_robot" not in b["env"]["overrides"]
     assert a == b
     assert list(cfg.env.overrides["agent_density_range"]) == [0.0, 15.0] and cfg.env.overrides["num_agents"] == 40
     # the same recipe as the shipped policy's, but for the crowd and the run's length

@@ -14,6 +14,7 @@ ENV_VERSION = "nav-v1"
 
 AGENT_MODELS = ("sfm", "cvm", "replay", "crossing")
 GOAL_MODES = ("ed", "pd")
+ROBOT_FORCES = ("hm", "spherical")  # agent_robot_force
 
 
 @dataclass
@@ -57,7 +58,14 @@ class NavEnvConfig:
     max_tracked: int = 10  # K, agents reported under ("agents", ...)
     agent_speed_range: tuple[float, float] = (0.6, 1.2)  # [m/s] desired speed v0, SPEC §3.2
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
-    agents_see_robot: bool = False  # SPEC §3.3
+    # SPEC §3.3 / O-17 [PROP, decided by evidence: docs/environment.md "Pedestrians and the robot"]: pedestrians
+    # see the robot and give way to it by Ferrer's person-robot force ("spherical", SPEC §3.2, parameters
+    # agent_robot_sphere = (A [m/s²], B [m], d0 [m], λ) fitted by the IRI group to people meeting a robot);
+    # "hm": the robot as one more HM pedestrian (SPEC §3.1: point bodies, ~1 m/s² at contact against a drive of up
+    # to 2.4 m/s², so people walk into it); agents_see_robot = False: blind pedestrians (the earlier default)
+    agents_see_robot: bool = True
+    agent_robot_force: str = "spherical"
+    agent_robot_sphere: tuple[float, float, float, float] = (2.66, 0.79, 0.4, 0.59)
     # [PROP] SFM crowds of random density: per episode ρ ~ U[low, high] agents per 100 m² of the start's free
     # part, at most num_agents (slots); None: every slot walks (the paper's fixed counts)
     agent_density_range: tuple[float, float] | None = None
@@ -130,6 +138,11 @@ class NavEnvConfig:
             require(v >= low, key, f"an integer >= {low}", v)
         require(self.episode_pool is None or self.episode_pool >= 0, "episode_pool",
                 "None (4096 on an accelerator, 0 on CPU) or an integer >= 0 (episodes)", self.episode_pool)
+        require(self.agent_robot_force in ROBOT_FORCES, "agent_robot_force", f"one of {ROBOT_FORCES}",
+                self.agent_robot_force)
+        a, b_, _d0, lam = self.agent_robot_sphere
+        require(all(finite(v) for v in self.agent_robot_sphere) and a >= 0 and b_ > 0 and 0 <= lam <= 1,
+                "agent_robot_sphere", "(A >= 0 [m/s^2], B > 0 [m], d0 [m], 0 <= lambda <= 1)", self.agent_robot_sphere)
         lo, hi = self.agent_speed_range
         require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_speed_range", "(low, high) with 0 <= low <= high",
                 self.agent_speed_range)

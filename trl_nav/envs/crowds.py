@@ -196,6 +196,12 @@ class ConstantVelocityCrowd(Crowd):
         self.active = ~(out & ~clear)
 
 
+def _robot_force_params(cfg) -> dict:
+    """The :class:`~trl_nav.sim.pedestrians.SocialForceParams` of the robot's force on pedestrians that see it."""
+    a, b, d0, lam = cfg.agent_robot_sphere
+    return dict(robot_force=cfg.agent_robot_force, robot_a=a, robot_b=b, robot_d0=d0, robot_lambda=lam)
+
+
 def _robot_repeller(cfg, robot_pos, robot_cmd, robot_heading):
     """``(pos (B, 2), vel (B, 2))`` of the robot for pedestrians that see it (``agents_see_robot``), else None."""
     if not cfg.agents_see_robot:
@@ -223,7 +229,8 @@ class CrossingCrowd(Crowd):
         self.sfm = cfg.crossing_model == "sfm"
         if self.sfm:
             self.params = SocialForceParams(tau=cfg.sfm_tau, v0_ped=cfg.sfm_v0_ped, sigma_ped=cfg.sfm_sigma_ped,
-                                            max_speed=cfg.agent_max_speed, radius=cfg.agent_radius)
+                                            max_speed=cfg.agent_max_speed, radius=cfg.agent_radius,
+                                            **_robot_force_params(cfg))
             self.walls = world.segment_index(1.5).to(device)
             self.direction = torch.zeros(batch, self.num_agents, 2, device=device)
             self.v0 = torch.full((batch, self.num_agents), float(cfg.crossing_speed), device=device)
@@ -271,7 +278,8 @@ class SocialForceCrowd(Crowd):
         super().__init__(cfg, world, batch, device)
         self.params = SocialForceParams(tau=cfg.sfm_tau, v0_ped=cfg.sfm_v0_ped, sigma_ped=cfg.sfm_sigma_ped,
                                         max_speed=cfg.agent_max_speed, radius=cfg.agent_radius,
-                                        neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m)
+                                        neighbours=cfg.sfm_neighbours, cutoff_m=cfg.sfm_cutoff_m,
+                                        **_robot_force_params(cfg))
         self.v0 = torch.zeros(batch, self.num_agents, device=device)
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
         self.stream = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
@@ -401,6 +409,18 @@ def crowd_class(cfg) -> type[Crowd]:
         return Crowd
     return {"sfm": SocialForceCrowd, "cvm": ConstantVelocityCrowd, "replay": ReplayCrowd,
             "crossing": CrossingCrowd}[cfg.agent_model]
+
+
+def crowd_version(cfg) -> str | None:
+    """What a stored evaluation cell records of the crowd's law beyond its scenario and overrides: the crowd
+    class's ``VERSION``, plus the robot's force on pedestrians that see it when that is not the HM β term
+    (``agent_robot_force``: its default changed, so a cell whose overrides are the same can have other people)."""
+    cls = crowd_class(cfg)
+    social = cls is SocialForceCrowd or (cls is CrossingCrowd and cfg.crossing_model == "sfm")
+    if not (social and cfg.agents_see_robot and cfg.agent_robot_force != "hm"):
+        return cls.VERSION
+    a, b, d0, lam = cfg.agent_robot_sphere
+    return f"{cls.VERSION or 'crossing-sfm'}+robot-{cfg.agent_robot_force}({a:g},{b:g},{d0:g},{lam:g})"
 
 
 def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:

@@ -224,14 +224,14 @@ class Harness:
         return pid
 
     def _world_id(self, scenario: str) -> dict:
-        """What of the simulator's own version a cell depends on beyond its spec: the crowd's ``VERSION`` when it
-        has one (``{}`` for a world unchanged since the first tables)."""
-        from trl_nav.envs.crowds import crowd_class
+        """What of the simulator's own version a cell depends on beyond its spec: the crowd's version when it has one
+        (:func:`~trl_nav.envs.crowds.crowd_version`; ``{}`` for a world unchanged since the first tables)."""
+        from trl_nav.envs.crowds import crowd_version
         from trl_nav.envs.scenarios import scenario_config
 
         scen = self.recipe.scenarios[scenario]
         ov = {k: tuple(v) if isinstance(v, list) else v for k, v in scen.overrides.items()}
-        version = crowd_class(scenario_config(scen.scenario, **ov)[0]).VERSION
+        version = crowd_version(scenario_config(scen.scenario, **ov)[0])
         return {} if version is None else {"crowd_version": version}
 
     def _policy_id(self, ckpt: str | None) -> dict:

@@ -40,6 +40,19 @@ class SocialForceParams:
     # within ``cutoff_m`` (the force at 4.5 m is ~1e-6 of its value at 1 m).
     neighbours: int = 0
     cutoff_m: float = 4.5  # [m] used when neighbours > 0
+    # How a pedestrian that sees the robot is pushed by it (SPEC §3.3 ``agents_see_robot``) [PROP]:
+    # "hm": the robot is one more HM β term (the ped–ped ellipse above: point bodies, weak at contact);
+    # "spherical": Ferrer's person–robot force (SPEC §3.2, IRI library) f = A exp((d0 − d)/B) n̂ ·
+    # [λ + (1 − λ)(1 + cos φ)/2], d the centre distance, φ between e_α and the direction to the robot.
+    robot_force: str = "hm"
+    robot_a: float = 2.66  # [m/s²] A
+    robot_b: float = 0.79  # [m] B
+    robot_d0: float = 0.4  # [m] d0
+    robot_lambda: float = 0.59  # λ (1: isotropic)
+
+    def __post_init__(self) -> None:
+        if self.robot_force not in ("hm", "spherical"):
+            raise ValueError(f"SocialForceParams.robot_force must be 'hm' or 'spherical', got {self.robot_force!r}")
 
 
 def _pair_force(r: torch.Tensor, src_vel: torch.Tensor, on: torch.Tensor, p: SocialForceParams) -> torch.Tensor:
@@ -81,6 +94,20 @@ def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
     r_k = r.gather(2, idx[..., None].expand(-1, -1, -1, 2))
     vel_k = src_vel[:, None].expand(-1, pos.shape[1], -1, -1).gather(2, idx[..., None].expand(-1, -1, -1, 2))
     return _pair_force(r_k, vel_k, near.gather(2, idx), p)
+
+
+def robot_spherical_force(pos: torch.Tensor, direction: torch.Tensor, robot_pos: torch.Tensor,
+                          p: SocialForceParams) -> torch.Tensor:
+    """Ferrer's spherical person–robot force ``(B, P, 2)`` on pedestrians at ``pos`` ``(B, P, 2)`` walking
+    toward ``direction`` (unit, ``(B, P, 2)``) from a robot at ``robot_pos`` ``(B, 2)`` (SPEC §3.2):
+    ``A exp((d0 − d)/B) n̂ [λ + (1 − λ)(1 + cos φ)/2]``, n̂ from the robot to the pedestrian, cos φ = e_α · (−n̂)
+    (a robot ahead pushes with weight 1, one behind with λ)."""
+    r = pos - robot_pos[:, None]
+    d = torch.linalg.vector_norm(r, dim=-1)
+    n = r / d.clamp_min(1e-6)[..., None]
+    cos_phi = -(direction * n).sum(-1)
+    aniso = p.robot_lambda + (1.0 - p.robot_lambda) * 0.5 * (1.0 + cos_phi)
+    return (p.robot_a * torch.exp((p.robot_d0 - d) / p.robot_b) * aniso)[..., None] * n
 
 
 def _nearest_wall(x: torch.Tensor, walls: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -140,7 +167,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
             boundary distance ``(B, P)`` and point ``(B, P, 2)`` (:func:`nearest_walls_sorted`).
         p: parameters.
         dt: step [s].
-        robot: optional ``(pos (B, 2), vel (B, 2))`` of the robot as one more repeller (``agents_see_robot``).
+        robot: optional ``(pos (B, 2), vel (B, 2))`` of the robot as one more repeller (``agents_see_robot``), by
+            ``p.robot_force``: an HM β term, or Ferrer's spherical force (:func:`robot_spherical_force`).
         guard_subset: measure the wall guard only for agents that can reach it this step (a host read of
             which: CPU, not under ``torch.compile``); the same result as measuring every agent.
 
@@ -148,7 +176,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
         ``(pos, vel)`` after the step; inactive agents are unchanged.
     """
     f_des = (v0[..., None] * direction - vel) / p.tau
-    f_pair = _ped_ped_forces(pos, vel, active, p, robot)  # (B, P, Q or k, 2)
+    spherical = robot is not None and p.robot_force == "spherical"
+    f_pair = _ped_ped_forces(pos, vel, active, p, None if spherical else robot)  # (B, P, Q or k, 2)
     # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
     fn = torch.linalg.vector_norm(f_pair, dim=-1)
     dot = direction[:, :, None, 0] * -f_pair[..., 0] + direction[:, :, None, 1] * -f_pair[..., 1]  # e_α · (−f)
@@ -162,6 +191,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     away = (pos - c) / d_min.clamp_min(1e-6)[..., None]
     f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d_min / p.r_wall))[..., None] * away
     force = f_des + f_ped + f_wall
+    if robot is not None and spherical:
+        force = force + robot_spherical_force(pos, direction, robot[0], p)
     fnorm = torch.linalg.vector_norm(force, dim=-1, keepdim=True)
     force = force * (p.max_force / fnorm.clamp_min(p.max_force))
     new_vel = vel + dt * force
