@@ -123,6 +123,45 @@ def test_robot_force_config_and_crowd_version():
         NavEnvConfig(map="empty", agent_robot_sphere=(2.66, 0.79, 0.4, 1.5))
 
 
+def test_agents_see_robot_p_draws_per_episode_which_crowds_see_the_robot():
+    """Per episode a row's pedestrians see the robot with probability agents_see_robot_p: each row then steps as
+    an aware or a blind crowd does, and a partial reset keeps the other rows' draws."""
+    from trl_nav.envs.crowds import crowd_version
+
+    cfg = dict(map="empty", num_agents=4, agent_model="sfm")
+    env = NavEnv(NavEnvConfig(**cfg, agents_see_robot_p=0.5), batch_size=32, seed=3)
+    env.reset()
+    c = env.crowd
+    sees = c.sees.clone()
+    assert 0 < int(sees.sum()) < 32
+    env.pose[:, :2] = c.pos[:, 0] + torch.tensor([0.7, 0.0])  # a robot next to every row's first pedestrian
+    state = (c.pos.clone(), c.vel.clone())
+    c.step(env.pose[:, :2], env.vel, env.pose[:, 2], env.rng)
+    for see in (False, True):
+        other = NavEnv(NavEnvConfig(**cfg, agents_see_robot=see), batch_size=32, seed=3)
+        other.reset()
+        for k in SocialForceParams.__dataclass_fields__:
+            assert getattr(other.crowd.params, k) == getattr(c.params, k)
+        for k in ("v0", "target", "stream", "redraws", "active"):
+            setattr(other.crowd, k, getattr(c, k).clone())
+        other.crowd.pos, other.crowd.vel = state[0].clone(), state[1].clone()
+        other.crowd.step(env.pose[:, :2], env.vel, env.pose[:, 2], other.rng)
+        rows = sees if see else ~sees
+        torch.testing.assert_close(other.crowd.pos[rows], c.pos[rows], rtol=0, atol=0)
+        assert not torch.equal(other.crowd.pos[~rows], c.pos[~rows])
+    from tensordict import TensorDict
+
+    mask = torch.zeros(32, 1, dtype=torch.bool)
+    mask[:4] = True
+    env._reset(TensorDict({"_reset": mask}, batch_size=[32]))
+    assert torch.equal(env.crowd.sees[4:], sees[4:])
+    assert crowd_version(env.cfg).endswith("-p0.5")
+    with pytest.raises(ValueError, match="agents_see_robot_p"):
+        NavEnvConfig(**cfg, agents_see_robot_p=1.5)
+    with pytest.raises(ValueError, match="agents_see_robot_p"):
+        NavEnvConfig(**cfg, agents_see_robot=False, agents_see_robot_p=0.5)
+
+
 def test_waypoint_field_leads_around_walls():
     world = load_map("train")
     field = WaypointField(world, 0.3, "cpu", num_targets=4)

@@ -486,6 +486,28 @@ def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
     assert path_cfg == shipped
 
 
+def test_crowd_finetune_recipe_is_the_path_finetune_among_people_with_the_fast_learner():
+    """recipes/finetune_ddpg_crowd.yaml: the path fine-tune's schedule from the shipped policy, without the path,
+    with the crowd of the crowd-training recipe of which a random half of the episodes see the robot, collected by
+    one worker while the compiled learner updates."""
+    from trl_nav.typed_config import to_dict
+
+    crowd = to_dict(load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_crowd.yaml"))
+    path_ft = to_dict(load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_path.yaml"))
+    trained = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_crowd.yaml"))
+    ov = crowd["env"]["overrides"]
+    assert ov.pop("agents_see_robot_p") == 0.5
+    for k in ("agent_model", "num_agents", "agent_density_range"):
+        assert ov.pop(k) == trained["env"]["overrides"][k]
+    assert crowd["collector"]["backend"] == "processes" and crowd["optim"]["compile"] is True
+    for k in ("backend", "workers", "sync"):
+        crowd["collector"][k] = path_ft["collector"][k]
+    crowd["optim"]["compile"] = path_ft["optim"]["compile"]
+    crowd["env"]["global_path"] = path_ft["env"]["global_path"]
+    crowd["logger"]["dir"] = path_ft["logger"]["dir"]
+    assert crowd == path_ft
+
+
 @pytest.mark.parametrize("collector, match", [
     ({"backend": "spark"}, "collector.backend must be 'local', 'processes' or 'ray'"),
     ({"workers": 2}, "unless collector.backend is 'processes' or 'ray'"),

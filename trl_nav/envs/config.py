@@ -66,6 +66,9 @@ class NavEnvConfig:
     agents_see_robot: bool = True
     agent_robot_force: str = "spherical"
     agent_robot_sphere: tuple[float, float, float, float] = (2.66, 0.79, 0.4, 0.59)
+    # [PROP] domain randomisation of the crowd's behaviour (training): per episode, the probability that a row's
+    # social-force pedestrians see the robot (drawn at its reset); None: agents_see_robot for every row
+    agents_see_robot_p: float | None = None
     # [PROP] SFM crowds of random density: per episode ρ ~ U[low, high] agents per 100 m² of the start's free
     # part, at most num_agents (slots); None: every slot walks (the paper's fixed counts)
     agent_density_range: tuple[float, float] | None = None
@@ -143,6 +146,12 @@ class NavEnvConfig:
         a, b_, _d0, lam = self.agent_robot_sphere
         require(all(finite(v) for v in self.agent_robot_sphere) and a >= 0 and b_ > 0 and 0 <= lam <= 1,
                 "agent_robot_sphere", "(A >= 0 [m/s^2], B > 0 [m], d0 [m], 0 <= lambda <= 1)", self.agent_robot_sphere)
+        if self.agents_see_robot_p is not None:
+            q = self.agents_see_robot_p
+            require(finite(q) and 0 <= q <= 1, "agents_see_robot_p", "None or a probability in [0, 1]", q)
+            require(self.agents_see_robot, "agents_see_robot_p",
+                    "None unless agents_see_robot is true (the robot's force: agent_robot_force)", q)
+            require(self.agent_model == "sfm", "agents_see_robot_p", "None unless agent_model is 'sfm'", q)
         lo, hi = self.agent_speed_range
         require(finite(lo) and finite(hi) and 0 <= lo <= hi, "agent_speed_range", "(low, high) with 0 <= low <= high",
                 self.agent_speed_range)

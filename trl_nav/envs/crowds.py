@@ -270,7 +270,7 @@ class SocialForceCrowd(Crowd):
     #: ``stream``/``redraws``: each agent's target redraws come from its own stream (:mod:`trl_nav.sim.streams`;
     #: key drawn at reset, counter = redraws so far), so rows step apart and an agent's k-th target is the same
     #: whatever the robot does.
-    STATE = (*Crowd.STATE, "v0", "target", "stream", "redraws")
+    STATE = (*Crowd.STATE, "v0", "target", "stream", "redraws", "sees")
     VERSION = "sfm-streams-1"  # per-agent target streams (the shared generator before)
     TARGET_TRIES = 8
 
@@ -284,6 +284,8 @@ class SocialForceCrowd(Crowd):
         self.target = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
         self.stream = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
         self.redraws = torch.zeros(batch, self.num_agents, dtype=torch.long, device=device)
+        #: rows whose pedestrians see the robot (all unless ``agents_see_robot_p`` draws them per episode)
+        self.sees = torch.ones(batch, dtype=torch.bool, device=device)
         self._sorted_walls = False
         if self.num_agents:
             self.field = WaypointField.for_map(world, cfg.agent_radius, device)
@@ -308,6 +310,8 @@ class SocialForceCrowd(Crowd):
         self.active[rows] = True if self.cfg.agent_density_range is None else self._density_active(start, bad, gen)
         self.stream[rows] = stream_keys((n, p), gen, self.device)
         self.redraws[rows] = 0
+        if self.cfg.agents_see_robot_p is not None:  # drawn last: without it the draws are those of before
+            self.sees[rows] = torch.rand(n, generator=gen, device=self.device) < self.cfg.agents_see_robot_p
         return self._crowding(rows, start, goal)
 
     def step(self, robot_pos, robot_cmd, robot_heading, gen, rows=None):
@@ -322,6 +326,7 @@ class SocialForceCrowd(Crowd):
             robot = (pick(robot[0]), pick(robot[1]))
         pos, vel, v0, active = pick(self.pos), pick(self.vel), pick(self.v0), pick(self.active)
         target, stream, redraws = pick(self.target), pick(self.stream), pick(self.redraws)
+        sees = None if self.cfg.agents_see_robot_p is None else pick(self.sees)
         direction, arrived = self.field.direction(pos, target)
         # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
         # (On an accelerator: a dense draw merged in, no host read; trl_nav.sim.device.)
@@ -343,7 +348,7 @@ class SocialForceCrowd(Crowd):
                 else self.walls.candidates(pos[r])
             return self._sfm(pos[r], vel[r], direction[r], v0[r], act, walls,
                              self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]),
-                             guard_subset)
+                             guard_subset, None if sees is None else sees[r])
 
         chunk = self.cfg.sfm_chunk if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
         pos, vel = in_row_blocks(block, pos.shape[0], chunk)
@@ -417,10 +422,12 @@ def crowd_version(cfg) -> str | None:
     (``agent_robot_force``: its default changed, so a cell whose overrides are the same can have other people)."""
     cls = crowd_class(cfg)
     social = cls is SocialForceCrowd or (cls is CrossingCrowd and cfg.crossing_model == "sfm")
-    if not (social and cfg.agents_see_robot and cfg.agent_robot_force != "hm"):
+    if not (social and cfg.agents_see_robot and (cfg.agent_robot_force != "hm" or cfg.agents_see_robot_p is not None)):
         return cls.VERSION
     a, b, d0, lam = cfg.agent_robot_sphere
-    return f"{cls.VERSION or 'crossing-sfm'}+robot-{cfg.agent_robot_force}({a:g},{b:g},{d0:g},{lam:g})"
+    law = "robot-hm" if cfg.agent_robot_force == "hm" else f"robot-{cfg.agent_robot_force}({a:g},{b:g},{d0:g},{lam:g})"
+    share = "" if cfg.agents_see_robot_p is None else f"-p{cfg.agents_see_robot_p:g}"
+    return f"{cls.VERSION or 'crossing-sfm'}+{law}{share}"
 
 
 def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:

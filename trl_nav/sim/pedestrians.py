@@ -71,14 +71,16 @@ def _pair_force(r: torch.Tensor, src_vel: torch.Tensor, on: torch.Tensor, p: Soc
     return f * on[..., None]
 
 
-def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None):
+def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None, extra_on=None):
     """Pair forces f_αβ ``(B, P, Q, 2)`` (Q sources: every agent, or the ``p.neighbours`` nearest within
-    ``p.cutoff_m``); ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller (the robot)."""
+    ``p.cutoff_m``); ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller (the robot), felt in the rows of
+    ``extra_on`` ``(B,)`` (None: every row)."""
     src_pos, src_vel, src_on = pos, vel, active
     if extra is not None:
         src_pos = torch.cat((pos, extra[0][:, None]), 1)
         src_vel = torch.cat((vel, extra[1][:, None]), 1)
-        src_on = torch.cat((active, torch.ones_like(active[:, :1])), 1)
+        on = torch.ones_like(active[:, :1]) if extra_on is None else extra_on[:, None]
+        src_on = torch.cat((active, on), 1)
     q = src_pos.shape[1]
     eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
     on = src_on[:, None, :] & active[:, :, None] & ~eye  # (B, P, Q)
@@ -154,7 +156,8 @@ def _subset_wall_distance(x: torch.Tensor, walls, mask: torch.Tensor) -> torch.T
 def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Tensor, v0: torch.Tensor,
                       active: torch.Tensor, walls: torch.Tensor, p: SocialForceParams, dt: float,
                       robot: tuple[torch.Tensor, torch.Tensor] | None = None,
-                      guard_subset: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+                      guard_subset: bool = False,
+                      robot_on: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """One explicit step of the social force model.
 
     Args:
@@ -171,13 +174,14 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
             ``p.robot_force``: an HM β term, or Ferrer's spherical force (:func:`robot_spherical_force`).
         guard_subset: measure the wall guard only for agents that can reach it this step (a host read of
             which: CPU, not under ``torch.compile``); the same result as measuring every agent.
+        robot_on: ``(B,)`` rows whose pedestrians see the robot (None: every row; ``agents_see_robot_p``).
 
     Returns:
         ``(pos, vel)`` after the step; inactive agents are unchanged.
     """
     f_des = (v0[..., None] * direction - vel) / p.tau
     spherical = robot is not None and p.robot_force == "spherical"
-    f_pair = _ped_ped_forces(pos, vel, active, p, None if spherical else robot)  # (B, P, Q or k, 2)
+    f_pair = _ped_ped_forces(pos, vel, active, p, None if spherical else robot, robot_on)  # (B, P, Q or k, 2)
     # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
     fn = torch.linalg.vector_norm(f_pair, dim=-1)
     dot = direction[:, :, None, 0] * -f_pair[..., 0] + direction[:, :, None, 1] * -f_pair[..., 1]  # e_α · (−f)
@@ -192,7 +196,8 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d_min / p.r_wall))[..., None] * away
     force = f_des + f_ped + f_wall
     if robot is not None and spherical:
-        force = force + robot_spherical_force(pos, direction, robot[0], p)
+        f_rob = robot_spherical_force(pos, direction, robot[0], p)
+        force = force + (f_rob if robot_on is None else f_rob * robot_on[:, None, None])
     fnorm = torch.linalg.vector_norm(force, dim=-1, keepdim=True)
     force = force * (p.max_force / fnorm.clamp_min(p.max_force))
     new_vel = vel + dt * force
