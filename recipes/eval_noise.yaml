@@ -22,3 +22,6 @@ models:
   APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP+AT (robust): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3}}}
+  # + AT's noise gate (max_noise_m 0.3: AT stands down where the scan's own noise estimate exceeds 0.3 m), chosen on
+  # the training pool by recipes/sweep_at_noise_gate.yaml
+  APP+AT (robust, gated): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3, max_noise_m: 0.3}}}

@@ -165,6 +165,32 @@ def test_anticipative_turn_robustness_options():
         AnticipativeTurn(min_points=0)
 
 
+def test_scan_noise_estimates_sigma_and_the_gate_stands_at_down_on_a_noisy_scan():
+    """scan_noise recovers σ from one scan (a wall 2 m away on every beam; 0 without returns), and AT with
+    max_noise_m starts no turn where the scan is noisier than that, while the same wall ahead fires it on a
+    clean scan."""
+    from trl_nav.transforms import AnticipativeTurn
+    from trl_nav.transforms.anticipative_turn import scan_noise
+
+    g = torch.Generator().manual_seed(0)
+    for sigma in (0.1, 0.4, 0.8):
+        est = scan_noise((2.0 + sigma * torch.randn(200, 64, generator=g)).clamp(0.0, 4.99), 5.0)
+        assert abs(float(est.mean()) - sigma) < 0.1 * sigma
+    assert torch.equal(scan_noise(torch.full((1, 64), 5.0), 5.0), torch.zeros(1))
+    lidar = torch.full((2, 64), 1.5)
+    lidar[:, 28:36] = 0.45  # a wall 0.45 m ahead of both rows
+    lidar[1] += 0.6 * torch.randn(64, generator=g)  # row 1's scan is very noisy
+    lidar = lidar.clamp(0.05, 5.0)
+    td = TensorDict({"lidar": lidar, "robot_vel": torch.zeros(2, 2), "action": torch.tensor([[0.8, 0.0]] * 2)},
+                    batch_size=[2])
+    plain = AnticipativeTurn(seed=0).inv(td.clone())["action"]
+    assert plain[0, 0] == 0.0 and plain[1, 0] == 0.0
+    gated = AnticipativeTurn(seed=0, max_noise_m=0.3).inv(td.clone())["action"]
+    assert gated[0, 0] == 0.0 and torch.equal(gated[1], torch.tensor([0.8, 0.0]))  # stood down on row 1 only
+    with pytest.raises(ValueError, match="max_noise_m"):
+        AnticipativeTurn(max_noise_m=-0.1)
+
+
 def test_strategy_builder_validates_order_and_combination():
     from trl_nav.transforms.strategy import build_strategy, validate_strategy, with_strategy
 

@@ -9,6 +9,7 @@ reset on (partial) resets; the random turn rates come from a stream of its own s
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import torch
@@ -30,6 +31,17 @@ def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, rad
     return inside.any(-1) if min_points <= 1 else inside.sum(-1) >= min_points
 
 
+def scan_noise(ranges: torch.Tensor, range_max: float) -> torch.Tensor:
+    """Robust per-scan estimate ``(B,)`` of the lidar's range noise σ [m] from a scan ``(B, N)``: the median
+    |r_i − r_(i+1)| over neighbouring beams that both hold a return, / (√2 · 0.6745) (the median of |N(0, 2σ²)|).
+    Walls seen 3.5° apart add a few centimetres; a scan with fewer than 2 such pairs gives 0 (no evidence)."""
+    r = ranges
+    both = (r[..., 1:] < range_max - 1e-6) & (r[..., :-1] < range_max - 1e-6)
+    diff = torch.where(both, (r[..., 1:] - r[..., :-1]).abs(), torch.full_like(r[..., 1:], float("nan")))
+    med = torch.nanmedian(diff, dim=-1).values
+    return torch.where(both.sum(-1) >= 2, med, torch.zeros_like(med)) / (math.sqrt(2.0) * 0.6745)
+
+
 class AnticipativeTurn(ActionTransform):
     """Anticipative Turn on top of the hybrid action.
 
@@ -47,6 +59,10 @@ class AnticipativeTurn(ActionTransform):
             SPEC §5.1's rule; more is a debounce against noise (independent per scan; an obstacle persists):
             while a threat waits for confirmation the robot stands still (ω as commanded), so the debounce
             never drives into what it is confirming.
+        max_noise_m: stand down above this lidar noise [PROP] (0: never). Per step and row, σ is estimated from the
+            scan itself (:func:`scan_noise`); where it exceeds ``max_noise_m`` no new turn starts and the hybrid
+            action passes unchanged: at that noise a return in the swept disc says little about an obstacle there,
+            and the policy below has been trained with a noisy scan (a running turn finishes).
         seed: seed of the fallback generator (outside a NavEnv).
     """
 
@@ -61,9 +77,11 @@ class AnticipativeTurn(ActionTransform):
     def __init__(self, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, turn_range=(0.5, 1.0), min_linear: float = 0.1,
                  moving_speed: float = 0.1, exclude_margin: float = 0.15, margin: float = 0.0, min_points: int = 1,
-                 confirm_steps: int = 1, seed: int = 0) -> None:
+                 confirm_steps: int = 1, max_noise_m: float = 0.0, seed: int = 0) -> None:
         if int(min_points) < 1 or int(confirm_steps) < 1:
             raise ValueError(f"min_points and confirm_steps must be integers >= 1, got {min_points}, {confirm_steps}")
+        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
+            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
         # Reads the scan (the real one under ``lidar_real`` where APP left it), the tracked agents and the robot's
         # velocity (to leave moving people out of the static points); writes only the action (inv).
         super().__init__(in_keys=["lidar", "lidar_real", *agent_keys(), "robot_vel"], out_keys=[],
@@ -72,6 +90,7 @@ class AnticipativeTurn(ActionTransform):
         self.turn_range, self.min_linear, self.moving_speed = tuple(turn_range), min_linear, moving_speed
         self.exclude_margin, self.margin, self.min_points = exclude_margin, margin, int(min_points)
         self.confirm_steps = int(confirm_steps)
+        self.max_noise_m = float(max_noise_m)
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("phase", torch.zeros(0, dtype=torch.long))
         self.register_buffer("turn_rate", torch.zeros(0))
@@ -91,10 +110,13 @@ class AnticipativeTurn(ActionTransform):
             self.restarts = torch.zeros(b, dtype=torch.long, device=device)
             self.threat_run = torch.zeros(b, dtype=torch.long, device=device)
 
-    def _static_points(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+    def _scan(self, td: TensorDictBase) -> torch.Tensor:
         ranges = td.get("lidar_real", None)
         ranges = td["lidar"] if ranges is None else ranges
-        ranges = ranges[..., -self.angles.shape[0]:]
+        return ranges[..., -self.angles.shape[0]:]
+
+    def _static_points(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        ranges = self._scan(td)
         pts, valid = scan_points(ranges, self.angles, self.range_max)
         if "agents" in td.keys():
             ag = td["agents"]
@@ -121,6 +143,8 @@ class AnticipativeTurn(ActionTransform):
         v, w = action[:, 0], action[:, 1]
         end = torch.stack((v * self.dt * torch.cos(w * self.dt / 2), v * self.dt * torch.sin(w * self.dt / 2)), -1)
         idle = self.phase == 0
+        if self.max_noise_m > 0:  # too noisy a scan to predict a collision from: no new turn
+            idle = idle & (scan_noise(self._scan(td), self.range_max) <= self.max_noise_m)
         threat = idle & swept_hits(pts, valid, end, r, self.min_points)
         self.threat_run = torch.where(threat, self.threat_run + 1, 0)
         start = threat & (self.threat_run >= self.confirm_steps)
