@@ -316,3 +316,26 @@ def test_sorted_wall_distances_match_the_padded_lists():
         a = torch.rand(8, 2, generator=gen) * torch.tensor([1.0, 2.0]) - torch.tensor([0.0, 1.0])
         tds = [e.step(td.set("action", a.clone()))["next"] for e, td in zip(envs, tds, strict=True)]
         assert torch.equal(envs[0].crowd.pos, envs[1].crowd.pos)
+
+
+def test_closest_passes_of_real_walkers_by_standing_people_and_of_a_moving_obstacle():
+    """closest_passes: one value per pass (a walker within reach of something standing), the smallest centre
+    distance; the real recording in tests/data has passes, none through a standing person; a walker that
+    passes a standing point twice counts twice; shapes are checked."""
+    from pathlib import Path
+
+    from trl_nav.eval.crowd_stats import closest_passes
+    from trl_nav.sim.replay import load_tracks
+
+    tr = load_tracks(Path(__file__).parent / "data" / "trajectories" / "zara1.txt", fps=2.5, dt=0.4)
+    d = closest_passes(tr.pos[None], tr.active[None], 0.4)
+    assert d.size > 10 and (d > 0.3).all() and (d <= 3.0).all()
+    t = torch.arange(21, dtype=torch.float64)
+    x = torch.where(t <= 10, -2.0 + 0.4 * t, 2.0 - 0.4 * (t - 10))  # 1 m/s to x = 2 and back, through x = 0 twice
+    walker = torch.stack((x, torch.full_like(x, 0.7)), -1)[None, :, None]  # (1, T, 1, 2), 0.7 m beside the line
+    present = torch.ones(1, 21, 1, dtype=torch.bool)
+    passes = closest_passes(walker, present, 0.4, obstacle=torch.zeros(1, 21, 2), reach=1.5)
+    assert np.allclose(passes, [0.7, 0.7])  # out of reach at the turn: two passes
+    assert closest_passes(walker, present, 0.4, obstacle=torch.zeros(1, 21, 2)).size == 1  # within 3 m throughout
+    with pytest.raises(ValueError, match="obstacle"):
+        closest_passes(walker, present, 0.4, obstacle=torch.zeros(21, 2))

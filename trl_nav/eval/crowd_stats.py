@@ -81,6 +81,60 @@ def crowd_stats(pos: torch.Tensor | np.ndarray, present: torch.Tensor | np.ndarr
     return CrowdStats(speeds, nn_dist, rates, hours)
 
 
+def closest_passes(pos: torch.Tensor | np.ndarray, present: torch.Tensor | np.ndarray, dt: float,
+                   obstacle: torch.Tensor | np.ndarray | None = None, walking_speed: float = 0.5,
+                   standing_speed: float = 0.1, reach: float = 3.0) -> np.ndarray:
+    """How close walkers pass something standing: per pass, the smallest centre distance [m].
+
+    A pass is a run of consecutive samples in which one agent walks (speed ≥ ``walking_speed``) within ``reach`` of
+    one standing thing: another agent of ``pos`` ``(B, T, P, 2)`` standing at that sample (speed <
+    ``standing_speed``; real recordings: people waiting, talking, looking in shop windows), or, when ``obstacle``
+    ``(B, T, 2)`` is given, that point instead (the simulated standing robot). Speeds are finite differences over
+    ``dt``; the first sample of a recording has none. A walker who stops near the thing ends its pass.
+
+    Example:
+        >>> t = torch.arange(9, dtype=torch.float32)
+        >>> walker = torch.stack((t * 0.4 - 1.6, torch.full((9,), 0.5)), -1)   # 1 m/s, passing 0.5 m aside
+        >>> stander = torch.zeros(9, 2)
+        >>> d = closest_passes(torch.stack((walker, stander), 1)[None], torch.ones(1, 9, 2, dtype=torch.bool), 0.4)
+        >>> d.round(2).tolist()
+        [0.5]
+    """
+    pos = torch.as_tensor(pos, dtype=torch.float64)
+    present = torch.as_tensor(present, dtype=torch.bool)
+    if pos.dim() != 4 or pos.shape[:-1] != present.shape or pos.shape[-1] != 2:
+        raise ValueError(f"positions {tuple(pos.shape)} and presence {tuple(present.shape)}: expected (B, T, P, 2) "
+                         "and (B, T, P)")
+    speed = torch.full(present.shape, float("nan"), dtype=torch.float64)
+    speed[:, 1:] = torch.linalg.vector_norm(pos[:, 1:] - pos[:, :-1], dim=-1) / dt
+    ok = present & torch.isfinite(speed)
+    ok[:, 1:] &= present[:, :-1]
+    walking = ok & (speed >= walking_speed)  # (B, T, P)
+    if obstacle is None:
+        standing = ok & (speed < standing_speed)
+        d = torch.linalg.vector_norm(pos[:, :, :, None] - pos[:, :, None], dim=-1)  # (B, T, P walker, Q stander)
+        pair = walking[..., :, None] & standing[..., None, :] & ~torch.eye(pos.shape[2], dtype=torch.bool)
+    else:
+        obstacle = torch.as_tensor(obstacle, dtype=torch.float64)
+        if obstacle.shape != (pos.shape[0], pos.shape[1], 2):
+            want = (pos.shape[0], pos.shape[1], 2)
+            raise ValueError(f"obstacle {tuple(obstacle.shape)}: expected (B, T, 2) = {want}")
+        d = torch.linalg.vector_norm(pos - obstacle[:, :, None], dim=-1)[..., None]  # (B, T, P, 1)
+        pair = walking[..., None]
+    m = pair & (d <= reach)
+    # Series (B, P, Q) over time, flattened so that each series' samples are consecutive: a pass starts where the
+    # mask turns on; the minimum of each run (runs never span two series: a series' first sample has no predecessor)
+    t = m.shape[1]
+    m = m.permute(0, 2, 3, 1).reshape(-1, t)
+    dd = torch.where(m, d.permute(0, 2, 3, 1).reshape(-1, t), float("inf"))
+    start = m.clone()
+    start[:, 1:] &= ~m[:, :-1]
+    idx = np.flatnonzero(start.reshape(-1).numpy())
+    if idx.size == 0:
+        return np.zeros(0)
+    return np.minimum.reduceat(dd.reshape(-1).numpy(), idx)
+
+
 def wasserstein_1d(a: np.ndarray, b: np.ndarray) -> float:
     """Earth mover's distance between two 1-D samples (``scipy.stats.wasserstein_distance``).
 
