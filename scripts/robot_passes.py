@@ -114,12 +114,14 @@ def main() -> None:
     for (name, d), st in zip(samples.items(), styles, strict=True):
         if d.size:
             x = np.sort(d)
-            ax.plot(x, np.arange(1, x.size + 1) / x.size, st, label=name.split(" (")[0] + f" ({x.size} passes)")
+            label = name.split(" (simulated")[0].split(" (real")[0]
+            label += " (real, standing people)" if "(real" in name else " (sim, standing robot)"
+            ax.plot(x, np.arange(1, x.size + 1) / x.size, st, label=f"{label}: {x.size} passes")
     ax.axvline(0.6, color="grey", lw=0.8, ls=":")
     ax.set_xlim(0, 3)
     ax.set_xlabel("closest centre distance of a pass [m]  (dotted: simulated contact)")
     ax.set_ylabel("share of passes")
-    ax.set_title("walkers passing something standing: real people vs simulated pedestrians by a robot")
+    ax.set_title("How close walkers pass something standing")
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "robot_passes.png", dpi=120)
