@@ -13,40 +13,22 @@ calibration.png (our default and the best setting against zara1 + zara2).
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
-from pathlib import Path
 
 import numpy as np
-import torch
+from _crowd_cli import crowd_args
 
 from trl_nav.atomic import atomic_write_text
 from trl_nav.eval.crowd_stats import crowd_stats, simulate_crowd, wasserstein_1d
-from trl_nav.sim.replay import load_tracks
 
 GRID = {"agent_speed_range": [(0.6, 1.2), (0.8, 1.2), (1.0, 1.2)], "sfm_tau": [0.5, 1.0], "sfm_sigma_ped": [0.3, 0.5]}
 DEFAULT = {"agent_speed_range": (0.6, 1.2), "sfm_tau": 0.5, "sfm_sigma_ped": 0.3}
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--data", default="../shared/data/trajectories")
-    ap.add_argument("--out", default="experiments/crowd_calibration")
-    ap.add_argument("--steps", type=int, default=1200)
-    ap.add_argument("--batch", type=int, default=8)
-    ap.add_argument("--agents", type=int, default=12)
-    args = ap.parse_args()
-    torch.set_num_threads(1)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    real = {}
-    for name in ("zara1", "zara2"):
-        path = Path(args.data) / f"{name}.txt"
-        if not path.exists():
-            raise SystemExit(f"{path}: not found (the UCY recordings of ../shared/data/trajectories; --data DIR)")
-        tr = load_tracks(path, fps=2.5, dt=0.4)
-        real[name] = crowd_stats(tr.pos, tr.active, 0.4)
+    args, out, tracks = crowd_args(__doc__)
+    real = {name: crowd_stats(tr.pos, tr.active, 0.4) for name, tr in tracks.items()}
     speeds = np.concatenate([s.speeds for s in real.values()])
     nn = np.concatenate([s.nn_dist for s in real.values()])
     rows = []

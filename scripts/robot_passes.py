@@ -15,16 +15,14 @@ Writes robot_passes.json, robot_passes.md and robot_passes.png.
 
 from __future__ import annotations
 
-import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
+from _crowd_cli import crowd_args
 
 from trl_nav.atomic import atomic_write_text
 from trl_nav.eval.crowd_stats import closest_passes, wasserstein_1d
-from trl_nav.sim.replay import load_tracks
 
 LAWS = {"blind": {"agents_see_robot": False},
         "robot-aware (HM)": {"agents_see_robot": True, "agent_robot_force": "hm"},
@@ -60,23 +58,9 @@ def _row(name: str, d: np.ndarray) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--data", default="../shared/data/trajectories")
-    ap.add_argument("--out", default="experiments/crowd_calibration")
-    ap.add_argument("--steps", type=int, default=1200)
-    ap.add_argument("--batch", type=int, default=8)
-    ap.add_argument("--agents", type=int, default=12)
-    args = ap.parse_args()
-    torch.set_num_threads(1)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    samples = {}
-    for name in ("zara1", "zara2"):
-        path = Path(args.data) / f"{name}.txt"
-        if not path.exists():
-            raise SystemExit(f"{path}: not found (the UCY recordings of ../shared/data/trajectories; --data DIR)")
-        tr = load_tracks(path, fps=2.5, dt=0.4)
-        samples[f"{name} (real: people passing standing people)"] = closest_passes(tr.pos[None], tr.active[None], 0.4)
+    args, out, tracks = crowd_args(__doc__.split("\n\n")[0])
+    samples = {f"{name} (real: people passing standing people)": closest_passes(tr.pos[None], tr.active[None], 0.4)
+               for name, tr in tracks.items()}
     for name, law in LAWS.items():
         samples[f"{name} (simulated: pedestrians passing a standing robot)"] = \
             simulate(law, args.steps, args.batch, args.agents)
