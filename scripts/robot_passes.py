@@ -37,8 +37,7 @@ def simulate(law: dict, steps: int, batch: int, agents: int, seed: int = 0) -> n
     cfg = NavEnvConfig(map="empty", num_agents=agents, agent_model="sfm", fixed_start=(10.0, 10.0, 0.0),
                        fixed_goal=(10.0, 10.6), goal_tolerance=0.01, **law)
     env = NavEnv(cfg, batch_size=batch, seed=seed)
-    td = env.reset()
-    td["action"] = torch.zeros(batch, 2)
+    env.reset()
     pos, act = [], []
     for k in range(steps):
         env.crowd.step(env.pose[:, :2], torch.zeros(batch, 2), env.pose[:, 2], env.rng)  # the robot stands

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from trl_nav.sim.crossings import CROSSING_CASES, MAX_CROSSING_AGENTS
+from trl_nav.sim.pedestrians import ROBOT_FORCES
 from trl_nav.sim.reward import RewardWeights
 from trl_nav.typed_config import check_types, require
 
@@ -14,7 +15,6 @@ ENV_VERSION = "nav-v1"
 
 AGENT_MODELS = ("sfm", "cvm", "replay", "crossing")
 GOAL_MODES = ("ed", "pd")
-ROBOT_FORCES = ("hm", "spherical")  # agent_robot_force
 
 
 @dataclass
@@ -60,7 +60,7 @@ class NavEnvConfig:
     agent_max_speed: float = 1.2  # [m/s] hard cap, SPEC §3.2
     # SPEC §3.3 / O-17 [PROP, decided by evidence: docs/environment.md "Pedestrians and the robot"]: pedestrians
     # see the robot and give way to it by Ferrer's person-robot force ("spherical", SPEC §3.2, parameters
-    # agent_robot_sphere = (A [m/s²], B [m], d0 [m], λ) fitted by the IRI group to people meeting a robot);
+    # agent_robot_sphere = (A [m/s²], B [m], d0 [m], λ): the person-robot values of the IRI people-prediction library);
     # "hm": the robot as one more HM pedestrian (SPEC §3.1: point bodies, ~1 m/s² at contact against a drive of up
     # to 2.4 m/s², so people walk into it); agents_see_robot = False: blind pedestrians (the earlier default)
     agents_see_robot: bool = True

@@ -422,12 +422,11 @@ def crowd_version(cfg) -> str | None:
     (``agent_robot_force``: its default changed, so a cell whose overrides are the same can have other people)."""
     cls = crowd_class(cfg)
     social = cls is SocialForceCrowd or (cls is CrossingCrowd and cfg.crossing_model == "sfm")
-    if not (social and cfg.agents_see_robot and (cfg.agent_robot_force != "hm" or cfg.agents_see_robot_p is not None)):
-        return cls.VERSION
-    a, b, d0, lam = cfg.agent_robot_sphere
-    law = "robot-hm" if cfg.agent_robot_force == "hm" else f"robot-{cfg.agent_robot_force}({a:g},{b:g},{d0:g},{lam:g})"
-    share = "" if cfg.agents_see_robot_p is None else f"-p{cfg.agents_see_robot_p:g}"
-    return f"{cls.VERSION or 'crossing-sfm'}+{law}{share}"
+    spherical, share = cfg.agent_robot_force == "spherical", cfg.agents_see_robot_p
+    if not (social and cfg.agents_see_robot) or (not spherical and share is None):
+        return cls.VERSION  # the laws the stored cells were measured with before the option existed
+    law = "robot-hm" if not spherical else "robot-spherical({:g},{:g},{:g},{:g})".format(*cfg.agent_robot_sphere)
+    return f"{cls.VERSION or 'crossing-sfm'}+{law}" + ("" if share is None else f"-p{share:g}")
 
 
 def make_crowd(cfg, world: WorldMap, batch: int, device: torch.device) -> Crowd:

@@ -105,10 +105,10 @@ def closest_passes(pos: torch.Tensor | np.ndarray, present: torch.Tensor | np.nd
     if pos.dim() != 4 or pos.shape[:-1] != present.shape or pos.shape[-1] != 2:
         raise ValueError(f"positions {tuple(pos.shape)} and presence {tuple(present.shape)}: expected (B, T, P, 2) "
                          "and (B, T, P)")
-    speed = torch.full(present.shape, float("nan"), dtype=torch.float64)
+    speed = torch.zeros(present.shape, dtype=torch.float64)
     speed[:, 1:] = torch.linalg.vector_norm(pos[:, 1:] - pos[:, :-1], dim=-1) / dt
-    ok = present & torch.isfinite(speed)
-    ok[:, 1:] &= present[:, :-1]
+    ok = torch.zeros_like(present)  # a speed exists: present at this sample and the one before
+    ok[:, 1:] = present[:, 1:] & present[:, :-1]
     walking = ok & (speed >= walking_speed)  # (B, T, P)
     if obstacle is None:
         standing = ok & (speed < standing_speed)

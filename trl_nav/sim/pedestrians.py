@@ -20,6 +20,9 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from trl_nav.sim.geometry import point_segment_distance
 from trl_nav.sim.world_map import WorldMap
 
+#: How pedestrians that see the robot are pushed by it (``SocialForceParams.robot_force``).
+ROBOT_FORCES = ("hm", "spherical")
+
 
 @dataclass(frozen=True)
 class SocialForceParams:
@@ -51,8 +54,8 @@ class SocialForceParams:
     robot_lambda: float = 0.59  # λ (1: isotropic)
 
     def __post_init__(self) -> None:
-        if self.robot_force not in ("hm", "spherical"):
-            raise ValueError(f"SocialForceParams.robot_force must be 'hm' or 'spherical', got {self.robot_force!r}")
+        if self.robot_force not in ROBOT_FORCES:
+            raise ValueError(f"SocialForceParams.robot_force must be one of {ROBOT_FORCES}, got {self.robot_force!r}")
 
 
 def _pair_force(r: torch.Tensor, src_vel: torch.Tensor, on: torch.Tensor, p: SocialForceParams) -> torch.Tensor:

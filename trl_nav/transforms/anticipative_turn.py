@@ -115,8 +115,7 @@ class AnticipativeTurn(ActionTransform):
         ranges = td["lidar"] if ranges is None else ranges
         return ranges[..., -self.angles.shape[0]:]
 
-    def _static_points(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        ranges = self._scan(td)
+    def _static_points(self, td: TensorDictBase, ranges: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         pts, valid = scan_points(ranges, self.angles, self.range_max)
         if "agents" in td.keys():
             ag = td["agents"]
@@ -138,13 +137,14 @@ class AnticipativeTurn(ActionTransform):
         action = td["action"]
         b, dev = action.shape[0], action.device
         self._ensure(b, dev)
-        pts, valid = self._static_points(td)
+        ranges = self._scan(td)
+        pts, valid = self._static_points(td, ranges)
         r = self.robot_radius + self.margin
         v, w = action[:, 0], action[:, 1]
         end = torch.stack((v * self.dt * torch.cos(w * self.dt / 2), v * self.dt * torch.sin(w * self.dt / 2)), -1)
         idle = self.phase == 0
         if self.max_noise_m > 0:  # too noisy a scan to predict a collision from: no new turn
-            idle = idle & (scan_noise(self._scan(td), self.range_max) <= self.max_noise_m)
+            idle = idle & (scan_noise(ranges, self.range_max) <= self.max_noise_m)
         threat = idle & swept_hits(pts, valid, end, r, self.min_points)
         self.threat_run = torch.where(threat, self.threat_run + 1, 0)
         start = threat & (self.threat_run >= self.confirm_steps)
