@@ -3,7 +3,8 @@
 Usage: python scripts/bench_env.py [--quick] [--threads N] [--batches 1 64 1024 4096] [--agents 0 20 100]
                                    [--compile] [--geodesic] [--episode-pool N]
 
-``--compile`` also times the torch.compile'd kernels, ``--geodesic`` the env with the geodesic progress
+``--compile`` also times the torch.compile'd kernels, ``--compile-step`` the whole step as one compiled graph
+(``NavEnvConfig.compile_step``), ``--geodesic`` the env with the geodesic progress
 reward (a path-distance field per reset goal, a lookup per step), ``--sfm-neighbours K`` the SFM with a
 neighbour list (the K nearest within 4.5 m) instead of the exact pair sum, ``--denormal`` the env with
 float32 subnormals kept (``flush_denormal=False``, "plain") against flushed to zero (the default),
@@ -42,8 +43,8 @@ from trl_nav.sim.reward import RewardWeights
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
           geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64,
-          sfm_chunk: int = 256, lidar_trim: bool = True, episode_pool: int | None = None):
-    if compile:
+          sfm_chunk: int = 256, lidar_trim: bool = True, episode_pool: int | None = None, compile_step: bool = False):
+    if compile or compile_step:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
         torch._dynamo.reset()
@@ -55,7 +56,7 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
     env = NavEnv(NavEnvConfig(**{"map": map_name, **pool}, num_agents=agents, agent_model="sfm", compile=compile,
                               reward=reward, sfm_neighbours=sfm_neighbours, flush_denormal=flush_denormal,
                               lidar_chunk=lidar_chunk, sfm_chunk=sfm_chunk, lidar_trim=lidar_trim,
-                              episode_pool=episode_pool),
+                              episode_pool=episode_pool, compile_step=compile_step),
                  batch_size=batch, device=device, seed=0)
     td = env.reset()
     if env.pool_size:  # the pool is drawn at the first partial reset: before the timed region
@@ -141,6 +142,8 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--quick", action="store_true", help="fewer steps per configuration")
     ap.add_argument("--compile", action="store_true", help="also time the torch.compile'd kernels (same run)")
+    ap.add_argument("--compile-step", action="store_true",
+                    help="also time the whole step as one compiled graph (same run)")
     ap.add_argument("--geodesic", action="store_true", help="also time the geodesic progress reward (same run)")
     ap.add_argument("--sfm-neighbours", type=int, default=0, help="also time the SFM neighbour list (same run)")
     ap.add_argument("--denormal", action="store_true", help="time subnormals kept (plain) vs flushed (same run)")
@@ -159,14 +162,15 @@ def main() -> None:
         print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
               f"threads {args.threads}", flush=True)
         return compare_revisions(args)
-    if sum((args.compile, args.geodesic and not args.episode_pool, args.episode_pool > 0, args.sfm_neighbours > 0,
+    if sum((args.compile, args.compile_step, args.geodesic and not args.episode_pool, args.episode_pool > 0, args.sfm_neighbours > 0,
             args.denormal, args.lidar_chunk > 0, args.sfm_chunk > 0, args.lidar_trim)) > 1:
-        ap.error("--compile, --geodesic, --episode-pool, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: "
+        ap.error("--compile, --compile-step, --geodesic, --episode-pool, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: "
                  "one comparison per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)
     other = f"pool of {args.episode_pool}" if args.episode_pool else "compiled" if args.compile else \
+        "compiled step" if args.compile_step else \
         "geodesic reward" if args.geodesic else \
         f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else "flush-to-zero" if args.denormal else \
         f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else \
@@ -190,7 +194,8 @@ def main() -> None:
                 if not other:
                     print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
                     continue
-                csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, geodesic=args.geodesic,
+                csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, compile_step=args.compile_step,
+                                  geodesic=args.geodesic,
                                   sfm_neighbours=args.sfm_neighbours,  # flush-to-zero: the default
                                   lidar_chunk=args.lidar_chunk or 64, sfm_chunk=args.sfm_chunk or 256,
                                   episode_pool=args.episode_pool or None)

@@ -2,7 +2,7 @@
 
 - env: building2, B = 1,024 ... 65,536 robots, 0 / 20 / 100 SFM pedestrians, random actions with
   auto-reset (as a collector steps it); env-steps/s = B x steps / s, the device synchronised before the
-  clock stops.
+  clock stops. ``--compile-step`` adds a column: the whole step as one compiled graph (``NavEnvConfig.compile_step``).
 - learner: the shipped recipe's networks and DDPGLoss (TorchRL), a replay buffer of random transitions on the
   device, updates/s at batch 256 and 4,096: eager (the trainer's update), and the same update captured in a
   CUDA graph (``tensordict.nn.CudaGraphModule``, fused Adam with ``capturable=True``; TorchRL's DDPG example
@@ -11,7 +11,7 @@
 A variant that fails (memory, a capture error) prints its error and the run goes on. ``--device cpu`` runs the
 same script at small sizes on a CPU (a smoke test; the CUDA-graph variant is skipped there).
 
-Usage: python scripts/bench_gpu.py [--device cuda] [--batches 1024 4096 16384 65536] [--agents 0 20 100]
+Usage: python scripts/bench_gpu.py [--device cuda] [--batches 1024 4096 16384 65536] [--agents 0 20 100] [--compile-step]
                                    [--update-batches 256 4096] [--steps 50] [--updates 200] [--json out.json]
 """
 
@@ -115,18 +115,25 @@ def main() -> None:
     ap.add_argument("--updates", type=int, default=200)
     ap.add_argument("--recipe", default="recipes/train_ddpg.yaml")
     ap.add_argument("--json", default=None, help="also write the figures here")
+    ap.add_argument("--compile-step", action="store_true", help="also time the step compiled whole (one graph)")
     args = ap.parse_args()
     dev = args.device
     name = torch.cuda.get_device_name(dev) if dev.startswith("cuda") else "CPU"
     print(f"device {dev} ({name}), torch {torch.__version__}")
     out: dict[str, dict] = {"device": {"name": name, "torch": torch.__version__}, "env": {}, "update": {}}
-    print("\n| B | agents | env-steps/s | ms/step |\n|---|---|---|---|")
+    print("\n| B | agents | env-steps/s | ms/step |" + (" compiled step env-steps/s | ms/step |" if args.compile_step
+                                                       else "") + "\n|---|---|---|---|" + "---|---|" * args.compile_step)
     for a in args.agents:
         for b in args.batches:
             try:
                 rate, ms = bench(args.map, b, a, args.steps, dev)
                 out["env"][f"B{b}_A{a}"] = round(rate)
-                print(f"| {b} | {a} | {rate:,.0f} | {ms:.2f} |", flush=True)
+                row = f"| {b} | {a} | {rate:,.0f} | {ms:.2f} |"
+                if args.compile_step:
+                    rate, ms = bench(args.map, b, a, args.steps, dev, compile_step=True)
+                    out["env"][f"B{b}_A{a}_compiled_step"] = round(rate)
+                    row += f" {rate:,.0f} | {ms:.2f} |"
+                print(row, flush=True)
             except Exception as err:  # a benchmark row that fails says why; the rest runs
                 print(f"| {b} | {a} | failed: {type(err).__name__}: {str(err)[:80]} | |", flush=True)
             if dev.startswith("cuda"):

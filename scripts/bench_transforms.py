@@ -26,7 +26,10 @@ from trl_nav.train.policy import load_actor
 from trl_nav.transforms.strategy import with_strategy
 
 CASES = [("op_ddpg", "gt", {}), ("hybrid", "gt", {}), ("app", "gt", {}), ("at", "gt", {}), ("app_at", "gt", {}),
-         ("arp", "gt", {}), ("arp", "gt", {"arp": {"compile": True}}), ("hybrid", "noisy", {}), ("hybrid", "lidar", {})]
+         ("arp", "gt", {}), ("arp", "gt", {"arp": {"compile": True}}), ("arp", "gt", {"arp": {"compile": "rollout"}}),
+         ("hybrid", "noisy", {}), ("hybrid", "lidar", {})]
+#: How a case's ARP is compiled, for its row's name.
+COMPILED = {True: " (compiled casts)", "rollout": " (compiled roll-out steps)"}
 
 
 @torch.no_grad()
@@ -103,7 +106,7 @@ def main() -> None:
                 best[i] = min(best[i], per_step_ms(env, actor, steps))
         base, hybrid = best[0], best[1]
         for (strategy, tracker, params), ms in zip(CASES, best):
-            name = strategy + (" (compiled casts)" if params else "")
+            name = strategy + (COMPILED[params["arp"]["compile"]] if params else "")
             print(f"| {b} | {name} | {tracker} | {ms:.2f} | {ms / base:.2f}x | {ms / hybrid:.2f}x |", flush=True)
 
 

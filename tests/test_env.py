@@ -188,3 +188,33 @@ def test_lidar_subrays_see_a_post_between_two_beams(tmp_path):
     assert bool((scans[3] <= scans[1] + 1e-6).all())  # an odd count includes the centre ray: never farther
     with pytest.raises(ConfigError, match="lidar_subrays"):
         NavEnvConfig(lidar_subrays=0)
+
+
+def test_compiled_step_is_the_eager_step_in_one_graph():
+    """``compile_step``: the whole world step as one graph — the same roll-out as eager (float rounding), through
+    partial resets and both noises (the same draws, in the same order: the env generator ends in the same state),
+    compiled once (no recompilation, no fallback to eager)."""
+    counters = torch._dynamo.utils.counters
+
+    def run(compile_step):
+        torch._dynamo.reset()
+        counters.clear()
+        cfg = NavEnvConfig(map="train", num_agents=8, agent_model="sfm", actuator_noise_std=0.05,
+                           goal_noise_std=(0.05, 0.02), compile_step=compile_step)
+        env = NavEnv(cfg, batch_size=3, seed=4)
+        td, gen, out = env.reset(), torch.Generator().manual_seed(0), []
+        low, high = env.action_spec.space.low, env.action_spec.space.high
+        for i in range(80):
+            td.set("action", low + (high - low) * torch.rand(3, 2, generator=gen))
+            with torch._dynamo.config.patch(error_on_recompile=i > 0):
+                step, td = env.step_and_maybe_reset(td)
+            out.append(step["next"].select("lidar", "goal", "reward", "done", ("truth", "robot_pose"),
+                                           ("truth", "agent_pos"), ("agents", "rel_pos")).clone())
+        return torch.stack(out), env.rng.get_state()
+
+    (eager, eager_rng), (fused, fused_rng) = run(False), run(True)
+    assert counters["stats"]["unique_graphs"] == 1 and not counters["graph_break"]  # one graph, unbroken
+    assert int(eager["done"].sum()) >= 3  # episodes ended and rows were reset in between
+    assert torch.equal(eager["done"], fused["done"]) and torch.equal(eager_rng, fused_rng)
+    for key, value in eager.items(include_nested=True, leaves_only=True):
+        assert torch.allclose(fused[key].float(), value.float(), atol=1e-4), key

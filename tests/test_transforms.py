@@ -436,6 +436,63 @@ def test_arp_compiled_casts_match_eager():
         assert torch.allclose(arp._cast(*args), cast_rays(*args), atol=1e-4)
 
 
+def _arp_observation(b=6, k=5, seed=0):
+    """An observation ARP reads: a scan with walls and specks, tracked agents, a goal and the hybrid action."""
+    g = torch.Generator().manual_seed(seed)
+    lidar = torch.where(torch.rand(b, 64, generator=g) < 0.7, 0.5 + 4.0 * torch.rand(b, 64, generator=g),
+                        torch.full((b, 64), 5.0))
+    return TensorDict({"lidar": lidar, "goal": torch.stack((1 + 6 * torch.rand(b, generator=g),
+                                                             2 * torch.rand(b, generator=g) - 1), -1),
+                       "robot_vel": torch.rand(b, 2, generator=g) * torch.tensor([0.5, 0.4]),
+                       "action": torch.rand(b, 2, generator=g) * torch.tensor([1.0, 2.0]) - torch.tensor([0.0, 1.0]),
+                       "agents": TensorDict({"rel_pos": torch.randn(b, k, 2, generator=g) * 2,
+                                             "rel_vel": torch.randn(b, k, 2, generator=g),
+                                             "mask": torch.rand(b, k, generator=g) > 0.3}, batch_size=[b])},
+                      batch_size=[b])
+
+
+def test_arp_on_the_fixed_shape_local_map_is_arp():
+    """``compile="rollout"`` rolls out over the local map's fixed shapes: eager on them, ARP chooses bit for bit
+    what it chooses on the compacted map (the dropped columns are absent padding)."""
+    from trl_nav.models import make_actor
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    torch.manual_seed(0)
+    arp = RobotPedestrianPropagation(make_actor())
+    fixed = RobotPedestrianPropagation(arp.policy, arp.sfm)
+    fixed._rollout = True  # the uncompacted map and every row, without compiling
+    for seed in range(3):
+        td = _arp_observation(seed=seed)
+        (a, k), (a2, k2) = arp._choose(td), fixed._choose(td)
+        assert torch.equal(a, a2) and torch.equal(k, k2)
+    with pytest.raises(ValueError, match="compile"):
+        RobotPedestrianPropagation(arp.policy, compile="everything")
+
+
+def test_arp_compiled_rollout_step_matches_eager_and_compiles_once():
+    """``compile="rollout"``: one virtual step (cast, policy, SFM delta, clearance, kinematics) as one graph — the
+    eager step's values to float tolerance, and compiled once for every call of the roll-out."""
+    from trl_nav.models import make_actor
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation, local_map
+
+    torch.manual_seed(0)
+    torch._dynamo.reset()
+    arp = RobotPedestrianPropagation(make_actor(), compile="rollout")
+    g = torch.Generator().manual_seed(1)
+    for call in range(3):
+        td = _arp_observation(seed=call)
+        ag = td["agents"]
+        segs, discs = local_map(td["lidar"], arp.angles, 5.0, ag["rel_pos"], ag["mask"], compact=False)
+        goal = torch.randn(6, 2, generator=g) * 3
+        pose = torch.cat((torch.randn(6, 2, generator=g) * 0.3, torch.randn(6, 1, generator=g)), -1)
+        args = (ag["rel_pos"], pose, td["robot_vel"], torch.ones(6, dtype=torch.bool), ag["mask"], ag["rel_vel"],
+                segs, discs, goal)
+        with torch._dynamo.config.patch(error_on_recompile=call > 0):
+            compiled = arp._virtual(*args)
+        for c, e in zip(compiled, arp._virtual_step(*args)):
+            assert torch.allclose(c.float(), e.float(), atol=1e-4), (c, e)
+
+
 def test_every_preset_leaves_the_env_generator_where_the_others_do():
     """Common random numbers: stochastic transforms (AT's turns, the noisy tracker) draw from streams of
     their own, so every model of a table sees the same lidar noise, pedestrian targets and resets."""

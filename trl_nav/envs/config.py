@@ -93,6 +93,10 @@ class NavEnvConfig:
     crossing_model: str = "cvm"  # "cvm": crossing agents keep their velocity (E5); "sfm": social-force people
     # who keep to their crossing velocity unless pushed off it (walls, others, the robot if agents_see_robot)
     compile: bool = False  # fuse the lidar kernel with torch.compile (faster steps, ~30 s first compile)
+    # [PROP] The whole world step (crowd, kinematics, collisions, lidar, reward, observation) as one torch.compile
+    # graph: no per-kernel Python and dispatch, the thin step of small batches (issue 13; ~40 s first compile).
+    # Every row is stepped (finished rows too, as with ``compile``); results agree with eager to float rounding.
+    compile_step: bool = False
     lidar_chunk: int = 64  # rows per ray-casting block (cache-sized; bit-identical to one call; 0 = one call; CPU only)
     lidar_trim: bool = True  # eager lidar on long, uneven candidate lists (> 128, > 2x the mean): rows in blocks of 4
     # sorted by list length, each over its own longest list; on any map, more rows than lidar_chunk: blocks of

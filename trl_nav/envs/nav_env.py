@@ -116,6 +116,15 @@ class NavEnv(EnvBase):
         #: of raising at once; :meth:`check_resets` raises).
         self.unresolved_resets = torch.zeros((), dtype=torch.long, device=self.device)
         self._make_spec()
+        # The whole step as one graph (a bound method: dynamo reads and writes the state tensors as graph inputs and
+        # outputs; shapes are fixed by the batch, hence ``dynamic=False``). On CPU with inductor's C++ wrapper: the
+        # Python one costs more per call than the graph's kernels at B = 1 (0.97 against 0.67 ms per env step on the
+        # empty map with 20 people; docs/performance.md).
+        self._goal_noisy = cfg.goal_noise_std[0] > 0 or cfg.goal_noise_std[1] > 0
+        self._fused = None
+        if cfg.compile_step:
+            options = {"cpp_wrapper": True} if self.device.type == "cpu" else None
+            self._fused = torch.compile(self._world_step, dynamic=False, options=options)
         self.set_seed(0 if seed is None else seed)
 
     # ----------------------------------------------------------------- specs
@@ -287,10 +296,28 @@ class NavEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.cfg
         action = tensordict["action"].detach().to(self.device)
+        # The step's draws, in their order (actuator, then observed-goal noise), before the world moves: the world
+        # step itself draws nothing, so that it compiles as one graph (a generator breaks a graph).
+        shape = action.shape
+        act_noise = torch.randn(shape, generator=self.rng, device=self.device) if cfg.actuator_noise_std > 0 else None
+        goal_noise = torch.randn(shape, generator=self.rng, device=self.device) if self._goal_noisy else None
+        if self._fused is not None:  # NavEnvConfig.compile_step: one graph, every row
+            return self._fused(action, None, act_noise, goal_noise)
+        # An evaluation's unfinished rows (one host read; not compiled: a kernel per subset shape): the others need
+        # no crowd or lidar.
+        rows = None if cfg.compile else live_rows(tensordict.get(LIVE_KEY, None))
+        return self._world_step(action, rows, act_noise, goal_noise)
+
+    def _world_step(self, action: torch.Tensor, rows: torch.Tensor | None = None, act_noise: torch.Tensor | None = None,
+                    goal_noise: torch.Tensor | None = None) -> TensorDictBase:
+        """One step of the world for the command ``action`` (B, 2): the crowd (of ``rows`` only, default all), the
+        robot, collisions, the scan, the reward and the next observation, with the step's standard-normal draws
+        ``act_noise`` and ``goal_noise`` (B, 2) when those noises are on. A function of the env's state tensors and
+        its arguments alone, so that :attr:`NavEnvConfig.compile_step` compiles it whole."""
+        cfg = self.cfg
         self.commanded = action  # the command as sent (after any strategy), before actuator noise and limits
-        if cfg.actuator_noise_std > 0:
-            action = action + cfg.actuator_noise_std * torch.randn(action.shape, generator=self.rng,
-                                                                   device=self.device)
+        if act_noise is not None:
+            action = action + cfg.actuator_noise_std * act_noise
         low, high = self.action_spec.space.low, self.action_spec.space.high
         action = torch.maximum(torch.minimum(action, high), low)  # the actuators saturate
         if cfg.v_max_scale_range != (1.0, 1.0):  # this episode's (randomised) speed limit
@@ -298,9 +325,6 @@ class NavEnv(EnvBase):
 
         p0 = self.pose[:, :2]
         q0 = self.crowd.pos.clone()
-        # An evaluation's unfinished rows (one host read; not compiled: a kernel per subset shape): the others need
-        # no crowd or lidar.
-        rows = None if cfg.compile else live_rows(tensordict.get(LIVE_KEY, None))
         self.crowd.step(p0, self.vel, self.pose[:, 2], self.rng, rows)
         new_pose = step_unicycle(self.pose, action, cfg.dt)
         p1 = new_pose[:, :2]
@@ -336,7 +360,7 @@ class NavEnv(EnvBase):
                            prev_omega)
         terminated = collided | reached
         truncated = (self.steps >= cfg.max_steps) & ~terminated
-        out = self._observation(ranges, terms, reached, col_wall, col_agent)
+        out = self._observation(ranges, terms, reached, col_wall, col_agent, noise=goal_noise)
         self._last_tracked = tuple(out["agents", k].clone() for k in ("rel_pos", "rel_vel", "mask"))
         out.set("reward", torch.stack(list(terms.values()), 0).sum(0)[:, None])
         out.set("terminated", terminated[:, None])
@@ -407,13 +431,16 @@ class NavEnv(EnvBase):
         phi = self.pose[:, 2]
         return heading_velocity(self.vel[:, 0], phi)
 
-    def _observation(self, ranges, terms, success, col_wall, col_agent, tracked=None) -> TensorDict:
+    def _observation(self, ranges, terms, success, col_wall, col_agent, tracked=None, noise=None) -> TensorDict:
+        """The observation TensorDict; ``noise`` (B, 2): the standard-normal draw of the observed goal's noise
+        (drawn here when it is on and not given)."""
         cfg, b = self.cfg, self.batch_size
         delta = self.goal_pos - self.pose[:, :2]
         dist = torch.linalg.vector_norm(delta, dim=-1)
         bearing = wrap_angle(torch.atan2(delta[:, 1], delta[:, 0]) - self.pose[:, 2])
-        if cfg.goal_noise_std[0] > 0 or cfg.goal_noise_std[1] > 0:
-            noise = torch.randn(b[0], 2, generator=self.rng, device=self.device)
+        if self._goal_noisy:
+            if noise is None:
+                noise = torch.randn(b[0], 2, generator=self.rng, device=self.device)
             dist = (dist + cfg.goal_noise_std[0] * noise[:, 0]).clamp_min(0.0)
             bearing = wrap_angle(bearing + cfg.goal_noise_std[1] * noise[:, 1])
         rel, rvel, mask = self._tracked() if tracked is None else tracked

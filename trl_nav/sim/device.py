@@ -19,8 +19,9 @@ _forced = 0
 
 
 def host_reads_ok(t: torch.Tensor) -> bool:
-    """Whether a kernel may read values of ``t`` on the host (CPU tensors, outside :func:`no_host_syncs`)."""
-    return t.device.type == "cpu" and not _forced
+    """Whether a kernel may read values of ``t`` on the host (CPU tensors, outside :func:`no_host_syncs` and outside
+    a ``torch.compile`` trace: a host read there would break the graph, so a compiled step takes the dense paths)."""
+    return t.device.type == "cpu" and not _forced and not torch.compiler.is_compiling()
 
 
 def live_rows(live: torch.Tensor | None) -> torch.Tensor | None:

@@ -38,10 +38,11 @@ ARP_VERSION = "arp-2"
 
 def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_pos: torch.Tensor,
               moving: torch.Tensor, agent_radius: float = 0.3, exclude_margin: float = 0.15, gap_m: float = 0.3,
-              point_radius: float = 0.05) -> tuple[torch.Tensor, torch.Tensor]:
+              point_radius: float = 0.05, compact: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """Static geometry of a scan in the robot frame: segments ``(B, N-1, 4)`` between consecutive returns
     closer than ``gap_m`` and discs ``(B, N, 3)`` for isolated returns (absent entries are far away / r = 0);
-    returns near a moving tracked agent are left out (the agent is a disc of its own)."""
+    returns near a moving tracked agent are left out (the agent is a disc of its own). ``compact``: the present
+    entries first and the columns no row uses dropped (where the host may read them; False: the fixed shapes)."""
     pts, ret = scan_points(ranges, angles, range_max)
     d = torch.linalg.vector_norm(pts[:, :, None, :] - rel_pos[:, None, :, :], dim=-1)
     ret = ret & ~((d < agent_radius + exclude_margin) & moving[:, None, :]).any(-1)
@@ -54,6 +55,8 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
     linked[:, :-1] |= link
     iso = ret & ~linked
     discs = torch.cat((pts, torch.where(iso, point_radius, 0.0)[..., None]), -1)
+    if not compact:
+        return segs, discs
     return _compact(segs, link), _compact(discs, iso)
 
 
@@ -80,9 +83,12 @@ class RobotPedestrianPropagation(ActionTransform):
         gated: only override when the roll-out predicts a collision or a clearance below R_r + 0.3 m.
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
-        compile: fuse the roll-out's ray casting with ``torch.compile(dynamic=True)`` (faster at large B on
-            CPU, slower at B = 1; compiles once, see docs/performance.md). Ranges differ from eager by ~1e-5 m, so
-            not bit-identical: where two roll-out steps tie in clearance the chosen step (the action) can differ.
+        compile: ``True`` (or ``"casts"``): fuse the roll-out's ray casting with ``torch.compile(dynamic=True)``
+            (faster at large B on CPU, slower at B = 1; compiles once, see docs/performance.md); ``"rollout"``: each
+            virtual step whole (cast, policy, SFM delta, clearance, kinematics) as one ``torch.compile`` graph, over
+            every row and the local map's fixed shapes (no host read; compiles once per batch size). Ranges differ
+            from eager by ~1e-5 m, so not bit-identical: where two roll-out steps tie in clearance the chosen step
+            (the action) can differ.
     """
 
     if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
@@ -107,17 +113,66 @@ class RobotPedestrianPropagation(ActionTransform):
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.last_k: torch.Tensor | None = None
-        self._cast = torch.compile(cast_rays, dynamic=True) if compile else None
+        if compile not in (False, True, "casts", "rollout"):
+            raise ValueError(f"ARP compile must be false, true / 'casts' or 'rollout', got {compile!r}")
+        self._cast = torch.compile(cast_rays, dynamic=True) if compile in (True, "casts") else None
+        #: ``compile="rollout"``: one virtual step as one graph (its shapes fixed: every row, uncompacted map).
+        self._rollout = compile == "rollout"
+        self._virtual = torch.compile(self._virtual_step, dynamic=False) if self._rollout else self._virtual_step
         # The roll-out calls a plain (lidar, goal) -> action TensorDictModule's network on tensors (the same
         # forward, without the TensorDict round trip 20 times per step); any other policy gets a TensorDict.
         self._direct = isinstance(policy, TensorDictModule) and list(policy.in_keys) == ["lidar", "goal"] \
             and list(policy.out_keys) == ["action"]
 
+    def _virtual_step(self, apos, pose, vel, live, mask, v_abs, segs, discs, goal):
+        """One step of the roll-out: the virtual robot at ``pose`` ``(R, 3)`` (last command ``vel``, still ``live``)
+        scans the local map (``segs``, ``discs``) and the tracked agents at ``apos`` ``(R, K, 2)`` (``mask``, absolute
+        velocities ``v_abs``), takes the hybrid action toward ``goal`` ``(R, 2)`` and moves. Returns the action, its
+        clearance (inf once the roll-out has ended), the next pose and liveness. A function of its arguments alone:
+        ``compile="rollout"`` compiles it whole."""
+        b, dev = pose.shape[0], pose.device
+        # Eager on CPU: each of the local map's short segments and small discs against the few beams that can
+        # touch it (the same ranges as every beam; a host read), else every beam (an accelerator, a compiled step).
+        cast = self._cast or (cast_rays_windowed if host_reads_ok(pose) else cast_rays)
+        agent_discs = torch.cat((apos, torch.where(mask, self.agent_radius, 0.0)[..., None]), -1)
+        circles = torch.cat((agent_discs, discs), 1)
+        lidar = cast(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
+        delta = goal - pose[:, :2]
+        bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
+        bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
+        goal_obs = torch.stack((delta.norm(dim=-1), bearing), -1)
+        if self._direct:  # a plain (lidar, goal) -> action module: its network on the tensors
+            a = self.policy.module(lidar, goal_obs)
+        else:
+            a = self.policy(TensorDict._new_unsafe({"lidar": lidar, "goal": goal_obs}, batch_size=torch.Size([b]),
+                                                   device=dev))["action"]
+        # Hybrid correction from the virtual agents, seen from the virtual robot (and its virtual scan: the
+        # obstacle term), from tensors: what the transform's inv writes.
+        rel = rotate_to_frame(apos - pose[:, None, :2], pose[:, 2, None])
+        va = rotate_to_frame(v_abs, pose[:, 2, None])
+        own = forward_velocity(vel[:, 0])[:, None]
+        a = self.sfm.corrected(a, rel, va - own, mask, vel, lidar)
+        d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
+        d_agent = d_agent.masked_fill(~mask, float("inf"))
+        d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)
+        if self.min_over == "any":
+            d_static = point_wall_distance(pose[:, :2], segs)
+            d_disc = (torch.linalg.vector_norm(discs[..., :2] - pose[:, None, :2], dim=-1) - discs[..., 2])
+            d_disc = d_disc.masked_fill(discs[..., 2] <= 0, float("inf")).amin(-1)
+            d = torch.minimum(d_agent, torch.minimum(d_static, d_disc))
+        else:
+            d = d_agent
+        d = torch.where(d > 1e5, torch.full_like(d, float("inf")), d)  # only the far-away padding
+        clear = torch.where(live, d, torch.full_like(d, float("inf")))
+        pose = step_unicycle(pose, a, self.dt)
+        reached = torch.linalg.vector_norm(goal - pose[:, :2], dim=-1) <= self.goal_tolerance
+        return a, clear, pose, live & (d >= self.robot_radius) & ~reached
+
     @torch.no_grad()
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         # Rows whose episode is over (``episode_live`` False, written by run_first_episodes) keep the hybrid action:
         # nothing reads what they do, and the roll-out is ARP's whole cost (a host read, so on CPU only).
-        rows = live_rows(td.get(LIVE_KEY, None))
+        rows = None if self._rollout else live_rows(td.get(LIVE_KEY, None))
         if rows is not None:
             chosen = td["action"].clone()
             kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
@@ -143,54 +198,20 @@ class RobotPedestrianPropagation(ActionTransform):
         v_r = td["robot_vel"]
         v_abs = absolute_agent_velocity(ag["rel_vel"], v_r[:, 0])
         moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
-        segs, discs = local_map(scan, self.angles, self.range_max, ag["rel_pos"], moving, self.agent_radius)
+        segs, discs = local_map(scan, self.angles, self.range_max, ag["rel_pos"], moving, self.agent_radius,
+                                compact=not self._rollout)
         gd, gb = td["goal"][:, -2], td["goal"][:, -1]
         goal = torch.stack((gd * torch.cos(gb), gd * torch.sin(gb)), -1)
         pose = torch.zeros(b, 3, device=dev)
         vel = v_r.clone()
         live = torch.ones(b, dtype=torch.bool, device=dev)
-        size = torch.Size([b])
-        # Eager on CPU: each of the local map's short segments and small discs against the few beams that can
-        # touch it (the same ranges as every beam; a host read), else every beam (an accelerator: no sync).
-        cast = self._cast or (cast_rays_windowed if host_reads_ok(scan) else cast_rays)
         actions, clear = [], []
         for k in range(self.horizon):
             apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
-            agent_discs = torch.cat((apos, torch.where(ag["mask"], self.agent_radius, 0.0)[..., None]), -1)
-            circles = torch.cat((agent_discs, discs), 1)
-            lidar = cast(pose[:, :2], pose[:, 2], self.angles, self.range_max, segs, circles)
-            delta = goal - pose[:, :2]
-            bearing = torch.atan2(delta[:, 1], delta[:, 0]) - pose[:, 2]
-            bearing = torch.atan2(torch.sin(bearing), torch.cos(bearing))
-            goal_obs = torch.stack((delta.norm(dim=-1), bearing), -1)
-            if self._direct:  # a plain (lidar, goal) -> action module: its network on the tensors
-                a = self.policy.module(lidar, goal_obs)
-            else:
-                a = self.policy(TensorDict._new_unsafe({"lidar": lidar, "goal": goal_obs}, batch_size=size,
-                                                       device=dev))["action"]
-            # Hybrid correction from the virtual agents, seen from the virtual robot (and its virtual scan: the
-            # obstacle term), from tensors: what the transform's inv writes.
-            rel = rotate_to_frame(apos - pose[:, None, :2], pose[:, 2, None])
-            va = rotate_to_frame(v_abs, pose[:, 2, None])
-            own = forward_velocity(vel[:, 0])[:, None]
-            a = self.sfm.corrected(a, rel, va - own, ag["mask"], vel, lidar)
-            d_agent = torch.linalg.vector_norm(rel, dim=-1) - self.agent_radius
-            d_agent = d_agent.masked_fill(~ag["mask"], float("inf"))
-            d_agent = d_agent.amin(-1) if d_agent.shape[1] else torch.full((b,), float("inf"), device=dev)
-            if self.min_over == "any":
-                d_static = point_wall_distance(pose[:, :2], segs)
-                d_disc = (torch.linalg.vector_norm(discs[..., :2] - pose[:, None, :2], dim=-1) - discs[..., 2])
-                d_disc = d_disc.masked_fill(discs[..., 2] <= 0, float("inf")).amin(-1)
-                d = torch.minimum(d_agent, torch.minimum(d_static, d_disc))
-            else:
-                d = d_agent
-            d = torch.where(d > 1e5, torch.full_like(d, float("inf")), d)  # only the far-away padding
+            a, d, pose, live = self._virtual(apos, pose, vel, live, ag["mask"], v_abs, segs, discs, goal)
             actions.append(a)
-            clear.append(torch.where(live, d, torch.full_like(d, float("inf"))))
-            pose = step_unicycle(pose, a, self.dt)
+            clear.append(d)
             vel = a
-            reached = torch.linalg.vector_norm(goal - pose[:, :2], dim=-1) <= self.goal_tolerance
-            live = live & (d >= self.robot_radius) & ~reached
         acts = torch.stack(actions, 1)
         dk = torch.stack(clear, 1)
         kstar = dk.argmin(1)  # ties → smallest k
