@@ -162,10 +162,10 @@ def main() -> None:
         print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
               f"threads {args.threads}", flush=True)
         return compare_revisions(args)
-    if sum((args.compile, args.compile_step, args.geodesic and not args.episode_pool, args.episode_pool > 0, args.sfm_neighbours > 0,
-            args.denormal, args.lidar_chunk > 0, args.sfm_chunk > 0, args.lidar_trim)) > 1:
-        ap.error("--compile, --compile-step, --geodesic, --episode-pool, --sfm-neighbours, --denormal, --lidar-chunk, --sfm-chunk: "
-                 "one comparison per run")
+    if sum((args.compile, args.compile_step, args.geodesic and not args.episode_pool, args.episode_pool > 0,
+            args.sfm_neighbours > 0, args.denormal, args.lidar_chunk > 0, args.sfm_chunk > 0, args.lidar_trim)) > 1:
+        ap.error("--compile, --compile-step, --geodesic, --episode-pool, --sfm-neighbours, --denormal, --lidar-chunk, "
+                 "--sfm-chunk: one comparison per run")
     torch.set_num_threads(args.threads)
     print(f"device {args.device} ({platform.processor() or platform.machine()}), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}", flush=True)

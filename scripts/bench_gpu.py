@@ -11,8 +11,9 @@
 A variant that fails (memory, a capture error) prints its error and the run goes on. ``--device cpu`` runs the
 same script at small sizes on a CPU (a smoke test; the CUDA-graph variant is skipped there).
 
-Usage: python scripts/bench_gpu.py [--device cuda] [--batches 1024 4096 16384 65536] [--agents 0 20 100] [--compile-step]
-                                   [--update-batches 256 4096] [--steps 50] [--updates 200] [--json out.json]
+Usage: python scripts/bench_gpu.py [--device cuda] [--batches 1024 4096 16384 65536] [--agents 0 20 100]
+                                   [--compile-step] [--update-batches 256 4096] [--steps 50] [--updates 200]
+                                   [--json out.json]
 """
 
 from __future__ import annotations
@@ -121,8 +122,8 @@ def main() -> None:
     name = torch.cuda.get_device_name(dev) if dev.startswith("cuda") else "CPU"
     print(f"device {dev} ({name}), torch {torch.__version__}")
     out: dict[str, dict] = {"device": {"name": name, "torch": torch.__version__}, "env": {}, "update": {}}
-    print("\n| B | agents | env-steps/s | ms/step |" + (" compiled step env-steps/s | ms/step |" if args.compile_step
-                                                       else "") + "\n|---|---|---|---|" + "---|---|" * args.compile_step)
+    extra = " compiled step env-steps/s | ms/step |" if args.compile_step else ""
+    print("\n| B | agents | env-steps/s | ms/step |" + extra + "\n|---|---|---|---|" + "---|---|" * args.compile_step)
     for a in args.agents:
         for b in args.batches:
             try:
