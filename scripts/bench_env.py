@@ -13,6 +13,9 @@ rows, ``--sfm-chunk N`` the same for the pedestrian step, ``--episode-pool N`` p
 episodes (``NavEnvConfig.episode_pool``; with ``--geodesic`` both sides have the geodesic reward) against a fresh
 draw per reset, each in the same run as the plain env, with the ratio.
 
+``--paper-style`` also times :class:`PaperStyleEnv` (a single-robot Gym-style env on Shapely, the way such envs are
+usually written) on each map and crowd, and adds the NavEnv rows' ratios to it (plain / compared).
+
 ``--against REV`` times every configuration with this checkout's ``trl_nav`` and with the one of git revision
 REV (a temporary worktree), each in a fresh process, alternating, ``--rounds`` times (best of them): the
 same-run ratio of a change that keeps the results bit-identical, so has no switch of its own.
@@ -75,6 +78,116 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
         torch.cuda.synchronize()
     dt = time.perf_counter() - t0
     return batch * steps / dt, 1e3 * dt / steps
+
+
+class PaperStyleEnv:
+    """The baseline: a single-robot env written the way such envs usually are (a Gym ``step``, Shapely geometry,
+    Python loops), on the same map segments as :class:`NavEnv` — 64 beams to 5 m cast one by one against the walls
+    and the pedestrians' discs, Helbing–Molnár pedestrians (elliptic pair forces in numpy over all pairs, the
+    nearest wall's repulsion by one Shapely query per pedestrian, desired velocity toward another pedestrian's
+    position), the robot's collisions by Shapely distances. Starts and goals are drawn by ``NavEnv``'s own sampler.
+    Only for timing: not a model of record."""
+
+    def __init__(self, map_name: str, agents: int, seed: int = 0):
+        import numpy as np
+        import shapely
+
+        self.np, self.shapely = np, shapely
+        self.nav = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm"), batch_size=1, seed=seed)
+        segs = self.nav.world.segments
+        self.walls = shapely.MultiLineString([((a, b), (c, d)) for a, b, c, d in segs])
+        self.angles = self.nav.beam_angles.double().numpy()
+        self.rng = np.random.default_rng(seed)
+        self.agents = agents
+        self.reset()
+
+    def reset(self):
+        np = self.np
+        self.nav.reset()
+        self.pose = self.nav.pose[0].double().numpy().copy()
+        self.goal = self.nav.goal_pos[0].double().numpy().copy()
+        self.ped = self.nav.crowd.pos[0].double().numpy().copy() if self.agents else np.zeros((0, 2))
+        self.ped_vel = np.zeros_like(self.ped)
+        self.ped_goal = self.ped[self.rng.permutation(len(self.ped))] if self.agents else self.ped
+        self.steps = 0
+        return self._scan()
+
+    def _scan(self):
+        np, shp = self.np, self.shapely
+        x, y, th = self.pose
+        discs = [shp.Point(px, py).buffer(0.3) for px, py in self.ped]
+        obstacles = shp.union_all([self.walls, *[d.exterior for d in discs]])
+        ranges = np.full(len(self.angles), 5.0)
+        origin = shp.Point(x, y)
+        for i, a in enumerate(self.angles):
+            beam = shp.LineString([(x, y), (x + 5.0 * np.cos(th + a), y + 5.0 * np.sin(th + a))])
+            hit = beam.intersection(obstacles)
+            if not hit.is_empty:
+                ranges[i] = min(ranges[i], origin.distance(hit))
+        return ranges
+
+    def _pedestrians(self, dt=0.2, tau=0.5, v0=1.2, a_ped=2.1, b_ped=0.3, a_wall=10.0, b_wall=0.2):
+        """One SFM step: the pair forces in numpy over all pairs at once, the nearest wall by Shapely per agent."""
+        np, shp = self.np, self.shapely
+        n = len(self.ped)
+        if not n:
+            return
+        to_goal = self.ped_goal - self.ped
+        dist = np.linalg.norm(to_goal, axis=1, keepdims=True)
+        arrived = dist[:, 0] < 0.5
+        self.ped_goal[arrived] = self.ped[self.rng.integers(n, size=int(arrived.sum()))]
+        force = (v0 * to_goal / np.maximum(dist, 1e-6) - self.ped_vel) / tau
+        r = self.ped[:, None] - self.ped[None]  # (n, n, 2)
+        speed = np.linalg.norm(self.ped_vel, axis=1)
+        e = self.ped_vel / np.maximum(speed, 1e-6)[:, None]
+        step = (2.0 * speed)[None, :, None]
+        r2 = r - step * e[None]
+        nr = np.maximum(np.linalg.norm(r, axis=-1), 1e-6)
+        nr2 = np.maximum(np.linalg.norm(r2, axis=-1), 1e-6)
+        b = 0.5 * np.sqrt(np.maximum((nr + nr2) ** 2 - step[..., 0] ** 2, 1e-8))
+        f = (a_ped / b_ped * np.exp(-b / b_ped) * (nr + nr2) / (4 * np.maximum(b, 1e-3)))[..., None] * (
+            r / nr[..., None] + r2 / nr2[..., None])
+        f[np.arange(n), np.arange(n)] = 0.0
+        force += f.sum(1)
+        for i in range(n):  # the nearest wall point, one Shapely query per agent
+            wall_pt = shp.shortest_line(shp.Point(*self.ped[i]), self.walls).coords[1]
+            away = self.ped[i] - np.array(wall_pt)
+            d = max(np.linalg.norm(away), 1e-6)
+            force[i] += a_wall / b_wall * np.exp(-d / b_wall) * away / d
+        vel = self.ped_vel + dt * force
+        speed = np.linalg.norm(vel, axis=1, keepdims=True)
+        self.ped_vel = vel * np.minimum(1.0, 1.5 / np.maximum(speed, 1e-6))
+        self.ped = self.ped + dt * self.ped_vel
+
+    def step(self, action, dt=0.2):
+        np, shp = self.np, self.shapely
+        v, w = float(action[0]), float(action[1])
+        self._pedestrians()
+        x, y, th = self.pose
+        self.pose = np.array([x + v * np.cos(th) * dt, y + v * np.sin(th) * dt, th + w * dt])
+        robot = shp.Point(*self.pose[:2])
+        collided = robot.distance(self.walls) < 0.3 or any(robot.distance(shp.Point(*q)) < 0.6 for q in self.ped)
+        reached = np.linalg.norm(self.goal - self.pose[:2]) < 0.3
+        self.steps += 1
+        obs = self._scan()
+        done = collided or reached or self.steps >= 500
+        if done:
+            obs = self.reset()
+        return obs, 0.0, done, False, {}
+
+
+def bench_paper_style(map_name: str, agents: int, steps: int) -> tuple[float, float]:
+    """Env-steps/s and ms per step of :class:`PaperStyleEnv` under random actions."""
+    env = PaperStyleEnv(map_name, agents)
+    gen = torch.Generator().manual_seed(0)
+    actions = (torch.rand(steps + 3, 2, generator=gen) * torch.tensor([1.2, 2.0]) - torch.tensor([0.2, 1.0])).numpy()
+    for a in actions[:3]:
+        env.step(a)
+    t0 = time.perf_counter()
+    for a in actions[3:]:
+        env.step(a)
+    dt = time.perf_counter() - t0
+    return steps / dt, 1e3 * dt / steps
 
 
 def bench_in(tree: pathlib.Path, map_name: str, batch: int, agents: int, steps: int, device: str,
@@ -154,6 +267,8 @@ def main() -> None:
                          "(the ray cast and the pedestrians' wall distances)")
     ap.add_argument("--episode-pool", type=int, default=0,
                     help="time per-reset draws (plain) vs a pool of N episodes (with --geodesic: both geodesic)")
+    ap.add_argument("--paper-style", action="store_true",
+                    help="also time PaperStyleEnv (Gym + Shapely, one robot) per map and crowd; a column of ratios")
     ap.add_argument("--against", metavar="REV", help="time this checkout against git revision REV (same run)")
     ap.add_argument("--rounds", type=int, default=3, help="with --against: alternating rounds (best of)")
     args = ap.parse_args()
@@ -175,15 +290,19 @@ def main() -> None:
         f"SFM k = {args.sfm_neighbours}" if args.sfm_neighbours else "flush-to-zero" if args.denormal else \
         f"lidar blocks of {args.lidar_chunk}" if args.lidar_chunk else \
         f"SFM blocks of {args.sfm_chunk}" if args.sfm_chunk else "sorted lidar blocks" if args.lidar_trim else None
+    paper = " vs paper-style |" if args.paper_style else ""
     if other:
         print(f"| map | agents | B | plain env-steps/s | plain ms/step | {other} env-steps/s | {other} ms/step | "
-              "ratio |")
-        print("|---|---|---|---|---|---|---|---|")
+              "ratio |" + paper)
+        print("|---|---|---|---|---|---|---|---|" + "---|" * args.paper_style)
     else:
-        print("| map | agents | B | env-steps/s | ms / step |")
-        print("|---|---|---|---|---|")
+        print("| map | agents | B | env-steps/s | ms / step |" + paper)
+        print("|---|---|---|---|---|" + "---|" * args.paper_style)
     for m in args.maps:
         for a in args.agents:
+            if args.paper_style:  # the baseline, once per map and crowd (one robot: B does not apply)
+                ref, ref_ms = bench_paper_style(m, a, 30 if args.quick else 100)
+                print(f"| {m} | {a} | paper-style (1 robot) | {ref:,.0f} | {ref_ms:.2f} |", flush=True)
             for b in args.batches:
                 work = b * max(1, a) ** 1.3
                 steps = max(3, min(200, int(2e6 / max(1.0, work)))) if not args.quick else 3 if b >= 1024 else 20
@@ -192,15 +311,16 @@ def main() -> None:
                                 lidar_trim=not args.lidar_trim, geodesic=args.geodesic and args.episode_pool > 0,
                                 episode_pool=0 if args.episode_pool else None)
                 if not other:
-                    print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |", flush=True)
+                    print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} |" + (f" {sps / ref:,.0f}x |" if paper else ""),
+                          flush=True)
                     continue
                 csps, cms = bench(m, b, a, steps, args.device, compile=args.compile, compile_step=args.compile_step,
                                   geodesic=args.geodesic,
                                   sfm_neighbours=args.sfm_neighbours,  # flush-to-zero: the default
                                   lidar_chunk=args.lidar_chunk or 64, sfm_chunk=args.sfm_chunk or 256,
                                   episode_pool=args.episode_pool or None)
-                print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |",
-                      flush=True)
+                print(f"| {m} | {a} | {b} | {sps:,.0f} | {ms:.2f} | {csps:,.0f} | {cms:.2f} | {csps / sps:.1f}x |"
+                      + (f" {sps / ref:,.0f}x / {csps / ref:,.0f}x |" if paper else ""), flush=True)
 
 
 if __name__ == "__main__":

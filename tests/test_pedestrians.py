@@ -255,6 +255,38 @@ def test_neighbour_list_sfm_against_the_exact_pair_sum():
     assert float((crude - exact).norm(dim=-1).max()) > 0.25  # the tolerance above can fail
 
 
+def test_component_layout_kernels_of_the_compiled_step_are_the_eager_kernels():
+    """The compiled step's pedestrian kernels (x and y component tensors, which the compiler vectorises) against
+    the eager ones on a real crowd state: the field-of-view-weighted pair sum (with the robot as one more source)
+    and the nearest wall, to float rounding."""
+    import math
+
+    from trl_nav import make_env
+    from trl_nav.sim.pedestrians import _nearest_wall, _nearest_wall_xy, _ped_forces_xy, _ped_ped_forces
+
+    env = make_env("building2_pd_20", batch_size=8, seed=0)
+    td = env.reset()
+    for _ in range(30):
+        td["action"] = torch.zeros(8, 2)
+        td = env.step(td)["next"].clone()
+    c = env.base_env.crowd
+    p = SocialForceParams()
+    direction, _ = c.field.direction(c.pos, c.target)
+    robot = (env.base_env.pose[:, :2], torch.randn(8, 2, generator=torch.Generator().manual_seed(0)))
+    on = torch.tensor([True, False] * 4)
+    f_pair = _ped_ped_forces(c.pos, c.vel, c.active, p, robot, on)
+    fn = f_pair.norm(dim=-1)
+    dot = -(direction[:, :, None, 0] * f_pair[..., 0] + direction[:, :, None, 1] * f_pair[..., 1])
+    w = torch.where(dot >= fn * math.cos(math.radians(p.fov_deg) / 2), 1.0, p.out_of_view)
+    eager = (w[..., None] * f_pair).sum(2)
+    xy = _ped_forces_xy(c.pos, c.vel, direction, c.active, p, robot, on)
+    assert float(eager.norm(dim=-1).max()) > 0.1  # people push each other here
+    assert torch.allclose(xy, eager, rtol=1e-4, atol=1e-5)
+    walls = c.walls.candidates(c.pos)
+    (d, cp), (d2, cp2) = _nearest_wall(c.pos, walls), _nearest_wall_xy(c.pos, walls)
+    assert torch.allclose(d2, d, atol=1e-5) and torch.allclose(cp2, cp, atol=1e-5)
+
+
 def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():
     runs = []
     for chunk in (0, 5):  # 12 rows: blocks of 5, 5 and 2

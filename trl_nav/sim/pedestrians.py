@@ -101,6 +101,40 @@ def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None, extra_on
     return _pair_force(r_k, vel_k, near.gather(2, idx), p)
 
 
+def _ped_forces_xy(pos, vel, direction, active, p: SocialForceParams, extra=None, extra_on=None) -> torch.Tensor:
+    """The summed, field-of-view-weighted pair forces ``(B, P, 2)`` of :func:`_ped_ped_forces` (every source, no
+    neighbour list) computed on x and y component tensors ``(B, P, Q)``: the same maths, in a layout the compiler
+    vectorises (the interleaved ``(..., 2)`` pairs it does not: 4.7x on the pair forces at B = 1024, 20
+    pedestrians; docs/performance.md). Used where the step is compiled; values agree with the eager kernel to
+    float rounding, and the field-of-view weight is a threshold, so a rounding can flip a pair's weight."""
+    src_pos, src_vel, src_on = pos, vel, active
+    if extra is not None:
+        src_pos = torch.cat((pos, extra[0][:, None]), 1)
+        src_vel = torch.cat((vel, extra[1][:, None]), 1)
+        on = torch.ones_like(active[:, :1]) if extra_on is None else extra_on[:, None]
+        src_on = torch.cat((active, on), 1)
+    q = src_pos.shape[1]
+    eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
+    on = src_on[:, None, :] & active[:, :, None] & ~eye  # (B, P, Q)
+    rx = pos[:, :, None, 0] - src_pos[:, None, :, 0]
+    ry = pos[:, :, None, 1] - src_pos[:, None, :, 1]
+    vx, vy = src_vel[..., 0], src_vel[..., 1]
+    speed = torch.sqrt(vx * vx + vy * vy)
+    inv = 1.0 / speed.clamp_min(1e-6)
+    s = (speed * p.ellipse_dt)[:, None, :]
+    r2x, r2y = rx - s * (vx * inv)[:, None, :], ry - s * (vy * inv)[:, None, :]
+    nr = torch.sqrt(rx * rx + ry * ry).clamp_min(1e-6)
+    nr2 = torch.sqrt(r2x * r2x + r2y * r2y).clamp_min(1e-6)
+    ssum = nr + nr2
+    b = 0.5 * torch.sqrt((ssum * ssum - s * s).clamp_min(1e-8))
+    mag = (p.v0_ped / p.sigma_ped) * torch.exp(-b / p.sigma_ped) * (ssum / (4.0 * b.clamp_min(1e-3))) * on
+    fx, fy = mag * (rx / nr + r2x / nr2), mag * (ry / nr + r2y / nr2)
+    fn = torch.sqrt(fx * fx + fy * fy)
+    dot = -(direction[:, :, None, 0] * fx + direction[:, :, None, 1] * fy)  # e_α · (−f)
+    w = torch.where(dot >= fn * math.cos(math.radians(p.fov_deg) / 2), 1.0, p.out_of_view)
+    return torch.stack(((w * fx).sum(2), (w * fy).sum(2)), -1)
+
+
 def robot_spherical_force(pos: torch.Tensor, direction: torch.Tensor, robot_pos: torch.Tensor,
                           p: SocialForceParams) -> torch.Tensor:
     """Ferrer's spherical person–robot force ``(B, P, 2)`` on pedestrians at ``pos`` ``(B, P, 2)`` walking
@@ -121,6 +155,21 @@ def _nearest_wall(x: torch.Tensor, walls: torch.Tensor) -> tuple[torch.Tensor, t
     d, closest = point_segment_distance(x[..., None, :], walls)  # (..., K)
     d_min, k = d.min(-1)
     return d_min, closest.gather(-2, k[..., None, None].expand(*k.shape, 1, 2)).squeeze(-2)
+
+
+def _nearest_wall_xy(x: torch.Tensor, walls: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`_nearest_wall` on x and y component tensors ``(..., K)``: the same maths in the layout the compiler
+    vectorises (used where the step is compiled; the eager kernel's values to float rounding)."""
+    ax, ay = walls[..., 0], walls[..., 1]
+    ex, ey = walls[..., 2] - ax, walls[..., 3] - ay
+    pax, pay = x[..., 0, None] - ax, x[..., 1, None] - ay
+    ee = (ex * ex + ey * ey).clamp_min(1e-12)
+    u = ((pax * ex + pay * ey) / ee).clamp(0.0, 1.0)
+    cx, cy = ax + u * ex, ay + u * ey
+    dx, dy = x[..., 0, None] - cx, x[..., 1, None] - cy
+    d_min, k = torch.sqrt(dx * dx + dy * dy).min(-1)
+    k = k[..., None]
+    return d_min, torch.cat((cx.gather(-1, k), cy.gather(-1, k)), -1)
 
 
 def nearest_walls_sorted(x: torch.Tensor, index, mask: torch.Tensor | None = None,
@@ -182,18 +231,23 @@ def social_force_step(pos: torch.Tensor, vel: torch.Tensor, direction: torch.Ten
     Returns:
         ``(pos, vel)`` after the step; inactive agents are unchanged.
     """
+    compiled = torch.compiler.is_compiling()  # the compiled step's kernels: component layouts (see _ped_forces_xy)
     f_des = (v0[..., None] * direction - vel) / p.tau
     spherical = robot is not None and p.robot_force == "spherical"
-    f_pair = _ped_ped_forces(pos, vel, active, p, None if spherical else robot, robot_on)  # (B, P, Q or k, 2)
-    # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
-    fn = torch.linalg.vector_norm(f_pair, dim=-1)
-    dot = direction[:, :, None, 0] * -f_pair[..., 0] + direction[:, :, None, 1] * -f_pair[..., 1]  # e_α · (−f)
-    in_sight = dot >= fn * math.cos(math.radians(p.fov_deg) / 2)
-    w = torch.where(in_sight, 1.0, p.out_of_view)
-    f_ped = (w[..., None] * f_pair).sum(2)
+    ped_robot = None if spherical else robot
+    if compiled and p.neighbours <= 0:  # every pair, in the layout the compiler vectorises
+        f_ped = _ped_forces_xy(pos, vel, direction, active, p, ped_robot, robot_on)
+    else:
+        f_pair = _ped_ped_forces(pos, vel, active, p, ped_robot, robot_on)  # (B, P, Q or k, 2)
+        # Field of view: β is in sight of α when e_α · (−f) ≥ ‖f‖ cos φ (−f points toward β).
+        fn = torch.linalg.vector_norm(f_pair, dim=-1)
+        dot = direction[:, :, None, 0] * -f_pair[..., 0] + direction[:, :, None, 1] * -f_pair[..., 1]  # e_α · (−f)
+        in_sight = dot >= fn * math.cos(math.radians(p.fov_deg) / 2)
+        w = torch.where(in_sight, 1.0, p.out_of_view)
+        f_ped = (w[..., None] * f_pair).sum(2)
     # Wall repulsion from the closest boundary point only: summing over every nearby segment would
     # multiply the force by the number of wall edges in reach and stall agents in front of doors.
-    nearest = walls if callable(walls) else lambda x: _nearest_wall(x, walls)
+    nearest = walls if callable(walls) else lambda x: (_nearest_wall_xy if compiled else _nearest_wall)(x, walls)
     d_min, c = nearest(pos)
     away = (pos - c) / d_min.clamp_min(1e-6)[..., None]
     f_wall = ((p.u0_wall / p.r_wall) * torch.exp(-d_min / p.r_wall))[..., None] * away
