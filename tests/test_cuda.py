@@ -118,6 +118,32 @@ def test_cpu_and_cuda_agree_from_the_same_state(scenario):
         torch.testing.assert_close(gpu.base_env.pose.cpu(), cpu.base_env.pose, atol=1e-5, rtol=0)
 
 
+def test_the_compiled_step_on_cuda_makes_no_host_sync_and_is_the_eager_step():
+    """``compile_step`` on CUDA: the whole step as one graph, no host synchronisation inside it, and the eager CUDA
+    step's trajectories from the same state within float tolerance."""
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.nav_env import NavEnv
+
+    envs = [NavEnv(NavEnvConfig(map="building2", num_agents=20, agent_model="sfm", compile_step=c), batch_size=64,
+                   device="cuda", seed=0) for c in (False, True)]
+    for env in envs:
+        env.reset()
+    _copy_state(envs[0], envs[1])
+    for name in envs[0].crowd.STATE:
+        setattr(envs[1].crowd, name, getattr(envs[0].crowd, name).clone())
+    g = torch.Generator().manual_seed(0)
+    for i in range(10):
+        a = torch.stack((torch.rand(64, generator=g) * 0.8, torch.rand(64, generator=g) * 2 - 1), -1).cuda()
+        eager = envs[0]._step(_obs(envs[0], a))
+        if i < 2:
+            fused = envs[1]._step(_obs(envs[1], a))  # compiles
+        else:
+            with sync_errors():
+                fused = envs[1]._step(_obs(envs[1], a))
+        torch.testing.assert_close(fused["lidar"], eager["lidar"], atol=1e-3, rtol=0)
+        torch.testing.assert_close(envs[1].pose, envs[0].pose, atol=1e-4, rtol=0)
+
+
 def _obs(env, action):
     from tensordict import TensorDict
 
