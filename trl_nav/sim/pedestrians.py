@@ -74,19 +74,26 @@ def _pair_force(r: torch.Tensor, src_vel: torch.Tensor, on: torch.Tensor, p: Soc
     return f * on[..., None]
 
 
-def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None, extra_on=None):
-    """Pair forces f_αβ ``(B, P, Q, 2)`` (Q sources: every agent, or the ``p.neighbours`` nearest within
-    ``p.cutoff_m``); ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller (the robot), felt in the rows of
-    ``extra_on`` ``(B,)`` (None: every row)."""
+def _sources(pos, vel, active, extra=None, extra_on=None):
+    """The pair sources of every pedestrian: positions and velocities ``(B, Q, 2)`` (the pedestrians, then the
+    ``extra`` repeller where given) and the pair mask ``(B, P, Q)`` (both live, not itself; the extra repeller in
+    the rows of ``extra_on``)."""
     src_pos, src_vel, src_on = pos, vel, active
     if extra is not None:
         src_pos = torch.cat((pos, extra[0][:, None]), 1)
         src_vel = torch.cat((vel, extra[1][:, None]), 1)
         on = torch.ones_like(active[:, :1]) if extra_on is None else extra_on[:, None]
         src_on = torch.cat((active, on), 1)
+    eye = torch.eye(pos.shape[1], src_pos.shape[1], dtype=torch.bool, device=pos.device)
+    return src_pos, src_vel, src_on[:, None, :] & active[:, :, None] & ~eye
+
+
+def _ped_ped_forces(pos, vel, active, p: SocialForceParams, extra=None, extra_on=None):
+    """Pair forces f_αβ ``(B, P, Q, 2)`` (Q sources: every agent, or the ``p.neighbours`` nearest within
+    ``p.cutoff_m``); ``extra`` = (pos (B, 2), vel (B, 2)) of one more repeller (the robot), felt in the rows of
+    ``extra_on`` ``(B,)`` (None: every row)."""
+    src_pos, src_vel, on = _sources(pos, vel, active, extra, extra_on)  # on: (B, P, Q)
     q = src_pos.shape[1]
-    eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
-    on = src_on[:, None, :] & active[:, :, None] & ~eye  # (B, P, Q)
     r = pos[:, :, None, :] - src_pos[:, None, :, :]  # (B, P, Q, 2) r_αβ
     k = p.neighbours
     if k <= 0 or k >= q - 1:
@@ -107,15 +114,7 @@ def _ped_forces_xy(pos, vel, direction, active, p: SocialForceParams, extra=None
     vectorises (the interleaved ``(..., 2)`` pairs it does not: 4.7x on the pair forces at B = 1024, 20
     pedestrians; docs/performance.md). Used where the step is compiled; values agree with the eager kernel to
     float rounding, and the field-of-view weight is a threshold, so a rounding can flip a pair's weight."""
-    src_pos, src_vel, src_on = pos, vel, active
-    if extra is not None:
-        src_pos = torch.cat((pos, extra[0][:, None]), 1)
-        src_vel = torch.cat((vel, extra[1][:, None]), 1)
-        on = torch.ones_like(active[:, :1]) if extra_on is None else extra_on[:, None]
-        src_on = torch.cat((active, on), 1)
-    q = src_pos.shape[1]
-    eye = torch.eye(pos.shape[1], q, dtype=torch.bool, device=pos.device)
-    on = src_on[:, None, :] & active[:, :, None] & ~eye  # (B, P, Q)
+    src_pos, src_vel, on = _sources(pos, vel, active, extra, extra_on)  # on: (B, P, Q)
     rx = pos[:, :, None, 0] - src_pos[:, None, :, 0]
     ry = pos[:, :, None, 1] - src_pos[:, None, :, 1]
     vx, vy = src_vel[..., 0], src_vel[..., 1]
