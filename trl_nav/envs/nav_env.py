@@ -7,6 +7,7 @@ The env is a thin shell: it keeps the world state as tensors and calls the kerne
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -123,7 +124,7 @@ class NavEnv(EnvBase):
         self._goal_noisy = cfg.goal_noise_std[0] > 0 or cfg.goal_noise_std[1] > 0
         self._fused = None
         if cfg.compile_step:
-            options = {"cpp_wrapper": True} if self.device.type == "cpu" else None
+            options: dict[str, Any] | None = {"cpp_wrapper": True} if self.device.type == "cpu" else None
             self._fused = torch.compile(self._world_step, dynamic=False, options=options)
         self.set_seed(0 if seed is None else seed)
 
