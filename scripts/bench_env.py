@@ -35,6 +35,8 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+import shapely
 import torch
 from tensordict import TensorDict
 
@@ -89,10 +91,6 @@ class PaperStyleEnv:
     Only for timing: not a model of record."""
 
     def __init__(self, map_name: str, agents: int, seed: int = 0):
-        import numpy as np
-        import shapely
-
-        self.np, self.shapely = np, shapely
         self.nav = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm"), batch_size=1, seed=seed)
         segs = self.nav.world.segments
         self.walls = shapely.MultiLineString([((a, b), (c, d)) for a, b, c, d in segs])
@@ -102,7 +100,6 @@ class PaperStyleEnv:
         self.reset()
 
     def reset(self):
-        np = self.np
         self.nav.reset()
         self.pose = self.nav.pose[0].double().numpy().copy()
         self.goal = self.nav.goal_pos[0].double().numpy().copy()
@@ -113,14 +110,13 @@ class PaperStyleEnv:
         return self._scan()
 
     def _scan(self):
-        np, shp = self.np, self.shapely
         x, y, th = self.pose
-        discs = [shp.Point(px, py).buffer(0.3) for px, py in self.ped]
-        obstacles = shp.union_all([self.walls, *[d.exterior for d in discs]])
+        discs = [shapely.Point(px, py).buffer(0.3) for px, py in self.ped]
+        obstacles = shapely.union_all([self.walls, *[d.exterior for d in discs]])
         ranges = np.full(len(self.angles), 5.0)
-        origin = shp.Point(x, y)
+        origin = shapely.Point(x, y)
         for i, a in enumerate(self.angles):
-            beam = shp.LineString([(x, y), (x + 5.0 * np.cos(th + a), y + 5.0 * np.sin(th + a))])
+            beam = shapely.LineString([(x, y), (x + 5.0 * np.cos(th + a), y + 5.0 * np.sin(th + a))])
             hit = beam.intersection(obstacles)
             if not hit.is_empty:
                 ranges[i] = min(ranges[i], origin.distance(hit))
@@ -128,7 +124,6 @@ class PaperStyleEnv:
 
     def _pedestrians(self, dt=0.2, tau=0.5, v0=1.2, a_ped=2.1, b_ped=0.3, a_wall=10.0, b_wall=0.2):
         """One SFM step: the pair forces in numpy over all pairs at once, the nearest wall by Shapely per agent."""
-        np, shp = self.np, self.shapely
         n = len(self.ped)
         if not n:
             return
@@ -150,7 +145,7 @@ class PaperStyleEnv:
         f[np.arange(n), np.arange(n)] = 0.0
         force += f.sum(1)
         for i in range(n):  # the nearest wall point, one Shapely query per agent
-            wall_pt = shp.shortest_line(shp.Point(*self.ped[i]), self.walls).coords[1]
+            wall_pt = shapely.shortest_line(shapely.Point(*self.ped[i]), self.walls).coords[1]
             away = self.ped[i] - np.array(wall_pt)
             d = max(np.linalg.norm(away), 1e-6)
             force[i] += a_wall / b_wall * np.exp(-d / b_wall) * away / d
@@ -160,13 +155,12 @@ class PaperStyleEnv:
         self.ped = self.ped + dt * self.ped_vel
 
     def step(self, action, dt=0.2):
-        np, shp = self.np, self.shapely
         v, w = float(action[0]), float(action[1])
         self._pedestrians()
         x, y, th = self.pose
         self.pose = np.array([x + v * np.cos(th) * dt, y + v * np.sin(th) * dt, th + w * dt])
-        robot = shp.Point(*self.pose[:2])
-        collided = robot.distance(self.walls) < 0.3 or any(robot.distance(shp.Point(*q)) < 0.6 for q in self.ped)
+        robot = shapely.Point(*self.pose[:2])
+        collided = robot.distance(self.walls) < 0.3 or any(robot.distance(shapely.Point(*q)) < 0.6 for q in self.ped)
         reached = np.linalg.norm(self.goal - self.pose[:2]) < 0.3
         self.steps += 1
         obs = self._scan()

@@ -299,9 +299,8 @@ class NavEnv(EnvBase):
         action = tensordict["action"].detach().to(self.device)
         # The step's draws, in their order (actuator, then observed-goal noise), before the world moves: the world
         # step itself draws nothing, so that it compiles as one graph (a generator breaks a graph).
-        shape = action.shape
-        act_noise = torch.randn(shape, generator=self.rng, device=self.device) if cfg.actuator_noise_std > 0 else None
-        goal_noise = torch.randn(shape, generator=self.rng, device=self.device) if self._goal_noisy else None
+        act_noise = self._standard_normal() if cfg.actuator_noise_std > 0 else None
+        goal_noise = self._standard_normal() if self._goal_noisy else None
         if self._fused is not None:  # NavEnvConfig.compile_step: one graph, every row
             return self._fused(action, None, act_noise, goal_noise)
         # An evaluation's unfinished rows (one host read; not compiled: a kernel per subset shape): the others need
@@ -428,6 +427,10 @@ class NavEnv(EnvBase):
             mask = torch.cat((mask, torch.zeros(b, k - kk, dtype=torch.bool, device=self.device)), 1)
         return rel_k, vel_k, mask
 
+    def _standard_normal(self) -> torch.Tensor:
+        """A ``(B, 2)`` standard-normal draw from the env's generator (the actuator and the observed-goal noise)."""
+        return torch.randn(self.batch_size[0], 2, generator=self.rng, device=self.device)
+
     def _robot_world_vel(self) -> torch.Tensor:
         phi = self.pose[:, 2]
         return heading_velocity(self.vel[:, 0], phi)
@@ -441,7 +444,7 @@ class NavEnv(EnvBase):
         bearing = wrap_angle(torch.atan2(delta[:, 1], delta[:, 0]) - self.pose[:, 2])
         if self._goal_noisy:
             if noise is None:
-                noise = torch.randn(b[0], 2, generator=self.rng, device=self.device)
+                noise = self._standard_normal()
             dist = (dist + cfg.goal_noise_std[0] * noise[:, 0]).clamp_min(0.0)
             bearing = wrap_angle(bearing + cfg.goal_noise_std[1] * noise[:, 1])
         rel, rvel, mask = self._tracked() if tracked is None else tracked

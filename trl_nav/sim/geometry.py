@@ -89,7 +89,12 @@ def absolute_agent_velocity(rel_vel: torch.Tensor, robot_speed: torch.Tensor) ->
     return rel_vel + forward_velocity(robot_speed)[:, None]
 
 
+def scan_returns(ranges: torch.Tensor, range_max: float) -> torch.Tensor:
+    """Which beams of a scan ``(..., N)`` hold a return (a range below ``range_max``)."""
+    return ranges < range_max - 1e-6
+
+
 def scan_points(ranges: torch.Tensor, angles: torch.Tensor, range_max: float) -> tuple[torch.Tensor, torch.Tensor]:
     """Sensor-frame points ``(B, N, 2)`` of a scan ``(B, N)`` at beam ``angles`` ``(N,)`` and which beams hold
-    a return (a range below ``range_max``)."""
-    return ranges[..., None] * unit_vector(angles), ranges < range_max - 1e-6
+    a return (:func:`scan_returns`)."""
+    return ranges[..., None] * unit_vector(angles), scan_returns(ranges, range_max)
