@@ -112,8 +112,17 @@ class Trainer:
                                           **adam)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
                                            weight_decay=o.critic_weight_decay, **adam)
-        # optim.compile: the loss and its backward as one compiled graph (the optimiser steps stay eager).
-        self._loss_backward = torch.compile(self._loss_and_backward) if o.compile else self._loss_and_backward
+        # optim.compile: the loss and its backward compiled, and TorchRL's soft target update (eager, its
+        # TensorDict lerp costs ~0.7 ms a step on the paper's small networks; compiled ~0.2 ms, the same values
+        # bit for bit). Clipping and the fused Adam steps stay eager (compiling them measured no gain). No
+        # guards on the loss's modules: they are built once here and only their parameters' values change (in
+        # place), so re-checking every submodule's attributes on each of a run's ~350k calls buys nothing
+        # (docs/performance.md, "Eighteenth session").
+        unguarded = {"guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+        self._loss_backward = torch.compile(self._loss_and_backward, options=unguarded) if o.compile \
+            else self._loss_and_backward
+        self._soft_update = torch.compile(self.target_updater.step, options=unguarded) if o.compile \
+            else self.target_updater.step
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer.size, device=cfg.device),
                                              sampler=RandomSampler(), batch_size=cfg.buffer.batch_size)
         self.frames = 0
@@ -211,7 +220,7 @@ class Trainer:
             torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm, foreach=self.cfg.optim.fused)
             self.opt_critic.step()
             self.opt_actor.step()
-            self.target_updater.step()
+            self._soft_update()
             self.updates += 1
             stats["loss_actor"] = stats["loss_actor"] + loss_actor / n
             stats["loss_value"] = stats["loss_value"] + loss_value / n
