@@ -8,6 +8,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -118,7 +119,8 @@ class Trainer:
         # guards on the loss's modules: they are built once here and only their parameters' values change (in
         # place), so re-checking every submodule's attributes on each of a run's ~350k calls buys nothing
         # (docs/performance.md, "Eighteenth session").
-        unguarded = {"guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+        unguarded: dict[str, str | int | bool | Callable[..., Any]] = {
+            "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
         self._loss_backward = torch.compile(self._loss_and_backward, options=unguarded) if o.compile \
             else self._loss_and_backward
         self._soft_update = torch.compile(self.target_updater.step, options=unguarded) if o.compile \
