@@ -4,8 +4,9 @@ Updates are timed for the fused learner (``optim.fused: true``: fused Adam, fore
 per-parameter loops (``optim.fused: false``) on the same replay buffer, interleaved in ``--rounds``
 rounds so that load noise hits both alike; the ratio is the same-run speed-up.
 
-``--compile`` adds the compiled learner (``optim.compile: true``: the loss and its backward through
-``torch.compile``, fused Adam) to the same rounds.
+``--compile`` adds the compiled learner (``optim.compile: true``: the loss and its backward and TorchRL's soft
+target update through ``torch.compile``, fused Adam) to the same rounds, and the compiled learner as it was before
+2026-12-22 (module guards kept, the soft update eager).
 
 ``--loop N`` times the training loop itself (``Trainer.train``: collection, n-step targets, buffer, updates, the
 recipe's 256 updates per 1,024 frames) over N batches after a warm-up batch, in ``--rounds`` alternating rounds,
@@ -109,6 +110,14 @@ def main() -> None:
                                                                    "logger.tensorboard=false", "optim.compile=true"]))
             comp.buffer = tr.buffer
             learners["compiled"] = comp
+            # The compiled learner as it was before 2026-12-22: module guards kept, TorchRL's soft update eager.
+            guarded = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/guarded",
+                                                                      f"threads={args.threads}",
+                                                                      "logger.tensorboard=false", "optim.compile=true"]))
+            guarded._loss_backward = torch.compile(guarded._loss_and_backward)
+            guarded._soft_update = guarded.target_updater.step
+            guarded.buffer = tr.buffer
+            learners["guarded"] = guarded
         for b in args.batches:
             tr.buffer._batch_size = b
             rate = {}
@@ -130,6 +139,8 @@ def main() -> None:
             if "compiled" in best:
                 print(f"            compiled {best['compiled']:7.1f} updates/s (compiled/fused "
                       f"{best['compiled'] / best['fused']:.2f}x, compiled/loop {best['compiled'] / best['loop']:.2f}x)")
+                print(f"            compiled before (module guards, eager soft update) {best['guarded']:7.1f} updates/s "
+                      f"(compiled/before {best['compiled'] / best['guarded']:.2f}x)")
             dt = args.updates / best["fused"]
         fpb, upb = cfg.collector.frames_per_batch, cfg.optim.updates_per_batch
         print(f"recipe ({fpb} frames then {upb} updates per batch): collect {fpb / (n / t_col):.2f} s + "
