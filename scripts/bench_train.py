@@ -111,9 +111,9 @@ def main() -> None:
             comp.buffer = tr.buffer
             learners["compiled"] = comp
             # The compiled learner as it was before 2026-12-22: module guards kept, TorchRL's soft update eager.
-            guarded = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/guarded",
-                                                                      f"threads={args.threads}",
-                                                                      "logger.tensorboard=false", "optim.compile=true"]))
+            guarded = Trainer(load_config(TrainConfig, args.recipe, [
+                f"logger.dir={tmp}/guarded", f"threads={args.threads}", "logger.tensorboard=false",
+                "optim.compile=true"]))
             guarded._loss_backward = torch.compile(guarded._loss_and_backward)
             guarded._soft_update = guarded.target_updater.step
             guarded.buffer = tr.buffer
@@ -139,8 +139,8 @@ def main() -> None:
             if "compiled" in best:
                 print(f"            compiled {best['compiled']:7.1f} updates/s (compiled/fused "
                       f"{best['compiled'] / best['fused']:.2f}x, compiled/loop {best['compiled'] / best['loop']:.2f}x)")
-                print(f"            compiled before (module guards, eager soft update) {best['guarded']:7.1f} updates/s "
-                      f"(compiled/before {best['compiled'] / best['guarded']:.2f}x)")
+                print(f"            compiled before (module guards, eager soft update) {best['guarded']:7.1f} "
+                      f"updates/s (compiled/before {best['compiled'] / best['guarded']:.2f}x)")
             dt = args.updates / best["fused"]
         fpb, upb = cfg.collector.frames_per_batch, cfg.optim.updates_per_batch
         print(f"recipe ({fpb} frames then {upb} updates per batch): collect {fpb / (n / t_col):.2f} s + "
