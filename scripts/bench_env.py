@@ -185,13 +185,15 @@ def bench_paper_style(map_name: str, agents: int, steps: int) -> tuple[float, fl
 
 
 def bench_in(tree: pathlib.Path, map_name: str, batch: int, agents: int, steps: int, device: str,
-             threads: int) -> tuple[float, float]:
-    """:func:`bench` in a fresh process whose ``trl_nav`` is the one under ``tree``."""
+             threads: int, compile_step: bool = False) -> tuple[float, float]:
+    """:func:`bench` in a fresh process whose ``trl_nav`` is the one under ``tree`` (``compile_step``: both trees'
+    steps compiled)."""
     here = pathlib.Path(__file__).resolve().parent
     code = (f"import sys; sys.path[:0] = [{str(tree)!r}, {str(here)!r}]; import torch; "
             f"torch.set_num_threads({threads}); import trl_nav; "
             f"assert trl_nav.__file__.startswith({str(tree)!r}), trl_nav.__file__; "
-            f"from bench_env import bench; print(*bench({map_name!r}, {batch}, {agents}, {steps}, {device!r}))")
+            f"from bench_env import bench; print(*bench({map_name!r}, {batch}, {agents}, {steps}, {device!r}"
+            f"{', compile_step=True' if compile_step else ''}))")
     sps, ms = run_code(code, tree).split()[-2:]
     return float(sps), float(ms)
 
@@ -220,7 +222,8 @@ def worktree(rev: str):
 
 
 def compare_revisions(args) -> None:
-    """``--against REV``: this checkout vs REV, alternating fresh processes, best of ``--rounds``."""
+    """``--against REV``: this checkout vs REV, alternating fresh processes, best of ``--rounds`` (with
+    ``--compile-step``: both compiled steps)."""
     here = pathlib.Path(__file__).resolve().parents[1]
     print(f"| map | agents | B | {args.against} env-steps/s | {args.against} ms/step | this checkout env-steps/s | "
           "this checkout ms/step | ratio |")
@@ -234,7 +237,8 @@ def compare_revisions(args) -> None:
                     best = {"base": float("inf"), "new": float("inf")}
                     for _ in range(args.rounds):
                         for key, tree in (("base", base), ("new", here)):
-                            best[key] = min(best[key], bench_in(tree, m, b, a, steps, args.device, args.threads)[1])
+                            best[key] = min(best[key], bench_in(tree, m, b, a, steps, args.device, args.threads,
+                                                                     args.compile_step)[1])
                     sps0, sps1 = 1e3 * b / best["base"], 1e3 * b / best["new"]
                     print(f"| {m} | {a} | {b} | {sps0:,.0f} | {best['base']:.2f} | {sps1:,.0f} | {best['new']:.2f} | "
                           f"{best['base'] / best['new']:.2f}x |", flush=True)

@@ -1,0 +1,110 @@
+"""Where a compiled world step goes: the step's time with pieces replaced by stubs of the same shapes.
+
+Each variant compiles the whole step anew (``NavEnvConfig.compile_step``) with some of these pieces stubbed out,
+and times ``step_and_maybe_reset`` under random commands (best of 3 rounds, one process, one thread):
+
+* ``nopairs``: the pedestrian pair forces are zero (:func:`trl_nav.sim.pedestrians._ped_forces_xy`);
+* ``nodraw``: no target redraw (``WaypointField.draw_targets`` returns target 0; the stream hash and the
+  candidate gathers of every agent are skipped);
+* ``noscan``: the lidar returns a constant range (``NavEnv._scan``);
+* ``notrack``: nobody is tracked (``NavEnv._tracked``).
+
+Join names with ``+`` for several at once. The differences to ``full`` are what each piece costs in the graph (a
+stub also removes what the compiler fused around it, so they need not add up). For timing only: a stubbed env is
+not a model of anything.
+
+Usage: python scripts/bench_step_pieces.py [--batch 1024] [--agents 100] [--steps 5] [--map building2]
+                                           [--variants full nopairs nodraw noscan notrack]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from tensordict import TensorDict
+
+from trl_nav.envs.config import NavEnvConfig
+from trl_nav.envs.nav_env import NavEnv
+from trl_nav.sim import pedestrians
+
+PIECES = ("nopairs", "nodraw", "noscan", "notrack")
+_ORIGINAL = (pedestrians._ped_forces_xy, pedestrians.WaypointField.draw_targets, NavEnv._scan, NavEnv._tracked)
+
+
+def _rows(env: NavEnv, rows) -> int:
+    return env.batch_size[0] if rows is None else rows.numel()
+
+
+def stub(variant: str) -> None:
+    """Put the originals back, then replace the pieces named in ``variant`` (``+``-joined)."""
+    (pedestrians._ped_forces_xy, pedestrians.WaypointField.draw_targets, NavEnv._scan,
+     NavEnv._tracked) = _ORIGINAL
+    names = set(variant.split("+")) - {"full"}
+    if names - set(PIECES):
+        raise SystemExit(f"unknown piece(s) {sorted(names - set(PIECES))}; known: {PIECES} (and full)")
+    if "nopairs" in names:
+        pedestrians._ped_forces_xy = lambda pos, *a, **k: torch.zeros_like(pos)
+    if "nodraw" in names:
+        pedestrians.WaypointField.draw_targets = \
+            lambda self, pos, gen=None, tries=8, u=None: torch.zeros(pos.shape[:-1], dtype=torch.long)
+    if "noscan" in names:
+        NavEnv._scan = lambda self, rows=None: torch.full(
+            (_rows(self, rows), self.cfg.num_beams * self.cfg.lidar_subrays), 3.0)
+    if "notrack" in names:
+        def tracked(self, rows=None):
+            z = torch.zeros(_rows(self, rows), self.cfg.max_tracked, 2)
+            return z, z.clone(), torch.zeros(_rows(self, rows), self.cfg.max_tracked, dtype=torch.bool)
+        NavEnv._tracked = tracked
+
+
+def time_variant(variant: str, map_name: str, batch: int, agents: int, steps: int) -> float:
+    """Best-of-3 ms per compiled env step with the pieces of ``variant`` stubbed out."""
+    stub(variant)
+    torch._dynamo.reset()  # each variant compiles anew
+    try:
+        env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile_step=True),
+                     batch_size=batch, seed=0)
+        td = env.reset()
+        gen = torch.Generator().manual_seed(0)
+        low, high = env.action_spec.space.low, env.action_spec.space.high
+        actions = [low + (high - low) * torch.rand(batch, 2, generator=gen) for _ in range(steps + 3)]
+        for i in range(3):  # compiles
+            td = env.step_and_maybe_reset(TensorDict({"action": actions[i]}, batch_size=[batch]))[1]
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for i in range(steps):
+                td.set("action", actions[i + 3])
+                _, td = env.step_and_maybe_reset(td)
+            best = min(best, (time.perf_counter() - t0) / steps * 1e3)
+        return best
+    finally:
+        stub("full")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--map", default="building2")
+    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--agents", type=int, default=100)
+    ap.add_argument("--steps", type=int, default=5, help="steps per timed round")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--variants", nargs="+", default=["full", *PIECES])
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.set_flush_denormal(True)
+    full = None
+    print(f"{args.map}, B = {args.batch}, {args.agents} pedestrians, compiled step")
+    print("| variant | ms / step | the stubbed pieces cost |")
+    print("|---|---|---|")
+    for v in args.variants:
+        ms = time_variant(v, args.map, args.batch, args.agents, args.steps)
+        full = ms if v == "full" else full
+        rel = "" if full is None else f"{full - ms:+.2f} ms" if v != "full" else ""
+        print(f"| {v} | {ms:.3f} | {rel} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
