@@ -48,7 +48,10 @@ from trl_nav.sim.reward import RewardWeights
 
 def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compile: bool = False,
           geodesic: bool = False, sfm_neighbours: int = 0, flush_denormal: bool = True, lidar_chunk: int = 64,
-          sfm_chunk: int = 256, lidar_trim: bool = True, episode_pool: int | None = None, compile_step: bool = False):
+          sfm_chunk: int = 256, lidar_trim: bool = True, episode_pool: int | None = None, compile_step: bool = False,
+          rounds: int = 1):
+    """Env-steps/s and ms per step of ``steps`` random-command steps (``step_and_maybe_reset``) after 3 warm-up
+    steps; the best of ``rounds`` timed rounds."""
     if compile or compile_step:
         # Each config compiles anew; without a reset dynamo's per-function cache limit (8) is hit after a
         # few configs and later ones silently run eager with guard overhead.
@@ -72,13 +75,15 @@ def bench(map_name: str, batch: int, agents: int, steps: int, device: str, compi
     actions = [low + (high - low) * torch.rand(batch, 2, generator=gen, device=device) for _ in range(steps + 3)]
     for i in range(3):  # warm-up
         td = env.step_and_maybe_reset(TensorDict({"action": actions[i]}, batch_size=[batch], device=device))[1]
-    t0 = time.perf_counter()
-    for i in range(steps):
-        td.set("action", actions[i + 3])
-        _, td = env.step_and_maybe_reset(td)
-    if device.startswith("cuda"):
-        torch.cuda.synchronize()
-    dt = time.perf_counter() - t0
+    dt = float("inf")
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for i in range(steps):
+            td.set("action", actions[i + 3])
+            _, td = env.step_and_maybe_reset(td)
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        dt = min(dt, time.perf_counter() - t0)
     return batch * steps / dt, 1e3 * dt / steps
 
 

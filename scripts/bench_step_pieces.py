@@ -20,12 +20,10 @@ Usage: python scripts/bench_step_pieces.py [--batch 1024] [--agents 100] [--step
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
-from tensordict import TensorDict
+from bench_env import bench  # scripts/ is on the path of a script run from it
 
-from trl_nav.envs.config import NavEnvConfig
 from trl_nav.envs.nav_env import NavEnv
 from trl_nav.sim import pedestrians
 
@@ -60,26 +58,10 @@ def stub(variant: str) -> None:
 
 
 def time_variant(variant: str, map_name: str, batch: int, agents: int, steps: int) -> float:
-    """Best-of-3 ms per compiled env step with the pieces of ``variant`` stubbed out."""
+    """Best-of-3 ms per compiled env step (:func:`bench_env.bench`) with the pieces of ``variant`` stubbed out."""
     stub(variant)
-    torch._dynamo.reset()  # each variant compiles anew
     try:
-        env = NavEnv(NavEnvConfig(map=map_name, num_agents=agents, agent_model="sfm", compile_step=True),
-                     batch_size=batch, seed=0)
-        td = env.reset()
-        gen = torch.Generator().manual_seed(0)
-        low, high = env.action_spec.space.low, env.action_spec.space.high
-        actions = [low + (high - low) * torch.rand(batch, 2, generator=gen) for _ in range(steps + 3)]
-        for i in range(3):  # compiles
-            td = env.step_and_maybe_reset(TensorDict({"action": actions[i]}, batch_size=[batch]))[1]
-        best = float("inf")
-        for _ in range(3):
-            t0 = time.perf_counter()
-            for i in range(steps):
-                td.set("action", actions[i + 3])
-                _, td = env.step_and_maybe_reset(td)
-            best = min(best, (time.perf_counter() - t0) / steps * 1e3)
-        return best
+        return bench(map_name, batch, agents, steps, "cpu", compile_step=True, rounds=3)[1]
     finally:
         stub("full")
 
@@ -94,7 +76,6 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=["full", *PIECES])
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    torch.set_flush_denormal(True)
     full = None
     print(f"{args.map}, B = {args.batch}, {args.agents} pedestrians, compiled step")
     print("| variant | ms / step | the stubbed pieces cost |")

@@ -101,23 +101,22 @@ def main() -> None:
         t_col = time.perf_counter() - t0
         col.shutdown()
         print(f"collector: {n / t_col:,.0f} frames/s ({n} frames)")
-        loop = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/loop", f"threads={args.threads}",
-                                                               "logger.tensorboard=false", "optim.fused=false"]))
-        loop.buffer = tr.buffer
-        learners = {"fused": tr, "loop": loop}
+
+        def learner(name: str, override: str) -> Trainer:
+            """A learner of the recipe with ``override``, sampling the shared buffer."""
+            t = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/{name}", f"threads={args.threads}",
+                                                               "logger.tensorboard=false", override]))
+            t.buffer = tr.buffer
+            return t
+
+        learners = {"fused": tr, "loop": learner("loop", "optim.fused=false")}
         if args.compile:
-            comp = Trainer(load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}/comp", f"threads={args.threads}",
-                                                                   "logger.tensorboard=false", "optim.compile=true"]))
-            comp.buffer = tr.buffer
-            learners["compiled"] = comp
+            learners["compiled"] = learner("comp", "optim.compile=true")
             # The compiled learner as it was before 2026-12-22: module guards kept, TorchRL's soft update eager.
-            guarded = Trainer(load_config(TrainConfig, args.recipe, [
-                f"logger.dir={tmp}/guarded", f"threads={args.threads}", "logger.tensorboard=false",
-                "optim.compile=true"]))
+            guarded = learners["guarded"] = learner("guarded", "optim.compile=true")
             guarded._loss_backward = torch.compile(guarded._loss_and_backward)
             guarded._soft_update = guarded.target_updater.step
-            guarded.buffer = tr.buffer
-            learners["guarded"] = guarded
+
         for b in args.batches:
             tr.buffer._batch_size = b
             rate = {}
