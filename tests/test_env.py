@@ -190,10 +190,26 @@ def test_lidar_subrays_see_a_post_between_two_beams(tmp_path):
         NavEnvConfig(lidar_subrays=0)
 
 
-def test_compiled_step_is_the_eager_step_in_one_graph():
+@pytest.mark.parametrize("redraw", ["dense", "opaque"])
+def test_compiled_step_is_the_eager_step_in_one_graph(redraw, monkeypatch):
     """``compile_step``: the whole world step as one graph — the same roll-out as eager (float rounding), through
     partial resets and both noises (the same draws, in the same order: the env generator ends in the same state),
-    compiled once (no recompilation, no fallback to eager)."""
+    compiled once (no recompilation, no fallback to eager). Pedestrian targets redrawn in the graph for every agent
+    (small crowds) or by the opaque operator for the arrived agents only (large ones)."""
+    from trl_nav.envs.crowds import SocialForceCrowd
+    from trl_nav.sim.pedestrians import WaypointField
+
+    subset, arrivals = WaypointField._redraw_subset, []
+
+    def counted(self, pos, target, arrived, *args):
+        if torch.compiler.is_compiling():  # the compiled step must not trace it
+            raise AssertionError("the opaque redraw was traced")
+        arrivals.append(int(arrived.sum()))
+        return subset(self, pos, target, arrived, *args)
+
+    monkeypatch.setattr(WaypointField, "_redraw_subset", counted)
+    if redraw == "opaque":
+        monkeypatch.setattr(SocialForceCrowd, "REDRAW_SUBSET_MIN_AGENTS", 0)
     counters = torch._dynamo.utils.counters
 
     def run(compile_step):
@@ -212,7 +228,11 @@ def test_compiled_step_is_the_eager_step_in_one_graph():
                                            ("truth", "agent_pos"), ("agents", "rel_pos")).clone())
         return torch.stack(out), env.rng.get_state()
 
-    (eager, eager_rng), (fused, fused_rng) = run(False), run(True)
+    eager, eager_rng = run(False)
+    assert len(arrivals) == 80 and sum(arrivals) > 0  # the eager step redraws the arrived (some did)
+    arrivals.clear()
+    fused, fused_rng = run(True)
+    assert sum(arrivals) > 0 if redraw == "opaque" else not arrivals  # compiled: by the operator, or in the graph
     assert counters["stats"]["unique_graphs"] == 1 and not counters["graph_break"]  # one graph, unbroken
     assert int(eager["done"].sum()) >= 3  # episodes ended and rows were reset in between
     assert torch.equal(eager["done"], fused["done"]) and torch.equal(eager_rng, fused_rng)

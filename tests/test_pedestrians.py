@@ -366,3 +366,33 @@ def test_wall_guard_on_the_agents_near_walls_only_is_the_full_guard():
         assert torch.equal(full[0], sub[0]) and torch.equal(full[1], sub[1])
         moved = (full[0] != free).any(-1)
         assert bool((active & ~moved).any()) and bool((active & moved).any())  # some blocked, some walked
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_redraw_of_the_arrived_is_drawing_for_every_agent_and_keeping_theirs(compiled):
+    """``WaypointField.redraw_arrived`` (eager, and compiled: one opaque operator in the graph): only the arrived
+    agents draw, and they get the targets that drawing for every agent gives them (an agent's draw depends only on
+    its position and stream) — with few arrivals, many, none, and for other streams and counters (a compiled
+    redraw must read them, not keep those of its first call)."""
+    from trl_nav.sim.streams import stream_keys, stream_uniform
+
+    field = WaypointField.for_map(load_map("building2"), 0.3, "cpu")
+    gen = torch.Generator().manual_seed(0)
+    b, p, tries = 6, 40, 8
+    pos = field.targets[torch.randint(0, field.targets.shape[0], (b, p), generator=gen)] + 0.05
+    target = torch.randint(0, field.targets.shape[0], (b, p), generator=gen)
+    redraw = torch.compile(field.redraw_arrived, dynamic=False, fullgraph=True) if compiled else field.redraw_arrived
+    few = torch.rand(b, p, generator=gen) < 0.05
+    many = few.clone()
+    many[2, :30] = True
+    assert 0 < int(few.sum()) < int(many.sum())  # the cases are what they say
+    for arrived in (few, many, torch.zeros(b, p, dtype=torch.bool), few):
+        stream, redraws = stream_keys((b, p), gen), torch.randint(0, 5, (b, p), generator=gen)
+        u = stream_uniform(stream, redraws, tries)
+        dense = torch.where(arrived, field.draw_targets(pos, tries=tries, u=u), target)
+        got = redraw(pos, target, arrived, stream, redraws, tries)
+        assert torch.equal(got, dense)
+        assert torch.equal(got[~arrived], target[~arrived])
+        assert not arrived.any() or bool((got != target)[arrived].any())  # new targets were drawn
+    with pytest.raises(RuntimeError, match="no live WaypointField with handle -1"):
+        torch.ops.trl_nav.redraw_arrived(-1, pos, target, few, stream, redraws, tries)

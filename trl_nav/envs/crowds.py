@@ -22,7 +22,7 @@ import torch
 
 from trl_nav.sim.blocks import in_row_blocks
 from trl_nav.sim.crossings import E5_CASES, crossing_states
-from trl_nav.sim.device import host_reads_ok
+from trl_nav.sim.device import cpu_subsets_ok, host_reads_ok
 from trl_nav.sim.geometry import heading_velocity, unit_vector
 from trl_nav.sim.pedestrians import SocialForceParams, WaypointField, nearest_walls_sorted, social_force_step
 from trl_nav.sim.replay import ReplayTracks, load_tracks
@@ -273,6 +273,10 @@ class SocialForceCrowd(Crowd):
     STATE = (*Crowd.STATE, "v0", "target", "stream", "redraws", "sees")
     VERSION = "sfm-streams-1"  # per-agent target streams (the shared generator before)
     TARGET_TRIES = 8
+    #: From how many agents (B x P) a compiled CPU step redraws only the arrived agents' targets (an opaque call of
+    #: ~0.2 ms, ~0.6 ms when some arrived) instead of drawing for every agent in the graph (1.1 ms at 6,400 agents,
+    #: ~25 ms at 102,400; the same targets either way). docs/performance.md, nineteenth session.
+    REDRAW_SUBSET_MIN_AGENTS = 4096
 
     def __init__(self, cfg, world, batch, device):
         super().__init__(cfg, world, batch, device)
@@ -330,14 +334,16 @@ class SocialForceCrowd(Crowd):
         direction, arrived = self.field.direction(pos, target)
         # Only the agents at their target draw a new one (a few per step, not B x P draws every step).
         # (On an accelerator: a dense draw merged in, no host read; trl_nav.sim.device.)
+        # A compiled CPU step does the same through one opaque operator (WaypointField.redraw_arrived) once the
+        # crowd is large enough for the dense draw in the graph to cost more than that call.
         tries = self.TARGET_TRIES
-        if not host_reads_ok(arrived):
+        opaque = torch.compiler.is_compiling() and cpu_subsets_ok(arrived) and \
+            arrived.numel() >= self.REDRAW_SUBSET_MIN_AGENTS
+        if host_reads_ok(arrived) or opaque:
+            target = self.field.redraw_arrived(pos, target, arrived, stream, redraws, tries)
+        else:
             u = stream_uniform(stream, redraws, tries)
             target = torch.where(arrived, self.field.draw_targets(pos, tries=tries, u=u), target)
-        elif bool(arrived.any()):
-            idx = arrived.nonzero(as_tuple=True)
-            u = stream_uniform(stream[idx], redraws[idx], tries)
-            target = target.index_put(idx, self.field.draw_targets(pos[idx], tries=tries, u=u))
         redraws = redraws + arrived.long()
         sorted_walls = self._sorted_walls and host_reads_ok(pos)
         guard_subset = _guard_subset(pos, self.cfg)

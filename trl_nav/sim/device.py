@@ -24,6 +24,12 @@ def host_reads_ok(t: torch.Tensor) -> bool:
     return t.device.type == "cpu" and not _forced and not torch.compiler.is_compiling()
 
 
+def cpu_subsets_ok(t: torch.Tensor) -> bool:
+    """Whether ``t`` is on CPU outside :func:`no_host_syncs`: a compiled step may then call an opaque operator that
+    reads it on the host (e.g. ``trl_nav::redraw_arrived``), where a read in the traced code would break the graph."""
+    return t.device.type == "cpu" and not _forced
+
+
 def live_rows(live: torch.Tensor | None) -> torch.Tensor | None:
     """The 1-D index of the True rows of ``live`` ``(B,)`` (or ``(B, 1)``) when they are a proper subset and the
     host may read them (a kernel then works on those rows only); None means every row (no mask, all True, or an

@@ -9,7 +9,9 @@ same paths for targets drawn from that set and keep the per-step lookup a single
 
 from __future__ import annotations
 
+import itertools
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +20,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from trl_nav.sim.geometry import point_segment_distance
+from trl_nav.sim.streams import stream_uniform
 from trl_nav.sim.world_map import WorldMap
 
 #: How pedestrians that see the robot are pushed by it (``SocialForceParams.robot_force``).
@@ -348,6 +351,8 @@ class WaypointField:
         self.arrive_m = arrive_m
         self.min_target_dist_m = min_target_dist_m
         self.device = torch.device(device)
+        self._handle = next(_FIELD_HANDLES)  # how the compiled step's opaque redraw finds this field
+        _FIELDS[self._handle] = self
 
     @classmethod
     def for_map(cls, world: WorldMap, radius_m: float, device, targets_per_tile: int = 8) -> WaypointField:
@@ -381,6 +386,25 @@ class WaypointField:
         direction = delta / torch.linalg.vector_norm(delta, dim=-1, keepdim=True).clamp_min(1e-6)
         return direction, dist_t < self.arrive_m
 
+    def redraw_arrived(self, pos: torch.Tensor, target: torch.Tensor, arrived: torch.Tensor, stream: torch.Tensor,
+                       redraws: torch.Tensor, tries: int = 8) -> torch.Tensor:
+        """Targets ``(B, P)`` after the ``arrived`` agents, and only they, draw new ones (:meth:`draw_targets`, each
+        from its own stream: the uniforms :func:`~trl_nav.sim.streams.stream_uniform` gives for its key ``stream``
+        and counter ``redraws``). Reads ``arrived`` on the host, so CPU only; inside a ``torch.compile`` trace it is
+        one opaque operator of the graph (``trl_nav::redraw_arrived``) that does the same, so that a compiled step
+        draws for the few arrived agents, not for all B x P. (An accelerator's step draws for all and merges with
+        ``torch.where``: the same targets, no host read.)"""
+        if torch.compiler.is_compiling():
+            return torch.ops.trl_nav.redraw_arrived(self._handle, pos, target, arrived, stream, redraws, tries)
+        return self._redraw_subset(pos, target, arrived, stream, redraws, tries)
+
+    def _redraw_subset(self, pos, target, arrived, stream, redraws, tries):
+        if not bool(arrived.any()):
+            return target
+        idx = arrived.nonzero(as_tuple=True)
+        u = stream_uniform(stream[idx], redraws[idx], tries)
+        return target.index_put(idx, self.draw_targets(pos[idx], tries=tries, u=u))
+
     def draw_targets(self, pos: torch.Tensor, gen: torch.Generator | None = None, tries: int = 8,
                      u: torch.Tensor | None = None) -> torch.Tensor:
         """Random target ids ``pos.shape[:-1]``, reachable and ≥ ``min_target_dist_m`` away when possible.
@@ -413,3 +437,26 @@ class WaypointField:
         ok = (d >= self.min_target_dist_m) & reach
         first = ok.float().argmax(-1, keepdim=True)
         return cand.gather(-1, first).squeeze(-1)
+
+
+#: Every live :class:`WaypointField` by handle: a custom operator takes tensors and numbers, not the field.
+_FIELDS: weakref.WeakValueDictionary[int, WaypointField] = weakref.WeakValueDictionary()
+_FIELD_HANDLES = itertools.count()
+
+
+@torch.library.custom_op("trl_nav::redraw_arrived", mutates_args=())
+def _redraw_arrived_op(handle: int, pos: torch.Tensor, target: torch.Tensor, arrived: torch.Tensor,
+                       stream: torch.Tensor, redraws: torch.Tensor, tries: int) -> torch.Tensor:
+    """:meth:`WaypointField.redraw_arrived` as an operator a compiled graph calls without tracing into it (the
+    host read of ``arrived`` stays inside). A new tensor: an operator's output may not alias its inputs."""
+    field = _FIELDS.get(handle)
+    if field is None:
+        raise RuntimeError(f"trl_nav::redraw_arrived: no live WaypointField with handle {handle}")
+    if pos.device.type != "cpu":
+        raise RuntimeError(f"trl_nav::redraw_arrived reads the arrived agents on the host: CPU only, got {pos.device}")
+    return field._redraw_subset(pos, target, arrived, stream, redraws, tries).clone()
+
+
+@_redraw_arrived_op.register_fake
+def _(handle, pos, target, arrived, stream, redraws, tries):
+    return torch.empty_like(target)
