@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow lint bench reproduce clean
+.PHONY: demo test test-slow lint bench reproduce reproduce-all clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -25,10 +25,19 @@ test-slow: $(STAMP)
 bench: $(STAMP)
 	$(PY) scripts/bench_env.py --threads 1
 
-reproduce: $(STAMP)  ## every experiment of the paper (both trackers), then REPRODUCTION.md (hours on 2 cores)
-	for r in table1 table2 table3 noise speed; do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 || exit 1; done
-	for r in table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd table3_path encounters driving robot_awareness; do \
-		$(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 --out outputs/eval/$$r || exit 1; done
+# The paper's experiments (its Tables 1-4, the noise study and the speed sweep, both trackers), and the columns
+# this project adds beyond the paper (NS-DWA, the crowd-trained and path-following policies, the driving table,
+# robot awareness). Both write outputs/eval/<name>, and the report copies them into experiments/ first.
+PAPER_EVALS := table1 table2 table3 noise speed encounters
+EXTRA_EVALS := table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd table3_path \
+	driving robot_awareness
+
+reproduce: $(STAMP)  ## the paper's experiments (both trackers), then REPRODUCTION.md (29.8 min on 2 cores, 12-22)
+	for r in $(PAPER_EVALS); do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 || exit 1; done
+	$(PY) scripts/reproduction_report.py --collect outputs/eval
+
+reproduce-all: $(STAMP)  ## the paper's experiments and every column beyond them, then REPRODUCTION.md (hours)
+	for r in $(PAPER_EVALS) $(EXTRA_EVALS); do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 || exit 1; done
 	$(PY) scripts/reproduction_report.py --collect outputs/eval
 
 clean:

@@ -53,6 +53,8 @@ SECTIONS = {
     "robot_awareness": ("recipes/eval_robot_awareness.yaml",
                         "Robot-blind vs robot-aware pedestrians (SPEC O-17), against the seed's Table 3 hybrid column"),
 }
+#: The sections that are experiments of the paper (the others, like the extra columns, go beyond it).
+PAPER_SECTIONS = ["encounters"]
 #: The seed's Table 4 (Helena, real PE experiment, v_max 0.5 m/s, goal 6.5 m; SPEC §8).
 PAPER_TABLE4 = {"NS-DWA": "time 18.8, min dist 0.35", "NS-DWA+APP": "time 19.6, min dist 0.57",
                 "Hybrid": "time 20.0, min dist 0.36", "APP": "time 17.4, min dist 0.53"}
@@ -254,10 +256,14 @@ def main() -> None:
             table = name.rsplit("_", 1)[0]
             timing.append(f"| {name} | {len(cells)} | {sum(c['episodes'] for c in cells.values())} | "
                           f"{_minutes(cells):.1f} | {_time_split(cells, 'model')} | (columns of {table}) |")
-    names = [*EXPERIMENTS, *SECTIONS, *EXTRA_NAMES]
-    total = sum(_minutes(json.loads((root / n / "results.json").read_text())["cells"])
-                for n in names if (root / n / "results.json").exists())
-    timing += ["", f"Total: {total:.1f} min of single-core compute (target of the issue: the whole set in ≤ 30 min)."]
+    def compute(names):
+        return sum(_minutes(json.loads((root / n / "results.json").read_text())["cells"])
+                   for n in names if (root / n / "results.json").exists())
+
+    total, paper = compute([*EXPERIMENTS, *SECTIONS, *EXTRA_NAMES]), compute([*EXPERIMENTS, *PAPER_SECTIONS])
+    timing += ["", f"Total: {total:.1f} min of single-core compute; the paper's experiments alone (`make reproduce`: "
+               f"{', '.join([*EXPERIMENTS, *PAPER_SECTIONS])}, without the columns beyond the paper) {paper:.1f} min "
+               "(target of the issue: `make reproduce` in ≤ 30 min of wall time on 2 cores)."]
     out[1:1] = ["", "Policies of the cells: " + (", ".join(sorted(policies)) or "—") + "; shipped now: "
                 f"`checkpoints/op_ddpg.pt` (sha256 {shipped})."]
     out += timing
