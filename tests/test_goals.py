@@ -83,3 +83,16 @@ def test_short_goals_on_a_pool_of_maps_are_found_in_the_ring_around_the_start():
     d = torch.linalg.vector_norm(g - s, dim=-1)
     assert bool(((d >= 1.5) & (d <= 3.0)).all())
     assert torch.equal(sampler.label_at(s), sampler.label_at(g))
+
+
+def test_draws_index_the_cell_centres_computed_once():
+    """``FreeSpaceSampler.draw`` / ``draw_in`` index cell centres computed once: the same points as converting the
+    drawn cells each time, and points in sampleable cells of the drawn labels (the jitter stays inside the cell)."""
+    world = load_map("building2")
+    sampler = FreeSpaceSampler(world, 0.5, 0.35)
+    assert torch.equal(sampler.centres, world.cell_centres(sampler.cells))
+    gen = torch.Generator().manual_seed(0)
+    pts, labels = sampler.draw((4, 50), gen)
+    assert bool((sampler.sampleable_label(pts) >= 0).all()) and torch.equal(sampler.sampleable_label(pts), labels)
+    inside = sampler.draw_in(labels[:, 0], 30, gen)
+    assert torch.equal(sampler.sampleable_label(inside), labels[:, :1].expand(-1, 30))

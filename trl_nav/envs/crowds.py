@@ -127,14 +127,15 @@ class Crowd:
                 return self.spawner.draw((n, p), gen)[0]
         pts = draw()
         bad = torch.ones(n, p, dtype=torch.bool, device=self.device)
+        self_dist = torch.eye(p, device=self.device) * 1e3
+        # Conflict with a lower-index agent only, so one of each overlapping pair is kept.
+        lower = torch.tril(torch.ones(p, p, dtype=torch.bool, device=self.device), -1)
         for _ in range(rounds):
             new = draw()
             pts = torch.where(bad[..., None], new, pts)
             d_s = torch.linalg.vector_norm(pts - start[:, None], dim=-1)
             d_g = torch.linalg.vector_norm(pts - goal[:, None], dim=-1)
-            dd = torch.cdist(pts, pts) + torch.eye(p, device=self.device) * 1e3
-            # Conflict with a lower-index agent only, so one of each overlapping pair is kept.
-            lower = torch.tril(torch.ones(p, p, dtype=torch.bool, device=self.device), -1)
+            dd = torch.cdist(pts, pts) + self_dist
             overlap = ((dd < 2 * self.cfg.agent_radius) & lower).any(-1)
             bad = (d_s < max(1.5, self.cfg.agent_start_clearance)) | (d_g < self.cfg.agent_start_clearance) | overlap
         return (pts, bad) if with_bad else pts

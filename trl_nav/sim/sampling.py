@@ -39,6 +39,7 @@ class FreeSpaceSampler:
         self.clearance_m = clearance_m
         self._component_clearance_m = component_clearance_m
         self.device = torch.device(device)
+        self._centres: torch.Tensor | None = None
 
     def _by_label(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Cell indices sorted by component label, and each label's offset and count in that order."""
@@ -57,6 +58,14 @@ class FreeSpaceSampler:
         i, j = self.world.world_to_cell(xy)
         return self._label_grid[i, j]
 
+    @property
+    def centres(self) -> torch.Tensor:
+        """World coordinates ``(C, 2)`` of the sampleable cells' centres, computed once (every draw indexes them;
+        the same values as converting the drawn cells each time)."""
+        if self._centres is None:
+            self._centres = self.world.cell_centres(self.cells)
+        return self._centres
+
     def component_area_m2(self, labels: torch.Tensor) -> torch.Tensor:
         """Free area [m²] of the sampleable cells of each component in ``labels``."""
         _, _, counts = self._by_label()
@@ -72,7 +81,7 @@ class FreeSpaceSampler:
         local = (u * cnt).floor().long().clamp_max((cnt - 1).clamp_min(0))
         anywhere = (u * self.cells.numel()).floor().long().clamp_max(self.cells.numel() - 1)
         idx = torch.where(cnt > 0, order[(offset[lab][:, None] + local).clamp_max(order.numel() - 1)], anywhere)
-        centre = self.world.cell_centres(self.cells[idx])
+        centre = self.centres[idx]
         jitter = (torch.rand((labels.shape[0], k, 2), generator=gen, device=self.device) - 0.5) * \
             self.world.raster_res_m
         return centre + jitter
@@ -101,7 +110,7 @@ class FreeSpaceSampler:
     def draw(self, shape: tuple[int, ...], gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``shape`` points ``(*shape, 2)`` [m] and their component labels ``shape``."""
         k = torch.randint(0, self.cells.numel(), shape, generator=gen, device=self.device)
-        centre = self.world.cell_centres(self.cells[k])
+        centre = self.centres[k]
         jitter = (torch.rand((*shape, 2), generator=gen, device=self.device) - 0.5) * self.world.raster_res_m
         return centre + jitter, self.labels[k]
 
