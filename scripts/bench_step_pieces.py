@@ -4,8 +4,10 @@ Each variant compiles the whole step anew (``NavEnvConfig.compile_step``) with s
 and times ``step_and_maybe_reset`` under random commands (best of 3 rounds, one process, one thread):
 
 * ``nopairs``: the pedestrian pair forces are zero (:func:`trl_nav.sim.pedestrians._ped_forces_xy`);
-* ``nodraw``: no target redraw (``WaypointField.draw_targets`` returns target 0; the stream hash and the
-  candidate gathers of every agent are skipped);
+* ``nodraw``: no target draw (``WaypointField.draw_targets`` returns target 0). Below
+  ``SocialForceCrowd.REDRAW_SUBSET_MIN_AGENTS`` agents this skips the stream hash and candidate gathers of every
+  agent in the graph; above it the compiled step draws only for the arrived agents, in an opaque operator, so the
+  stub saves little there and mostly changes the crowd's motion (every agent heads for target 0);
 * ``noscan``: the lidar returns a constant range (``NavEnv._scan``);
 * ``notrack``: nobody is tracked (``NavEnv._tracked``).
 

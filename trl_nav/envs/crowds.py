@@ -338,9 +338,8 @@ class SocialForceCrowd(Crowd):
         # A compiled CPU step does the same through one opaque operator (WaypointField.redraw_arrived) once the
         # crowd is large enough for the dense draw in the graph to cost more than that call.
         tries = self.TARGET_TRIES
-        opaque = torch.compiler.is_compiling() and cpu_subsets_ok(arrived) and \
-            arrived.numel() >= self.REDRAW_SUBSET_MIN_AGENTS
-        if host_reads_ok(arrived) or opaque:
+        if cpu_subsets_ok(arrived) and (not torch.compiler.is_compiling()
+                                        or arrived.numel() >= self.REDRAW_SUBSET_MIN_AGENTS):
             target = self.field.redraw_arrived(pos, target, arrived, stream, redraws, tries)
         else:
             u = stream_uniform(stream, redraws, tries)

@@ -18,16 +18,16 @@ import torch
 _forced = 0
 
 
-def host_reads_ok(t: torch.Tensor) -> bool:
-    """Whether a kernel may read values of ``t`` on the host (CPU tensors, outside :func:`no_host_syncs` and outside
-    a ``torch.compile`` trace: a host read there would break the graph, so a compiled step takes the dense paths)."""
-    return t.device.type == "cpu" and not _forced and not torch.compiler.is_compiling()
-
-
 def cpu_subsets_ok(t: torch.Tensor) -> bool:
     """Whether ``t`` is on CPU outside :func:`no_host_syncs`: a compiled step may then call an opaque operator that
     reads it on the host (e.g. ``trl_nav::redraw_arrived``), where a read in the traced code would break the graph."""
     return t.device.type == "cpu" and not _forced
+
+
+def host_reads_ok(t: torch.Tensor) -> bool:
+    """Whether a kernel may read values of ``t`` on the host (CPU tensors, outside :func:`no_host_syncs` and outside
+    a ``torch.compile`` trace: a host read there would break the graph, so a compiled step takes the dense paths)."""
+    return cpu_subsets_ok(t) and not torch.compiler.is_compiling()
 
 
 def live_rows(live: torch.Tensor | None) -> torch.Tensor | None:
