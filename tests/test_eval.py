@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -470,3 +471,43 @@ def test_shortest_paths_are_measured_once_per_pair_and_equal_a_fresh_dijkstra(mo
     expected = np.linalg.norm(goal - start, axis=-1)
     expected[~los] = full
     assert np.array_equal(first, expected)
+
+
+def _post_room(tmp_path):
+    """A 10 x 10 m room (ROS map_server files, 0.05 m) with a 10 cm post at (5, 5)."""
+    img = np.full((200, 200), 254, dtype=np.uint8)
+    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
+    img[200 - 102:200 - 100, 100:102] = 0  # rows run from the top (y = 10 m) down
+    (tmp_path / "room.pgm").write_bytes(b"P5\n200 200\n255\n" + img.tobytes())
+    (tmp_path / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+                                        "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return str(tmp_path / "room.yaml")
+
+
+def test_wall_forensics_tell_a_post_from_a_wall_and_whether_the_scan_showed_it(tmp_path):
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.envs.episodes import run_first_episodes
+    from trl_nav.envs.nav_env import NavEnv
+    from trl_nav.eval.metrics import POST_AREA_M2, collision_forensics
+
+    room = _post_room(tmp_path)
+
+    def episode(start, speed):
+        cfg = NavEnvConfig(map=room, fixed_start=start, fixed_goal=(2.0, 2.0))
+
+        def drive(td):
+            td["action"] = torch.tensor([[speed, 0.0]])
+            return td
+
+        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), drive)
+        assert r.outcome.tolist() == [1] and r.collision_agent.tolist() == [False]
+        return collision_forensics({k: v.tolist() for k, v in r.contact.items()}), r.contact
+
+    post, c = episode((3.0, 5.05, 0.0), 0.8)  # straight at the post
+    assert post["wall_collisions"] == 1 and post["wall_post_share"] == 1.0 and post["wall_in_scan_share"] == 1.0
+    assert float(c["wall_area_m2"][0]) <= POST_AREA_M2 and abs(float(c["wall_bearing"][0])) < 0.1
+    assert post["wall_speed_mean"] == pytest.approx(0.8, abs=0.05) and post["agent_collisions"] == 0
+    wall, c = episode((8.0, 8.0, 0.0), 0.8)  # straight at the east wall
+    assert wall["wall_post_share"] == 0.0 and wall["wall_in_scan_share"] == 1.0 and float(c["wall_area_m2"][0]) > 1.0
+    back, _ = episode((1.2, 8.0, 0.0), -0.2)  # reversing into the west wall: behind the 220° scan
+    assert back["wall_behind_share"] == 1.0 and back["wall_in_scan_share"] == 0.0

@@ -339,3 +339,17 @@ def test_closest_passes_of_real_walkers_by_standing_people_and_of_a_moving_obsta
     assert closest_passes(walker, present, 0.4, obstacle=torch.zeros(1, 21, 2)).size == 1  # within 3 m throughout
     with pytest.raises(ValueError, match="obstacle"):
         closest_passes(walker, present, 0.4, obstacle=torch.zeros(21, 2))
+
+
+def test_furnished_rooms_show_their_furniture_as_legs():
+    from scipy import ndimage
+
+    m = generate_floor_plan("furnished", 7, size_m=(16.0, 12.0))
+    labels, _ = ndimage.label(~m.free)
+    sizes = np.bincount(labels.ravel())[1:]
+    legs = int(((sizes >= 1) & (sizes <= 4)).sum())  # 5-10 cm posts
+    assert legs >= 40, legs  # tables and chairs: four legs each
+    assert bool((sizes >= 20).any())  # and shelves
+    # Pools named before the kind existed keep their maps: the default cycle is the first five kinds.
+    assert "furnished" not in "".join(procedural_names(10))
+    assert procedural_names(6, kinds=KINDS)[5] == "procedural:furnished:5"

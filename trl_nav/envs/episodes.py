@@ -38,7 +38,12 @@ class EpisodeResults:
             about the agent nearest the robot at contact, each ``(B,)``: ``bearing`` [rad] in the robot
             frame, ``robot_closing`` / ``agent_closing`` [m/s] each one's speed toward the other, and
             ``seen_last_s`` whether it was inside the lidar's range and field of view at any step of the
-            last second before contact.
+            last second before contact. Of episodes that ended against the map (NaN / False elsewhere), about
+            the map point nearest the robot at contact: ``wall_bearing`` [rad] from the robot's heading before
+            the step, ``wall_area_m2`` the size of the blocked region hit (a wall or a post; :meth:`~trl_nav.sim.
+            world_map.WorldMap.obstacle_area_m2`), ``wall_in_scan`` whether the last noise-free scan before the
+            step showed it (a beam within one spacing of its bearing returning within 0.25 m of its distance)
+            and ``wall_speed`` the commanded forward speed [m/s].
     """
 
     outcome: torch.Tensor
@@ -93,11 +98,15 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     seen = torch.zeros(b, p, window, dtype=torch.bool, device=dev)  # ring of per-agent visibility
     nan = torch.full((b,), float("nan"), device=dev)
     contact = {"bearing": nan.clone(), "robot_closing": nan.clone(), "agent_closing": nan.clone(),
-               "seen_last_s": torch.zeros(b, dtype=torch.bool, device=dev)}
+               "seen_last_s": torch.zeros(b, dtype=torch.bool, device=dev),
+               "wall_bearing": nan.clone(), "wall_area_m2": nan.clone(), "wall_speed": nan.clone(),
+               "wall_in_scan": torch.zeros(b, dtype=torch.bool, device=dev)}
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit + 1):
             live = outcome < 0
-            prev_xy = td["truth", "robot_pose"][:, :2]
+            prev_pose = td["truth", "robot_pose"]
+            prev_xy = prev_pose[:, :2]
+            prev_scan = base.ranges
             td.set(LIVE_KEY, live)
             td = policy(td)
             # No resets: finished rows keep stepping with frozen outcomes (their pedestrians stand still), so every
@@ -148,6 +157,10 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
                                    ("seen_last_s", seen.gather(1, j[..., None].expand(-1, -1, window))[:, 0]
                                     .any(-1))):
                     contact[key] = torch.where(hit, value, contact[key])
+            wall_hit = finish & ev["collision_wall"] & ~ev["collision_agent"]
+            if bool(wall_hit.any()):
+                _wall_contact(base, wall_hit, prev_pose, nxt["truth", "robot_pose"], prev_scan, nxt["robot_vel"],
+                              contact)
             if bool((outcome >= 0).all()):
                 break
             td = step_mdp(td)
@@ -155,3 +168,28 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     return EpisodeResults(outcome.cpu(), steps.cpu(), ret.cpu(), col_agent.cpu(), min_d.cpu(), path.cpu(),
                           {k: v.cpu() for k, v in intr.items()}, start.cpu(), goal.cpu(), dv.cpu(), dw.cpu(),
                           {k: v.cpu() for k, v in contact.items()})
+
+
+def _wall_contact(base, hit: torch.Tensor, prev_pose: torch.Tensor, pose: torch.Tensor, scan: torch.Tensor,
+                  cmd: torch.Tensor, contact: dict) -> None:
+    """Fill ``contact``'s wall entries for the rows ``hit`` (see :class:`EpisodeResults`): the map point nearest
+    the robot after the step, seen from the pose before it."""
+    rows = hit.nonzero().flatten()
+    segs = torch.as_tensor(base.world.segments, dtype=torch.float32, device=pose.device)
+    a, d = segs[:, :2], segs[:, 2:] - segs[:, :2]
+    q = pose[rows, None, :2]
+    t = (((q - a) * d).sum(-1) / (d * d).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
+    pts = a + t[..., None] * d
+    point = pts.gather(1, torch.linalg.vector_norm(pts - q, dim=-1).argmin(-1)[:, None, None].expand(-1, 1, 2))[:, 0]
+    rel = point - prev_pose[rows, :2]
+    bearing = wrap_angle(torch.atan2(rel[:, 1], rel[:, 0]) - prev_pose[rows, 2])
+    dist = torch.linalg.vector_norm(rel, dim=-1)
+    angles = base.beam_angles
+    spacing = (angles[1] - angles[0]).abs() if angles.numel() > 1 else torch.tensor(math.pi)
+    near = (wrap_angle(angles[None, :] - bearing[:, None]).abs() <= spacing)
+    in_scan = ((scan[rows] <= dist[:, None] + 0.25) & near).any(-1)
+    area = torch.as_tensor(base.world.obstacle_area_m2(point.double().cpu().numpy()), dtype=torch.float32,
+                           device=pose.device)
+    for key, value in (("wall_bearing", bearing), ("wall_area_m2", area), ("wall_in_scan", in_scan),
+                       ("wall_speed", cmd[rows, 0])):
+        contact[key] = contact[key].index_put((rows,), value.to(contact[key].dtype))

@@ -104,12 +104,46 @@ def collision_forensics(contact: dict[str, list]) -> dict:
     idx = [i for i, b in enumerate(contact["bearing"]) if b == b]  # not NaN
     n = len(idx)
     if n == 0:
-        return {"agent_collisions": 0, "robot_closed_in_share": None, "abs_bearing_mean_deg": None,
-                "unseen_last_1s_share": None}
-    return {"agent_collisions": n,
-            "robot_closed_in_share": sum(contact["robot_closing"][i] > contact["agent_closing"][i] for i in idx) / n,
-            "abs_bearing_mean_deg": sum(abs(math.degrees(contact["bearing"][i])) for i in idx) / n,
-            "unseen_last_1s_share": sum(not contact["seen_last_s"][i] for i in idx) / n}
+        out: dict[str, Any] = {"agent_collisions": 0, "robot_closed_in_share": None, "abs_bearing_mean_deg": None,
+                               "unseen_last_1s_share": None}
+    else:
+        out = {"agent_collisions": n,
+               "robot_closed_in_share": sum(contact["robot_closing"][i] > contact["agent_closing"][i] for i in idx) / n,
+               "abs_bearing_mean_deg": sum(abs(math.degrees(contact["bearing"][i])) for i in idx) / n,
+               "unseen_last_1s_share": sum(not contact["seen_last_s"][i] for i in idx) / n}
+    if "wall_bearing" in contact:
+        out.update(wall_forensics(contact))
+    return out
+
+
+#: A blocked region at most this large [m²] is a post (a leg, a bin, a SLAM speck: ≤ 0.2 m square), not a wall.
+POST_AREA_M2 = 0.04
+
+
+def wall_forensics(contact: dict[str, list]) -> dict:
+    """What the robot hit at the wall collisions of a cell: the share of posts (a blocked region of at most
+    :data:`POST_AREA_M2`), the share the last scan showed, the mean |bearing| [deg], the share outside the lidar's
+    field of view (|bearing| > 110°) and the mean commanded speed [m/s].
+
+    Example:
+        >>> nan = float("nan")
+        >>> f = wall_forensics({"wall_bearing": [0.5, -2.5, nan], "wall_area_m2": [0.0075, 30.0, nan],
+        ...                     "wall_in_scan": [True, False, False], "wall_speed": [1.0, -0.2, nan]})
+        >>> f["wall_collisions"], f["wall_post_share"], f["wall_in_scan_share"], f["wall_behind_share"]
+        (2, 0.5, 0.5, 0.5)
+    """
+    idx = [i for i, b in enumerate(contact["wall_bearing"]) if b == b]
+    n = len(idx)
+    if n == 0:
+        return {"wall_collisions": 0, "wall_post_share": None, "wall_in_scan_share": None,
+                "wall_abs_bearing_mean_deg": None, "wall_behind_share": None, "wall_speed_mean": None}
+    bearing = [abs(math.degrees(contact["wall_bearing"][i])) for i in idx]
+    return {"wall_collisions": n,
+            "wall_post_share": sum(contact["wall_area_m2"][i] <= POST_AREA_M2 for i in idx) / n,
+            "wall_in_scan_share": sum(bool(contact["wall_in_scan"][i]) for i in idx) / n,
+            "wall_abs_bearing_mean_deg": sum(bearing) / n,
+            "wall_behind_share": sum(b > 110.0 for b in bearing) / n,
+            "wall_speed_mean": sum(contact["wall_speed"][i] for i in idx) / n}
 
 
 def summarize(outcomes: list[int], collision_agent: list[bool], steps: list[int], path_m: list[float],

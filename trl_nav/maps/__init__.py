@@ -13,7 +13,7 @@ from pathlib import Path
 
 from trl_nav.maps.atlas import AtlasMap, build_atlas
 from trl_nav.maps.polygon import MapFormatError, load_geojson_map
-from trl_nav.maps.procedural import KINDS, generate_floor_plan
+from trl_nav.maps.procedural import KINDS, POOL_KINDS, generate_floor_plan
 from trl_nav.maps.ros import load_ros_map
 from trl_nav.sim.world_map import WorldMap
 
@@ -65,7 +65,7 @@ def load_map(name_or_path: str | Path, unknown_is_free: bool = False) -> WorldMa
     return _load_cached(key, unknown_is_free)
 
 
-def procedural_names(count: int, seed: int = 0, kinds: tuple[str, ...] = KINDS) -> tuple[str, ...]:
+def procedural_names(count: int, seed: int = 0, kinds: tuple[str, ...] = POOL_KINDS) -> tuple[str, ...]:
     """``count`` procedural map names cycling through ``kinds``, seeds ``seed, seed + 1, ...``.
 
     Example:

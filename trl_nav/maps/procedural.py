@@ -1,4 +1,4 @@
-"""Procedurally generated floor plans: offices, corridors, halls, open areas and clutter, SLAM-like.
+"""Procedurally generated floor plans: offices, corridors, halls, open areas, clutter and furnished rooms, SLAM-like.
 
 Training only on the paper's one training map teaches a policy that map's habits (the shipped policy
 follows walls and wanders where there are none). :func:`generate_floor_plan` draws a floor plan of one
@@ -26,8 +26,11 @@ from scipy import ndimage
 from trl_nav.sim.world_map import WorldMap, grid_boundary_segments
 
 #: Floor-plan families: rooms off a corridor, a corridor network, a hall with pillars, an open area
-#: with scattered obstacles, a room full of furniture-sized clutter.
-KINDS = ("office", "corridors", "hall", "open", "clutter")
+#: with scattered obstacles, a room full of furniture-sized clutter, a furnished room (shelves, and tables
+#: and chairs as a 2-D lidar sees them: their legs).
+KINDS = ("office", "corridors", "hall", "open", "clutter", "furnished")
+#: The kinds a pool cycles through by default (``furnished`` came later; pools named before keep their maps).
+POOL_KINDS = KINDS[:5]
 
 
 class _Plan:
@@ -61,6 +64,23 @@ class _Plan:
     def wall_y(self, y: float, x0: float, x1: float, t: float) -> None:
         """A wall of thickness ``t`` along x at ordinate ``y``."""
         self.rect(x0, y - t / 2, x1, y + t / 2)
+
+    def free_box(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """Whether the box [x0, x1] × [y0, y1] [m] lies inside the plan and touches nothing blocked."""
+        if x0 < 0.0 or y0 < 0.0 or x1 > self.w or y1 > self.h:
+            return False
+        i0, i1 = self._idx(x0, self.nx), self._idx(x1, self.nx)
+        j0, j1 = self._idx(y0, self.ny), self._idx(y1, self.ny)
+        return not self.blocked[i0:i1 + 1, j0:j1 + 1].any()
+
+    def legs(self, cx: float, cy: float, sx: float, sy: float, angle: float, leg_m: float) -> None:
+        """Four square legs of side ``leg_m`` at the corners of a ``sx`` × ``sy`` rectangle centred on
+        ``(cx, cy)`` and turned by ``angle`` [rad]: a table or a chair as a 2-D lidar sees it."""
+        c, s = np.cos(angle), np.sin(angle)
+        for ux, uy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            dx, dy = ux * (sx - leg_m) / 2, uy * (sy - leg_m) / 2
+            x, y = cx + c * dx - s * dy, cy + s * dx + c * dy
+            self.rect(x - leg_m / 2, y - leg_m / 2, x + leg_m / 2, y + leg_m / 2)
 
     def boxes(self, n: int, region: tuple[float, float, float, float], size: tuple[float, float],
               round_p: float = 0.3) -> None:
@@ -169,7 +189,43 @@ def _clutter(p: _Plan, t: float) -> None:
     p.boxes(int(r.poisson(area / 8.0)), (0.3, 0.3, p.w - 0.3, p.h - 0.3), (0.1, 0.3), round_p=0.6)  # bins, legs
 
 
-_DRAW = {"office": _office, "corridors": _corridors, "hall": _hall, "open": _open, "clutter": _clutter}
+def _furnished(p: _Plan, t: float) -> None:
+    """A shop, library or canteen floor: shelves in rows and along the walls, and groups of a table with
+    chairs that a 2-D lidar at shin height sees only as legs (4-10 cm posts, 0.35-1.6 m apart), the way
+    they appear in a laser SLAM map of a furnished room; a few free-standing posts (stands, bins)."""
+    r = p.rng
+    area = p.w * p.h
+    for _ in range(int(r.poisson(area / 25.0))):  # shelves, counters
+        a, b = r.uniform(1.0, 4.0), r.uniform(0.3, 0.8)
+        sx, sy = (a, b) if r.random() < 0.5 else (b, a)
+        cx, cy = r.uniform(0.3, p.w - 0.3), r.uniform(0.3, p.h - 0.3)
+        if p.free_box(cx - sx / 2 - 0.9, cy - sy / 2 - 0.9, cx + sx / 2 + 0.9, cy + sy / 2 + 0.9):
+            p.rect(cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
+    for _ in range(int(r.poisson(area / 6.0))):  # a table and its chairs, seen as legs
+        tw, th = r.uniform(0.6, 1.6), r.uniform(0.6, 1.0)
+        cx, cy = r.uniform(1.0, p.w - 1.0), r.uniform(1.0, p.h - 1.0)
+        angle = 0.0 if r.random() < 0.7 else float(r.uniform(0.0, np.pi))
+        reach = max(tw, th) / 2 + 0.8  # the table, its chairs and a gap to pass
+        if not p.free_box(cx - reach, cy - reach, cx + reach, cy + reach):
+            continue
+        leg = float(r.integers(1, 3)) * p.res
+        p.legs(cx, cy, tw, th, angle, leg)
+        c, s = np.cos(angle), np.sin(angle)
+        for ux, uy, half in ((1, 0, tw / 2), (-1, 0, tw / 2), (0, 1, th / 2), (0, -1, th / 2)):
+            if r.random() < 0.5:
+                continue
+            side, off = r.uniform(0.38, 0.48), half + 0.3
+            px, py = ux * off, uy * off
+            p.legs(cx + c * px - s * py, cy + s * px + c * py, side, side, angle + float(r.uniform(-0.3, 0.3)),
+                   leg)
+    for _ in range(int(r.poisson(area / 30.0))):  # free-standing posts
+        x, y, side = r.uniform(0.5, p.w - 0.5), r.uniform(0.5, p.h - 0.5), float(r.integers(1, 3)) * p.res
+        if p.free_box(x - 0.8, y - 0.8, x + 0.8, y + 0.8):
+            p.rect(x - side / 2, y - side / 2, x + side / 2, y + side / 2)
+
+
+_DRAW = {"office": _office, "corridors": _corridors, "hall": _hall, "open": _open, "clutter": _clutter,
+         "furnished": _furnished}
 
 
 def _roughen(blocked: np.ndarray, rng: np.random.Generator, ragged_p: float, speckle_per_m2: float,

@@ -232,6 +232,22 @@ class WorldMap:
             self._cache[key] = labels
         return self._cache[key]
 
+    def obstacle_area_m2(self, xy: np.ndarray, search_cells: int = 2) -> np.ndarray:
+        """Area [m²] of the blocked region (8-connected blocked cells) at each world point ``(N, 2)``: the
+        largest one within ``search_cells`` cells of the point's cell, 0 where none is. A wall is the size of
+        its building, a chair leg or a SLAM speck a few cells (collision forensics: what was hit)."""
+        if "obstacle_area" not in self._cache:
+            labels, n = ndimage.label(~self.free, structure=np.ones((3, 3)))
+            area = np.bincount(labels.ravel(), minlength=n + 1).astype(np.float64) * self.raster_res_m ** 2
+            area[0] = 0.0
+            self._cache["obstacle_area"] = (labels, area)
+        labels, area = self._cache["obstacle_area"]
+        i, j = self.world_to_cell(torch.as_tensor(np.asarray(xy, dtype=np.float64).reshape(-1, 2)))
+        off = np.arange(-search_cells, search_cells + 1)
+        ii = np.clip(i.numpy()[:, None, None] + off[None, :, None], 0, labels.shape[0] - 1)
+        jj = np.clip(j.numpy()[:, None, None] + off[None, None, :], 0, labels.shape[1] - 1)
+        return area[labels[ii, jj]].reshape(len(ii), -1).max(-1)
+
     def segment_index(self, radius_m: float, cell_m: float = 1.0) -> SegmentIndex:
         """Segment index complete within ``radius_m`` (cached per radius and cell size)."""
         key = ("index", round(radius_m, 4), round(cell_m, 4))
