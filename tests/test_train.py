@@ -475,6 +475,24 @@ def test_fast_recipe_is_the_shipped_recipe_with_a_collector_process_and_the_comp
     assert fast == shipped
 
 
+def test_furnished_recipes_add_the_sixth_kind_of_plan_and_change_nothing_else():
+    """recipes/train_ddpg_furnished.yaml is the 2-core shipped recipe, and finetune_ddpg_furnished.yaml the crowd
+    fine-tune without its crowd, both on a pool with furnished rooms (six kinds, six plans each)."""
+    from trl_nav.typed_config import to_dict
+
+    for name, ref_name, drop in (("train_ddpg_furnished.yaml", "train_ddpg_fast.yaml", ()),
+                                 ("finetune_ddpg_furnished.yaml", "finetune_ddpg_crowd.yaml",
+                                  ("agent_model", "num_agents", "agent_density_range", "agents_see_robot_p"))):
+        cfg = to_dict(load_config(TrainConfig, ROOT / "recipes" / name))
+        ref = to_dict(load_config(TrainConfig, ROOT / "recipes" / ref_name))
+        ov = cfg["env"]["overrides"]
+        assert ov.pop("procedural_maps") == 36 and ov.pop("procedural_kinds")[-1] == "furnished"
+        for k in drop:
+            ref["env"]["overrides"].pop(k)
+        cfg["logger"]["dir"] = ref["logger"]["dir"]
+        assert cfg == ref, name
+
+
 def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
     from trl_nav.typed_config import to_dict
 
