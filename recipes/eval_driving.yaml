@@ -22,19 +22,19 @@ scenarios:
   nav2_depot: {scenario: train, overrides: {map: tests/data/maps/nav2_depot.yaml}}
 models:
   shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
-  # shipped before (until 12-22): the same recipe on the pool without furnished rooms (30 plans of five kinds)
-  shipped before (30 plans): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_pool30.pt}
-  # that recipe run again, on 2 cores (one collector process, compiled learner): how much two runs of one recipe differ
-  30 plans, 2-core run: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_fast.pt}
-  stage 4: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_stage4.pt}
+  # the shipped recipe trained on 2 cores (recipes/train_ddpg_fast.yaml: one collector process, compiled learner)
+  shipped recipe, 2-core run: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_fast.pt}
+  # the shipped recipe on a pool with furnished rooms (recipes/train_ddpg_furnished.yaml; not shipped, docs/training.md)
+  furnished pool (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_furnished.pt}
+  stage 4 (shipped before): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_stage4.pt}
   stage 3: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_nstep10.pt}
   crowd-trained: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}
   NS-DWA (map-based): {strategy: dwa}
   # beyond the paper: the shipped policy following a global path on the map (trl_nav/transforms/global_path.py;
   # lookahead 1.5 m, fat ray 0.3 m: chosen on the training pool, docs/evaluation.md). Map-based, like NS-DWA.
   shipped + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt}
-  # the policy shipped before fine-tuned to follow the global path (recipes/finetune_ddpg_path.yaml, 300k frames)
+  # the shipped policy fine-tuned to follow the global path (recipes/finetune_ddpg_path.yaml, 300k frames)
   path-trained + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path_ft.pt}
   # recipes/train_ddpg_path.yaml from random weights (1,400,832 frames, the shipped recipe's budget)
   path-trained from scratch + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path.pt}
-baseline: shipped before (30 plans)
+baseline: stage 4 (shipped before)

@@ -1,7 +1,8 @@
 # Selection set for training changes (issue 12): procedural floor plans no policy trained on (seeds 2000+; the
 # training pool uses 1000-1035), ED goals 5-10 m, static, σ_lidar 0.1 m, 100 deterministic episodes per row.
 # Training decisions are made here and on the recipe's held-out pool episodes, never on the evaluation maps
-# (the buildings, empty, aws_bookstore, nav2_depot: recipes/eval_driving.yaml).
+# (the buildings, empty, aws_bookstore, nav2_depot: recipes/eval_driving.yaml); among people:
+# recipes/eval_heldout_crowds.yaml.
 #   trl-nav eval recipes/eval_heldout_plans.yaml --out experiments/heldout_plans
 name: heldout_plans
 episodes: 100
@@ -15,4 +16,5 @@ scenarios:
                              procedural_maps: 4, procedural_seed: 2101, procedural_kinds: [furnished]}}
 models:
   shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
+  furnished pool (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_furnished.pt}
 baseline: shipped

@@ -1,4 +1,4 @@
-# Beyond the paper: the policy shipped before (checkpoints/op_ddpg_pool30_resume.pt: op_ddpg_pool30.pt with its critic) fine-tuned
+# Beyond the paper: the shipped policy (checkpoints/op_ddpg_resume.pt: op_ddpg.pt with its critic) fine-tuned
 # among people: the shipped recipe's pool of maps and randomisation plus SFM crowds of random density (as
 # recipes/train_ddpg_crowd.yaml: ρ ~ U[0, 15] per 100 m², at most 40), where per episode the pedestrians see the
 # robot (Ferrer's spherical person-robot force, the evaluation default) with probability 0.5 and are blind to it
@@ -6,7 +6,7 @@
 # at the ED range, exploration 0.3 -> 0.1, one worker collecting while the compiled learner updates (the fast
 # recipe's settings; not bit-reproducible). Not tuned on any table: held-out episodes of the training pool.
 #   trl-nav train recipes/finetune_ddpg_crowd.yaml
-init_from: checkpoints/op_ddpg_pool30_resume.pt  # the policy shipped before (was op_ddpg_resume.pt when this ran)
+init_from: checkpoints/op_ddpg_resume.pt   # actor (= op_ddpg.pt), critic and targets
 env:
   scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together

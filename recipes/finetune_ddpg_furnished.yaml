@@ -1,11 +1,11 @@
-# Issue 12, "hits clutter on real SLAM maps": the policy shipped before (checkpoints/op_ddpg_pool30_resume.pt: op_ddpg_pool30.pt with
-# its critic) fine-tuned on the shipped recipe's pool with a sixth kind of procedural plan, `furnished` (shelves, and
+# Issue 12, "hits clutter on real SLAM maps": the shipped policy (checkpoints/op_ddpg_resume.pt: op_ddpg.pt with its
+# critic) fine-tuned on the shipped recipe's pool with a sixth kind of procedural plan, `furnished` (shelves, and
 # tables and chairs as a 2-D lidar sees them: 5-10 cm legs 0.35-1.6 m apart; trl_nav/maps/procedural.py). Its
 # wall collisions on unseen real SLAM maps are with such posts that the scan shows (docs/training.md). 300k
 # frames at the ED range, exploration 0.3 -> 0.1, one worker collecting while the compiled learner updates (not
 # bit-reproducible). Not tuned on any table: held-out episodes of the training pool.
 #   trl-nav train recipes/finetune_ddpg_furnished.yaml
-init_from: checkpoints/op_ddpg_pool30_resume.pt  # the policy shipped before (was op_ddpg_resume.pt when this ran)
+init_from: checkpoints/op_ddpg_resume.pt   # actor (= op_ddpg.pt), critic and targets
 env:
   scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + procedural plans
   batch_size: 16             # robots stepped together

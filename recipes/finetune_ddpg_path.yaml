@@ -1,9 +1,9 @@
-# Beyond the paper (map-based): the policy shipped before (checkpoints/op_ddpg_pool30_resume.pt: op_ddpg_pool30.pt with its critic) fine-tuned to follow the global path
+# Beyond the paper (map-based): the shipped policy (checkpoints/op_ddpg_resume.pt: op_ddpg.pt with its critic) fine-tuned to follow the global path
 # goal (env.global_path, as in recipes/train_ddpg_path.yaml): 300k frames at the ED range, exploration from 0.3
 # down to 0.1. The shipped policy followed path goals without training for them, but stalled at doorways in a
 # left-right limit cycle (docs/evaluation.md); this teaches it what the moving lookahead point means.
 #   trl-nav train recipes/finetune_ddpg_path.yaml
-init_from: checkpoints/op_ddpg_pool30_resume.pt  # the policy shipped before (was op_ddpg_resume.pt when this ran)
+init_from: checkpoints/op_ddpg_resume.pt   # actor (= op_ddpg.pt), critic and targets
 env:
   scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together

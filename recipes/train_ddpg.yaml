@@ -7,14 +7,13 @@
 #     its door pays; the inflation keeps the shaped path off walls), 8 per metre, r_clear capped at 0.5 m;
 #   - a goal-distance curriculum 1.5-3 -> 3-6 -> 5-10 m (stage 1);
 # and what it lacked (issue 12): episodes on a pool of maps (`mixed`: the training map, two real SLAM maps and
-# 36 procedural floor plans: offices, corridors, halls, open areas, clutter and furnished rooms whose tables and
-# chairs the 2-D lidar sees as legs, with SLAM speckle and ragged walls;
+# 30 procedural floor plans: offices, corridors, halls, open areas, clutter, with SLAM speckle and ragged walls;
 # the buildings, the empty map, aws_bookstore and nav2_depot stay out: they are evaluation maps), domain
 # randomisation of the lidar (max-range dropouts, spurious short returns, per-episode extra noise) and of the
 # speed limit, and a price on switching the turn rate (reward.smooth; the paper's r_turn prices turning only).
 # The policy's inputs stay the paper's: 64 beams + the polar goal.
 env:
-  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + procedural plans
+  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together
   lidar_noise_std: 0.1       # [m]  SPEC §1.9
   history: 1                 # θ_n
@@ -25,8 +24,6 @@ env:
     lidar_max_range_p: 0.01             # per beam and step: reads range_max (no return)
     lidar_short_p: 0.005                # per beam and step: a spurious short return
     lidar_extra_std_range: [0.0, 0.1]   # [m] per-episode extra lidar noise σ
-    procedural_maps: 36                 # six kinds of plan, six each (seeds 1000-1035)
-    procedural_kinds: [office, corridors, hall, open, clutter, furnished]
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]
@@ -44,7 +41,7 @@ reward:                      # θ of SPEC §1.8 [SEED §4.5], progress in the ge
   path_inflation_cost: 3.0
   smooth: 0.5                # r_smooth = -0.5 |ω_t - ω_{t-1}|: a hard-left-to-hard-right flip costs 1.0
 collector:
-  total_frames: 1400832      # env steps (the shipped policy: its 2-core run, recipes/train_ddpg_fast.yaml, docs/training.md)
+  total_frames: 1400832      # env steps (the shipped policy: this run stopped at its 1.4e6 evaluation, docs/training.md)
   frames_per_batch: 1024
   init_random_frames: 10000
 buffer:

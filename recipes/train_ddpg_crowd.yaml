@@ -1,5 +1,5 @@
 # OP-DDPG trained among people (issue 12, item 6; beyond the paper, which trains on static maps only): the
-# recipe shipped before (recipes/train_ddpg_pool30.yaml) unchanged but for SFM crowds of random density in training.
+# shipped recipe (recipes/train_ddpg.yaml) unchanged but for SFM crowds of random density in training.
 # Per episode a density ρ ~ U[0, 15] agents per 100 m² of the start's free part is drawn (at most 40 agents,
 # spawned in the robot's own map of the pool, walking to waypoint targets of that map, blind to the robot
 # (the evaluation crowds' default until 12-22, SPEC O-17; pinned below); collisions with them end the episode

@@ -2,12 +2,11 @@
 # learner (optim.compile: the DDPG loss and its backward through torch.compile, fused Adam) in this process and
 # the frames collected by one worker process (TorchRL's MultiAsyncCollector, collector.sync: false) while the
 # learner makes its updates on the batch before: one core collects, the other learns. Every other key is the
-# shipped recipe's (tested). The shipped policy (checkpoints/op_ddpg.pt) is this recipe's run. Not
-# bit-reproducible (which weights a batch is collected with depends on timing); the figures of its run are in
-# docs/training.md.
+# shipped recipe's (tested). Not bit-reproducible (which weights a batch is collected with depends on timing);
+# the figures of its run are in docs/training.md.
 #   trl-nav train recipes/train_ddpg_fast.yaml
 env:
-  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + procedural plans
+  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together
   lidar_noise_std: 0.1       # [m]  SPEC §1.9
   history: 1                 # θ_n
@@ -18,8 +17,6 @@ env:
     lidar_max_range_p: 0.01             # per beam and step: reads range_max (no return)
     lidar_short_p: 0.005                # per beam and step: a spurious short return
     lidar_extra_std_range: [0.0, 0.1]   # [m] per-episode extra lidar noise σ
-    procedural_maps: 36                 # six kinds of plan, six each (seeds 1000-1035)
-    procedural_kinds: [office, corridors, hall, open, clutter, furnished]
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]
@@ -74,7 +71,7 @@ eval:
   seed: 1000003              # held-out episodes of the training pool (evaluation maps play no part in selection)
   scenario: null
 logger:
-  dir: runs/op_ddpg_furnished
+  dir: runs/op_ddpg_fast
   tensorboard: true
   checkpoint_every_frames: 50000
   log_every_frames: 10240

@@ -1,4 +1,4 @@
-# Beyond the paper (map-based, like NS-DWA): the recipe shipped before (recipes/train_ddpg_pool30.yaml) from random weights,
+# Beyond the paper (map-based, like NS-DWA): the shipped recipe (recipes/train_ddpg.yaml) from random weights,
 # with the policy's polar goal pointing along the shortest free path on the map (env.global_path:
 # trl_nav/transforms/global_path.py, its defaults: lookahead 1.5 m, 16 directions, fat ray of the robot's
 # radius) in training and in the run's evaluations. The reward is the shipped one (progress along the same

@@ -6,7 +6,7 @@
 #   trl-nav train recipes/train_ddpg_ray.yaml                                 # local Ray, 2 workers
 #   trl-nav train recipes/train_ddpg_ray.yaml collector.ray_address=auto collector.workers=16   # a cluster
 env:
-  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + procedural plans
+  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
   batch_size: 16             # robots stepped together
   lidar_noise_std: 0.1       # [m]  SPEC §1.9
   history: 1                 # θ_n
@@ -17,8 +17,6 @@ env:
     lidar_max_range_p: 0.01             # per beam and step: reads range_max (no return)
     lidar_short_p: 0.005                # per beam and step: a spurious short return
     lidar_extra_std_range: [0.0, 0.1]   # [m] per-episode extra lidar noise σ
-    procedural_maps: 36                 # six kinds of plan, six each (seeds 1000-1035)
-    procedural_kinds: [office, corridors, hall, open, clutter, furnished]
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]

@@ -228,16 +228,14 @@ def test_the_one_recipe_builds_its_randomised_pool_env():
     assert cfg.reward.distg_mode == "geodesic" and cfg.reward.smooth > 0 and cfg.env.curriculum
     env = build_env(cfg, batch_size=2)
     base = env.base_env
-    assert len(base.world.tiles) == 39 and base.cfg.v_max_scale_range == (0.6, 1.0)  # 3 maps + 36 plans
+    assert len(base.world.tiles) == 33 and base.cfg.v_max_scale_range == (0.6, 1.0)
     assert any(isinstance(t, LidarArtifacts) for t in env.transform)
     td = env.rollout(3, break_when_any_done=False)
     assert td["next", "reward_terms", "smooth"].shape == (2, 3)
     actor, _ = build_models(cfg)  # sized from the recipe without an env
     assert actor(td[:, 0].clone())["action"].shape == (2, 2)
-    # The stage-3 fine-tune candidate ran on the pool of the recipe shipped before (30 plans of five kinds).
     ft = load_config(TrainConfig, root / "recipes" / "finetune_ddpg_mixed.yaml", [])
-    before = load_config(TrainConfig, root / "recipes" / "train_ddpg_pool30.yaml", [])
-    assert ft.init_from and ft.env.overrides == before.env.overrides and ft.reward == cfg.reward == before.reward
+    assert ft.init_from and ft.env.overrides == cfg.env.overrides and ft.reward == cfg.reward
 
 
 def test_env_scans_are_the_same_with_and_without_trimmed_blocks():

@@ -210,24 +210,18 @@ def test_learns_a_trivial_task(tmp_path):
 def test_shipped_policy_loads_and_matches_its_recipe():
     from trl_nav.typed_config import to_dict
 
-    # The shipped policy: recipes/train_ddpg.yaml from random weights, run on 2 cores (recipes/train_ddpg_fast.yaml:
-    # the same recipe with a collector process and the compiled learner, tested below), to its total_frames.
+    # The shipped policy: recipes/train_ddpg.yaml from random weights, stopped at the recipe's total_frames.
     actor, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")
-    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_fast.yaml")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml")
     assert recipe.init_from is None and cfg.init_from is None and "init_source" not in ckpt
-    assert ckpt["frames"] == recipe.collector.total_frames == load_config(
-        TrainConfig, ROOT / "recipes" / "train_ddpg.yaml").collector.total_frames
+    assert ckpt["frames"] == recipe.collector.total_frames
     a, b = to_dict(recipe), to_dict(cfg)
-    a["logger"]["dir"] = b["logger"]["dir"] = None  # where the run wrote is not the recipe
-    assert a == b  # the shipped policy is reproducible from its recipe
-    assert ckpt["metrics"] == ckpt["history"][-1]  # the weights of the run's last evaluation, with its metrics
-    # The policy shipped before it (the same recipe on a pool of 30 plans without furnished rooms), stopped at 1.4e6.
-    _, cfg30, ckpt30 = load_actor(ROOT / "checkpoints" / "op_ddpg_pool30.pt")
-    a, b = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_pool30.yaml")), to_dict(cfg30)
+    # Where the run wrote and how long it was scheduled to run are not the recipe: it was stopped.
     a["logger"]["dir"] = b["logger"]["dir"] = None
     a["collector"]["total_frames"] = b["collector"]["total_frames"] = None
-    assert a == b and ckpt30["frames"] == ckpt["frames"] and ckpt30["metrics"] == ckpt30["history"][-1]
-    # The policy shipped before those (stage 4) and the init weights of each of its stages ship too.
+    assert a == b  # the shipped policy is reproducible from its recipe
+    assert ckpt["metrics"] == ckpt["history"][-1]  # the weights of the run's last evaluation, with its metrics
+    # The policy shipped before (stage 4) and the init weights of each of its stages ship too.
     _, cfg4, _ = load_actor(ROOT / "checkpoints" / "op_ddpg_stage4.pt")
     r4 = to_dict(load_config(TrainConfig, ROOT / "recipes" / "finetune_ddpg_geodesic_inflated.yaml"))
     c4 = to_dict(cfg4)
@@ -242,23 +236,32 @@ def test_shipped_policy_loads_and_matches_its_recipe():
 
 
 def test_two_core_policy_loads_and_matches_its_recipe():
-    """``checkpoints/op_ddpg_fast.pt``: the recipe shipped before (``recipes/train_ddpg_pool30.yaml``) on the 2-core
-    settings of ``recipes/train_ddpg_fast.yaml``, run to its total (that policy's frames and updates), with the
-    metrics of its last evaluation."""
+    """``checkpoints/op_ddpg_fast.pt``: ``recipes/train_ddpg_fast.yaml`` run to its total (the shipped run's
+    frames and updates), with the metrics of its last evaluation."""
     from trl_nav.typed_config import to_dict
 
     _, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg_fast.pt")
-    recipe = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_pool30.yaml"))
-    before = load_actor(ROOT / "checkpoints" / "op_ddpg_pool30.pt")[2]
-    assert ckpt["frames"] == recipe["collector"]["total_frames"] == before["frames"]
-    assert ckpt["updates"] == before["updates"] and cfg.init_from is None
-    b = to_dict(cfg)
-    assert b["collector"]["backend"] == "processes" and b["optim"]["compile"] is True
-    for k in ("backend", "workers", "sync"):
-        recipe["collector"][k] = b["collector"][k]
-    recipe["optim"]["compile"] = True
-    recipe["logger"]["dir"] = b["logger"]["dir"] = None
-    assert recipe == b
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_fast.yaml")
+    shipped = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")[2]
+    assert ckpt["frames"] == recipe.collector.total_frames == shipped["frames"]
+    assert ckpt["updates"] == shipped["updates"] and cfg.init_from is None
+    a, b = to_dict(recipe), to_dict(cfg)
+    a["logger"]["dir"] = b["logger"]["dir"] = None
+    assert a == b
+    assert ckpt["metrics"] == ckpt["history"][-1] and ckpt["history"][-1]["frames"] == ckpt["frames"]
+
+
+def test_furnished_pool_policy_loads_and_matches_its_recipe():
+    """``checkpoints/op_ddpg_furnished.pt`` (not shipped): ``recipes/train_ddpg_furnished.yaml`` from random weights
+    to its total, the shipped run's frames and updates, with the metrics of its last evaluation."""
+    from trl_nav.typed_config import to_dict
+
+    _, cfg, ckpt = load_actor(ROOT / "checkpoints" / "op_ddpg_furnished.pt")
+    recipe = load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_furnished.yaml")
+    shipped = load_actor(ROOT / "checkpoints" / "op_ddpg.pt")[2]
+    assert ckpt["frames"] == recipe.collector.total_frames == shipped["frames"] and cfg.init_from is None
+    assert ckpt["updates"] == shipped["updates"]
+    assert to_dict(recipe) == to_dict(cfg)
     assert ckpt["metrics"] == ckpt["history"][-1] and ckpt["history"][-1]["frames"] == ckpt["frames"]
 
 
@@ -274,8 +277,8 @@ def test_crowd_trained_policy_loads_and_matches_its_recipe():
     assert a["env"]["overrides"].pop("agents_see_robot") is False and "agents_see_robot" not in b["env"]["overrides"]
     assert a == b
     assert list(cfg.env.overrides["agent_density_range"]) == [0.0, 15.0] and cfg.env.overrides["num_agents"] == 40
-    # the recipe of the policy shipped before, but for the crowd and the run's length
-    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_pool30.yaml"))
+    # the same recipe as the shipped policy's, but for the crowd and the run's length
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
     for k in ("agent_model", "num_agents", "agent_density_range"):
         a["env"]["overrides"].pop(k)
     a["collector"]["total_frames"] = shipped["collector"]["total_frames"]
@@ -486,13 +489,12 @@ def test_fast_recipe_is_the_shipped_recipe_with_a_collector_process_and_the_comp
     assert fast == shipped
 
 
-def test_furnished_rooms_are_what_the_shipped_recipe_adds_to_the_one_before():
-    """recipes/train_ddpg.yaml is the recipe shipped before (train_ddpg_pool30.yaml) with a sixth kind of plan in the
-    pool (furnished rooms; six kinds, six plans each), and finetune_ddpg_furnished.yaml the crowd fine-tune without
-    its crowd on that pool."""
+def test_furnished_recipes_add_the_sixth_kind_of_plan_and_change_nothing_else():
+    """recipes/train_ddpg_furnished.yaml is the 2-core shipped recipe, and finetune_ddpg_furnished.yaml the crowd
+    fine-tune without its crowd, both on a pool with furnished rooms (six kinds, six plans each)."""
     from trl_nav.typed_config import to_dict
 
-    for name, ref_name, drop in (("train_ddpg.yaml", "train_ddpg_pool30.yaml", ()),
+    for name, ref_name, drop in (("train_ddpg_furnished.yaml", "train_ddpg_fast.yaml", ()),
                                  ("finetune_ddpg_furnished.yaml", "finetune_ddpg_crowd.yaml",
                                   ("agent_model", "num_agents", "agent_density_range", "agents_see_robot_p"))):
         cfg = to_dict(load_config(TrainConfig, ROOT / "recipes" / name))
@@ -509,7 +511,7 @@ def test_path_recipe_is_the_shipped_recipe_with_the_path_goal():
     from trl_nav.typed_config import to_dict
 
     path_cfg = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_path.yaml"))
-    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg_pool30.yaml"))  # the one before
+    shipped = to_dict(load_config(TrainConfig, ROOT / "recipes" / "train_ddpg.yaml"))
     assert path_cfg["env"]["global_path"] == {} and shipped["env"]["global_path"] is None
     path_cfg["env"]["global_path"] = None
     path_cfg["logger"]["dir"] = shipped["logger"]["dir"]  # where it writes; the frame budget is the same

@@ -1,10 +1,12 @@
-# The recipe of the policy shipped until 12-22 (checkpoints/op_ddpg_pool30.pt; the shipped recipe then, as
-# recipes/train_ddpg.yaml is now but for the pool): its `mixed` pool holds 30 procedural plans of five kinds, no
-# furnished rooms. From random weights in one run, 1,400,832 frames, 80 min on one core (docs/training.md). The
-# crowd-trained and path-trained policies and the fine-tunes of docs/training.md start from this recipe.
-#   trl-nav train recipes/train_ddpg_pool30.yaml
+# Issue 12 candidate: the shipped recipe (recipes/train_ddpg.yaml) on the 2-core settings of
+# recipes/train_ddpg_fast.yaml, with a sixth kind of procedural plan in the pool: `furnished` rooms (shelves, and
+# tables and chairs as a 2-D lidar sees them: 5-10 cm legs 0.35-1.6 m apart; trl_nav/maps/procedural.py), six
+# plans of each kind (36, seeds 1000-1035). The shipped policy's wall collisions on unseen real SLAM maps are
+# mostly with such posts, which its scan shows (wall forensics, docs/training.md). Every other key is the fast
+# recipe's. Not bit-reproducible (one collector process beside the learner).
+#   trl-nav train recipes/train_ddpg_furnished.yaml
 env:
-  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + 30 procedural plans
+  scenario: mixed            # trl_nav.envs.scenarios: train + tb3_world + aws_small_house + procedural plans
   batch_size: 16             # robots stepped together
   lidar_noise_std: 0.1       # [m]  SPEC §1.9
   history: 1                 # θ_n
@@ -15,6 +17,8 @@ env:
     lidar_max_range_p: 0.01             # per beam and step: reads range_max (no return)
     lidar_short_p: 0.005                # per beam and step: a spurious short return
     lidar_extra_std_range: [0.0, 0.1]   # [m] per-episode extra lidar noise σ
+    procedural_maps: 36                 # six kinds of plan, six each (seeds 1000-1035)
+    procedural_kinds: [office, corridors, hall, open, clutter, furnished]
   curriculum:                # [from_frame, low_m, high_m]: goal distance of the training env
     - [0, 1.5, 3.0]
     - [150000, 3.0, 6.0]
@@ -35,6 +39,9 @@ collector:
   total_frames: 1400832      # env steps (the shipped policy: this run stopped at its 1.4e6 evaluation, docs/training.md)
   frames_per_batch: 1024
   init_random_frames: 10000
+  backend: processes         # one worker process (TorchRL MultiAsyncCollector): collection overlaps the updates
+  workers: 1
+  sync: false
 buffer:
   size: 1000000
   batch_size: 64             # Lillicrap's 64: 2x the updates/s of 256 on this CPU (scripts/bench_train.py)
@@ -47,6 +54,7 @@ optim:
   updates_per_batch: 256     # 1 gradient step per 4 env steps
   max_grad_norm: 10.0
   n_steps: 10                # TD(0) on 10-step windows
+  compile: true              # torch.compile'd loss + backward (the first update compiles, ~30 s)
 network:
   actor_hidden: [241, 12, 20]
   critic_obs: 84
@@ -65,7 +73,7 @@ eval:
   seed: 1000003              # held-out episodes of the training pool (evaluation maps play no part in selection)
   scenario: null
 logger:
-  dir: runs/op_ddpg_pool30
+  dir: runs/op_ddpg_furnished
   tensorboard: true
   checkpoint_every_frames: 50000
   log_every_frames: 10240
