@@ -1,6 +1,6 @@
 # Selection set among people (issue 12): SFM crowds who see the robot on procedural plans no policy trained on
 # (seeds 2000+; the training pool uses 1000-1035), ED goals 5-10 m, σ_lidar 0.1 m, 100 deterministic episodes per
-# row, the policies alone and with the paper's strategies. With recipes/eval_heldout_plans.yaml (static) it is
+# row, the policies alone and with the paper's strategies; one row with the noise study's worst lidar (σ 0.8 m). With recipes/eval_heldout_plans.yaml (static) it is
 # where policy changes are judged; the tables' maps and crowds are not consulted.
 #   trl-nav eval recipes/eval_heldout_crowds.yaml --out experiments/heldout_crowds
 name: heldout_crowds
@@ -15,6 +15,11 @@ scenarios:
   held-out open plans, 10-20 people per 100 m²: {scenario: mixed, overrides: {map: "procedural:open:2200", map_pool: [],
                                                 procedural_maps: 3, procedural_seed: 2201, procedural_kinds: [open],
                                                 agent_model: sfm, num_agents: 70, agent_density_range: [10.0, 20.0]}}
+  held-out plans, 5-15 people per 100 m², σ_lidar 0.8 m: {scenario: mixed, overrides: {map: "procedural:office:2000",
+                                          map_pool: [], procedural_maps: 9, procedural_seed: 2001,
+                                          procedural_kinds: [office, corridors, hall, open, clutter],
+                                          agent_model: sfm, num_agents: 40, agent_density_range: [5.0, 15.0],
+                                          lidar_noise_std: 0.8}}
 models:
   OP-DDPG: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
   Hybrid: {strategy: hybrid, checkpoint: checkpoints/op_ddpg.pt,
