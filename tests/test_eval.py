@@ -260,6 +260,14 @@ def test_sweep_plot_accepts_a_rounded_wilson_bound_at_100_percent(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 0
 
 
+def _drive_straight(speed: float):
+    """A policy commanding (speed, 0) to one robot."""
+    def drive(td):
+        td["action"] = torch.tensor([[speed, 0.0]])
+        return td
+    return drive
+
+
 def test_collision_forensics_tell_who_closed_in_and_whether_the_lidar_saw_it():
     from trl_nav.envs.config import NavEnvConfig
     from trl_nav.envs.episodes import run_first_episodes
@@ -269,12 +277,7 @@ def test_collision_forensics_tell_who_closed_in_and_whether_the_lidar_saw_it():
     def episode(agent, speed):
         cfg = NavEnvConfig(map="empty", num_agents=1, agent_model="cvm", cvm_agents=(agent,),
                            fixed_start=(10.0, 10.0, 0.0), fixed_goal=(16.0, 10.0))
-
-        def drive(td):
-            td["action"] = torch.tensor([[speed, 0.0]])
-            return td
-
-        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), drive)
+        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), _drive_straight(speed))
         assert r.outcome.tolist() == [1] and r.collision_agent.tolist() == [True]
         return collision_forensics({k: v.tolist() for k, v in r.contact.items()}), r.contact
 
@@ -494,12 +497,7 @@ def test_wall_forensics_tell_a_post_from_a_wall_and_whether_the_scan_showed_it(t
 
     def episode(start, speed):
         cfg = NavEnvConfig(map=room, fixed_start=start, fixed_goal=(2.0, 2.0))
-
-        def drive(td):
-            td["action"] = torch.tensor([[speed, 0.0]])
-            return td
-
-        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), drive)
+        r = run_first_episodes(NavEnv(cfg, batch_size=1, seed=0), _drive_straight(speed))
         assert r.outcome.tolist() == [1] and r.collision_agent.tolist() == [False]
         return collision_forensics({k: v.tolist() for k, v in r.contact.items()}), r.contact
 

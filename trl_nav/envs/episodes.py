@@ -10,7 +10,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from trl_nav.sim.geometry import unit_vector, wrap_angle
+from trl_nav.sim.geometry import point_segment_distance, unit_vector, wrap_angle
 
 OUTCOMES = ("success", "collision", "timeout")
 #: ``(B,)`` bool written into the input of every step by :func:`run_first_episodes`: rows whose first episode
@@ -42,8 +42,9 @@ class EpisodeResults:
             the map point nearest the robot at contact: ``wall_bearing`` [rad] from the robot's heading before
             the step, ``wall_area_m2`` the size of the blocked region hit (a wall or a post; :meth:`~trl_nav.sim.
             world_map.WorldMap.obstacle_area_m2`), ``wall_in_scan`` whether the last noise-free scan before the
-            step showed it (a beam within one spacing of its bearing returning within 0.25 m of its distance)
-            and ``wall_speed`` the commanded forward speed [m/s].
+            step showed it (a beam within one spacing of its bearing returning within 0.25 m of its distance),
+            ``wall_in_fov`` whether its bearing lies inside the lidar's field of view, and ``wall_speed`` the
+            commanded forward speed [m/s].
     """
 
     outcome: torch.Tensor
@@ -100,7 +101,8 @@ def run_first_episodes(env: EnvBase, policy, max_steps: int | None = None, on_st
     contact = {"bearing": nan.clone(), "robot_closing": nan.clone(), "agent_closing": nan.clone(),
                "seen_last_s": torch.zeros(b, dtype=torch.bool, device=dev),
                "wall_bearing": nan.clone(), "wall_area_m2": nan.clone(), "wall_speed": nan.clone(),
-               "wall_in_scan": torch.zeros(b, dtype=torch.bool, device=dev)}
+               "wall_in_scan": torch.zeros(b, dtype=torch.bool, device=dev),
+               "wall_in_fov": torch.zeros(b, dtype=torch.bool, device=dev)}
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit + 1):
             live = outcome < 0
@@ -176,11 +178,8 @@ def _wall_contact(base, hit: torch.Tensor, prev_pose: torch.Tensor, pose: torch.
     the robot after the step, seen from the pose before it."""
     rows = hit.nonzero().flatten()
     segs = torch.as_tensor(base.world.segments, dtype=torch.float32, device=pose.device)
-    a, d = segs[:, :2], segs[:, 2:] - segs[:, :2]
-    q = pose[rows, None, :2]
-    t = (((q - a) * d).sum(-1) / (d * d).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
-    pts = a + t[..., None] * d
-    point = pts.gather(1, torch.linalg.vector_norm(pts - q, dim=-1).argmin(-1)[:, None, None].expand(-1, 1, 2))[:, 0]
+    dist_to_seg, closest = point_segment_distance(pose[rows, None, :2], segs)
+    point = closest.gather(1, dist_to_seg.argmin(-1)[:, None, None].expand(-1, 1, 2))[:, 0]
     rel = point - prev_pose[rows, :2]
     bearing = wrap_angle(torch.atan2(rel[:, 1], rel[:, 0]) - prev_pose[rows, 2])
     dist = torch.linalg.vector_norm(rel, dim=-1)
@@ -188,8 +187,9 @@ def _wall_contact(base, hit: torch.Tensor, prev_pose: torch.Tensor, pose: torch.
     spacing = (angles[1] - angles[0]).abs() if angles.numel() > 1 else torch.tensor(math.pi)
     near = (wrap_angle(angles[None, :] - bearing[:, None]).abs() <= spacing)
     in_scan = ((scan[rows] <= dist[:, None] + 0.25) & near).any(-1)
+    in_fov = bearing.abs() <= math.radians(base.cfg.fov_deg) / 2
     area = torch.as_tensor(base.world.obstacle_area_m2(point.double().cpu().numpy()), dtype=torch.float32,
                            device=pose.device)
     for key, value in (("wall_bearing", bearing), ("wall_area_m2", area), ("wall_in_scan", in_scan),
-                       ("wall_speed", cmd[rows, 0])):
+                       ("wall_in_fov", in_fov), ("wall_speed", cmd[rows, 0])):
         contact[key] = contact[key].index_put((rows,), value.to(contact[key].dtype))

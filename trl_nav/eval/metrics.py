@@ -123,12 +123,13 @@ POST_AREA_M2 = 0.04
 def wall_forensics(contact: dict[str, list]) -> dict:
     """What the robot hit at the wall collisions of a cell: the share of posts (a blocked region of at most
     :data:`POST_AREA_M2`), the share the last scan showed, the mean |bearing| [deg], the share outside the lidar's
-    field of view (|bearing| > 110°) and the mean commanded speed [m/s].
+    field of view and the mean commanded speed [m/s].
 
     Example:
         >>> nan = float("nan")
         >>> f = wall_forensics({"wall_bearing": [0.5, -2.5, nan], "wall_area_m2": [0.0075, 30.0, nan],
-        ...                     "wall_in_scan": [True, False, False], "wall_speed": [1.0, -0.2, nan]})
+        ...                     "wall_in_scan": [True, False, False], "wall_in_fov": [True, False, False],
+        ...                     "wall_speed": [1.0, -0.2, nan]})
         >>> f["wall_collisions"], f["wall_post_share"], f["wall_in_scan_share"], f["wall_behind_share"]
         (2, 0.5, 0.5, 0.5)
     """
@@ -142,7 +143,7 @@ def wall_forensics(contact: dict[str, list]) -> dict:
             "wall_post_share": sum(contact["wall_area_m2"][i] <= POST_AREA_M2 for i in idx) / n,
             "wall_in_scan_share": sum(bool(contact["wall_in_scan"][i]) for i in idx) / n,
             "wall_abs_bearing_mean_deg": sum(bearing) / n,
-            "wall_behind_share": sum(b > 110.0 for b in bearing) / n,
+            "wall_behind_share": sum(not contact["wall_in_fov"][i] for i in idx) / n,
             "wall_speed_mean": sum(contact["wall_speed"][i] for i in idx) / n}
 
 
