@@ -299,6 +299,27 @@ def test_blocked_crowd_and_lidar_steps_are_bit_identical_to_one_call():
     assert all(torch.equal(a, b) for a, b in zip(*runs))
 
 
+def test_pair_budget_blocks_are_whole_vector_widths_and_bit_identical_to_one_call():
+    from trl_nav.sim.blocks import block_rows
+
+    assert block_rows(100, 256, 131072, 100 * 101) == 32  # a crowd of 100: 32 + 32 + 32 + 4 rows
+    assert block_rows(100, 256, 131072, 35 * 36) == 64  # 96 would leave a block of 4: 64 + 36
+    assert block_rows(4096, 256, 131072, 20 * 21) == 256  # small crowds keep the row cap
+    assert block_rows(10, 256, 131072, 100 * 101) == 32 and block_rows(100, 0, 131072, 10) == 0
+    assert block_rows(100, 5, 0, 10) == 5  # no budget: the rows alone
+    runs = []
+    for budget, chunk in ((0, 0), (32 * 40 * 41, 256)):  # 70 rows of 40 people: one call, then 32 + 32 + 6 rows
+        env = NavEnv(NavEnvConfig(map="empty", num_agents=40, sfm_chunk=chunk, sfm_block_pairs=budget),
+                     batch_size=70, seed=4)
+        td = env.reset()
+        for _ in range(8):
+            td = env.step(td.set("action", torch.full((70, 2), 0.3)))["next"].clone()
+        runs.append((env.crowd.pos.clone(), env.crowd.vel.clone(), td["lidar"].clone()))
+    assert all(torch.equal(a, b) for a, b in zip(*runs))
+    with pytest.raises(ValueError, match="sfm_block_pairs"):
+        NavEnvConfig(sfm_block_pairs=-1)
+
+
 def test_encounter_person_as_a_social_force_pedestrian_yields_to_the_robot():
     """E6 with ``crossing_model='sfm'`` (+ agents_see_robot, the spherical person-robot force): the person keeps its
     crossing velocity in free space but slows and stops outside the contact distance of a robot standing on its

@@ -102,6 +102,10 @@ class NavEnvConfig:
     # sorted by list length, each over its own longest list; on any map, more rows than lidar_chunk: blocks of
     # lidar_chunk sorted the same way (bit-identical; False: the padded lists)
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call; CPU only)
+    # ... at most this many pedestrian pairs (rows x P x Q) per block, in whole multiples of 32 rows (at least 32;
+    # 0 = sfm_chunk rows whatever the crowd): a crowd of 100 keeps its pair terms in the caches (1.3x per step at
+    # B = 100, docs/performance.md); bit-identical to one call
+    sfm_block_pairs: int = 131072
     # PD start/goal pairs cached on disk ($TRL_NAV_CACHE or ~/.cache/trl_nav; trl_nav.envs.pd_cache): a hit is
     # bit-identical to planning them again.
     pd_cache: bool = True
@@ -140,7 +144,7 @@ class NavEnvConfig:
                 self.sfm_cutoff_m)
         for key, low in (("num_beams", 1), ("max_steps", 1), ("max_tracked", 0), ("replay_start_candidates", 1),
                          ("sfm_neighbours", 0), ("lidar_chunk", 0), ("lidar_subrays", 1),
-                         ("sfm_chunk", 0)):
+                         ("sfm_chunk", 0), ("sfm_block_pairs", 0)):
             v = getattr(self, key)
             require(v >= low, key, f"an integer >= {low}", v)
         require(self.episode_pool is None or self.episode_pool >= 0, "episode_pool",

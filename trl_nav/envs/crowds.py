@@ -20,7 +20,7 @@ import math
 
 import torch
 
-from trl_nav.sim.blocks import in_row_blocks
+from trl_nav.sim.blocks import block_rows, in_row_blocks
 from trl_nav.sim.crossings import E5_CASES, crossing_states
 from trl_nav.sim.device import cpu_subsets_ok, host_reads_ok
 from trl_nav.sim.geometry import heading_velocity, unit_vector
@@ -356,7 +356,9 @@ class SocialForceCrowd(Crowd):
                              self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]),
                              guard_subset, None if sees is None else sees[r])
 
-        chunk = self.cfg.sfm_chunk if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
+        q = pos.shape[1] + (robot is not None)  # the pair sources: the others (and the robot)
+        chunk = block_rows(pos.shape[0], self.cfg.sfm_chunk, self.cfg.sfm_block_pairs, pos.shape[1] * q) \
+            if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
         pos, vel = in_row_blocks(block, pos.shape[0], chunk)
         if rows is None:
             self.pos, self.vel, self.target, self.redraws = pos, vel, target, redraws

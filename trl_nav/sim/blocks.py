@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 
@@ -16,3 +18,18 @@ def in_row_blocks(fn, rows: int, chunk: int):
     if isinstance(outs[0], tuple):
         return tuple(torch.cat(parts) for parts in zip(*outs))
     return torch.cat(outs)
+
+
+
+def block_rows(rows: int, chunk: int, budget: int, per_row: int, multiple: int = 32) -> int:
+    """Rows per block for :func:`in_row_blocks` over ``rows`` rows: at most ``chunk`` (0: one call), and with a
+    ``budget`` (0: none) at most that many elements of ``per_row`` each, in whole multiples of ``multiple`` rows and
+    at least ``multiple`` (a block then spans whole vector widths), spread evenly (100 rows in blocks of up to 96:
+    64 + 36, not 96 + 4). ``sfm_block_pairs``: the pair terms of a large crowd stay in the caches."""
+    if chunk <= 0 or budget <= 0:
+        return chunk
+    fit = min(chunk, max(multiple, budget // max(per_row, 1) // multiple * multiple))
+    if rows <= fit:
+        return fit
+    per_block = math.ceil(rows / math.ceil(rows / fit))
+    return min(fit, math.ceil(per_block / multiple) * multiple)
