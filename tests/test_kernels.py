@@ -178,13 +178,14 @@ def test_casting_only_the_reachable_discs_gives_the_same_ranges():
 
 def test_windowed_ray_casting_is_bit_identical_to_every_beam():
     """Each narrow object against only the beams around its bearing (ARP's local maps): the same ranges as
-    casting every beam against everything, on random scenes, scans' local maps and the degenerate cases."""
-    from trl_nav.sim.lidar import cast_rays_windowed
+    casting every beam against everything, on random scenes, scans' local maps and the degenerate cases; discs of
+    each tier (the tiny window, the wider one, every beam) were cast."""
+    from trl_nav.sim.lidar import TINY_HALF, _narrow_windows, cast_rays_windowed
     from trl_nav.transforms.robot_pedestrian_propagation import local_map
 
     g = torch.Generator().manual_seed(0)
     angles = beam_angles(64)
-    local_segments = 0
+    local_segments, tiers = 0, torch.zeros(3)
     for trial in range(60):
         b = 16
         o = (torch.rand(b, 2, generator=g) - 0.5) * 4
@@ -208,4 +209,11 @@ def test_windowed_ray_casting_is_bit_identical_to_every_beam():
         assert torch.equal(cast_rays_windowed(o, h, angles, 5.0, segs, circles),
                            cast_rays(o, h, angles, 5.0, segs, circles))
         assert torch.equal(cast_rays_windowed(o, h, angles, 5.0, segs), cast_rays(o, h, angles, 5.0, segs))
+        oc, r = circles[..., :2] - o[:, None], circles[..., 2]
+        rho = oc.norm(dim=-1)
+        halfw, rel = torch.asin((r / rho.clamp_min(1e-12)).clamp(max=1.0)), torch.atan2(oc[..., 1], oc[..., 0])
+        tiny = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, TINY_HALF)[0] & (r > 0)
+        mid = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, 6)[0] & (r > 0) & ~tiny
+        tiers += torch.stack((tiny.sum(), mid.sum(), ((r > 0) & ~tiny & ~mid).sum()))
     assert local_segments > 500  # local maps were cast
+    assert bool((tiers > 50).all()), tiers

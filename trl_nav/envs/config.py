@@ -104,7 +104,7 @@ class NavEnvConfig:
     sfm_chunk: int = 256  # rows per pedestrian-step block (the same; 0 = one call; CPU only)
     # ... at most this many pedestrian pairs (rows x P x Q) per block, in whole multiples of 32 rows (at least 32;
     # 0 = sfm_chunk rows whatever the crowd): a crowd of 100 keeps its pair terms in the caches (1.3x per step at
-    # B = 100, docs/performance.md); bit-identical to one call
+    # B = 100, docs/performance.md); bit-identical to one call; eager only (a compiled step keeps sfm_chunk)
     sfm_block_pairs: int = 131072
     # PD start/goal pairs cached on disk ($TRL_NAV_CACHE or ~/.cache/trl_nav; trl_nav.envs.pd_cache): a hit is
     # bit-identical to planning them again.

@@ -356,9 +356,12 @@ class SocialForceCrowd(Crowd):
                              self.params, self.cfg.dt, None if robot is None else (robot[0][r], robot[1][r]),
                              guard_subset, None if sees is None else sees[r])
 
+        # Cache blocks (a CPU matter) of at most sfm_chunk rows and, eager, sfm_block_pairs pairs; a compiled step
+        # keeps the row blocks (each block is a copy of the crowd's graph).
         q = pos.shape[1] + (robot is not None)  # the pair sources: the others (and the robot)
-        chunk = block_rows(pos.shape[0], self.cfg.sfm_chunk, self.cfg.sfm_block_pairs, pos.shape[1] * q) \
-            if pos.device.type == "cpu" else 0  # cache blocks: a CPU matter
+        budget = 0 if torch.compiler.is_compiling() else self.cfg.sfm_block_pairs
+        chunk = block_rows(pos.shape[0], self.cfg.sfm_chunk, budget, pos.shape[1] * q) if pos.device.type == "cpu" \
+            else 0
         pos, vel = in_row_blocks(block, pos.shape[0], chunk)
         if rows is None:
             self.pos, self.vel, self.target, self.redraws = pos, vel, target, redraws

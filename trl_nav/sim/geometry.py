@@ -11,6 +11,15 @@ import math
 import torch
 
 
+def gather_rows(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """``x[b, idx[b, ...]]``: the entries ``(B, ..., F)`` of ``x`` ``(B, N, F)`` at each row's indices ``idx``
+    ``(B, ...)`` in ``[0, N)``. The same values as ``x.gather(1, idx.expand(..., F))`` (a copy), by one
+    ``index_select`` of whole entries of the flattened ``x`` (about 2x the expanded gather's speed on CPU)."""
+    b, n, f = x.shape
+    flat = idx.reshape(b, -1) + n * torch.arange(b, device=idx.device)[:, None]
+    return x.reshape(b * n, f).index_select(0, flat.reshape(-1)).reshape(*idx.shape, f)
+
+
 def cross2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Z component of the cross product of 2-D vectors ``a`` and ``b``."""
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]

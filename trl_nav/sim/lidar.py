@@ -7,7 +7,7 @@ import math
 import torch
 
 from trl_nav.sim.blocks import in_row_blocks
-from trl_nav.sim.geometry import cross2, unit_vector
+from trl_nav.sim.geometry import cross2, gather_rows, unit_vector
 
 
 def beam_angles(num_beams: int = 64, fov_deg: float = 220.0) -> torch.Tensor:
@@ -70,6 +70,10 @@ def _narrow_windows(rel: torch.Tensor, halfw: torch.Tensor, near: torch.Tensor, 
     return narrow, idx.clamp(0, n - 1), valid
 
 
+#: Discs narrow enough for 2 x TINY_HALF + 1 beams go through that window first (:func:`cast_rays_windowed`).
+TINY_HALF = 2
+
+
 def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: torch.Tensor, range_max: float,
                        segments: torch.Tensor, circles: torch.Tensor | None = None, half: int = 6) -> torch.Tensor:
     """:func:`cast_rays`, the same ranges bit for bit, with each narrow object tested only against the beams
@@ -88,8 +92,8 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
     d = unit_vector(theta)  # (B, N, 2)
     out = torch.full((b, n), float(range_max), dtype=origins.dtype, device=origins.device)
 
-    def beams(idx: torch.Tensor) -> torch.Tensor:  # d[row, idx] (B, K, W, 2) by one gather
-        return d.gather(1, idx.reshape(b, -1, 1).expand(-1, -1, 2)).reshape(*idx.shape, 2)
+    def beams(idx: torch.Tensor) -> torch.Tensor:  # d[row, idx] (B, K, W, 2)
+        return gather_rows(d, idx)
 
     def scatter(t: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> None:
         t = torch.where(valid, t, range_max)
@@ -116,8 +120,7 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
         scatter(_hit_t(dn, a[:, :, None, :], e[:, :, None, :], range_max), idx, valid)
 
         def seg_hits(order):
-            sel = order[..., None].expand(-1, -1, 2)
-            return _hit_t(d[:, :, None, :], a.gather(1, sel)[:, None], e.gather(1, sel)[:, None], range_max)
+            return _hit_t(d[:, :, None, :], gather_rows(a, order)[:, None], gather_rows(e, order)[:, None], range_max)
         dense(~narrow, seg_hits)
     if circles is not None and circles.shape[1] > 0:
         oc = circles[..., 0:2] - origins[:, None, :]
@@ -126,16 +129,29 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
         rel = torch.remainder(torch.atan2(oc[..., 1], oc[..., 0]) - headings[:, None] + math.pi, 2 * math.pi) - math.pi
         halfw = torch.asin((r / rho.clamp_min(1e-12)).clamp(max=1.0))
         present = r > 0
-        narrow, idx, valid = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, half)
+        near = rho <= r + 0.01
+        # Two windows: the tiny discs (a scan's isolated returns beyond ~1.6 m, most of a local map) against the
+        # 2 tiny + 1 beams around them, the other narrow ones (people) gathered to the front against 2 half + 1.
+        tiny = min(TINY_HALF, half)
+        narrow, idx, valid = _narrow_windows(rel, halfw, near, angles, tiny)
         narrow = narrow & present
-        valid = valid & present[..., None]
-        dn = beams(idx)  # (B, M, W, 2)
-        scatter(_disc_t(dn, oc[:, :, None, :], r[:, :, None], range_max), idx, valid)
+        scatter(_disc_t(beams(idx), oc[:, :, None, :], r[:, :, None], range_max), idx, valid & present[..., None])
+        rest = present & ~narrow
+        m = int(rest.sum(-1).max()) if rest.numel() and tiny < half else 0
+        if m:
+            order = (~rest).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
+            keep = rest.gather(1, order)
+            oc_m, r_m = gather_rows(oc, order), r.gather(1, order)
+            wide, idx, valid = _narrow_windows(rel.gather(1, order), halfw.gather(1, order), near.gather(1, order),
+                                               angles, half)
+            wide = wide & keep
+            scatter(_disc_t(beams(idx), oc_m[:, :, None, :], r_m[:, :, None], range_max), idx, valid & wide[..., None])
+            rest = rest & ~torch.zeros_like(rest).scatter(1, order, wide)  # the ones wider than 2 half + 1 beams
 
         def disc_all(order):
-            sel = circles.gather(1, order[..., None].expand(-1, -1, 3))
+            sel = gather_rows(circles, order)
             return disc_hits(origins, d, range_max, sel)
-        dense(~narrow & present, disc_all)
+        dense(rest, disc_all)
     return out.clamp(0.0, range_max)
 
 
