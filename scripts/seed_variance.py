@@ -40,6 +40,7 @@ CELLS = [
     ("recipes/eval_speed.yaml", "speed_sweep", ["v 1 m/s", "v 6 m/s"], ["Hybrid", "APP"]),
 ]
 
+
 def run(checkpoints: list[str], out: pathlib.Path, workers: int) -> str:
     """Every checkpoint's cells (computed where missing) and the comparison table (markdown)."""
     rows: dict[tuple[str, str, str], dict[str, float]] = {}

@@ -211,7 +211,8 @@ def test_windowed_ray_casting_is_bit_identical_to_every_beam():
         assert torch.equal(cast_rays_windowed(o, h, angles, 5.0, segs), cast_rays(o, h, angles, 5.0, segs))
         oc, r = circles[..., :2] - o[:, None], circles[..., 2]
         rho = oc.norm(dim=-1)
-        halfw, rel = torch.asin((r / rho.clamp_min(1e-12)).clamp(max=1.0)), torch.atan2(oc[..., 1], oc[..., 0])
+        halfw = torch.asin((r / rho.clamp_min(1e-12)).clamp(max=1.0))
+        rel = wrap_angle(torch.atan2(oc[..., 1], oc[..., 0]) - h[:, None])  # bearing from the heading
         tiny = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, TINY_HALF)[0] & (r > 0)
         mid = _narrow_windows(rel, halfw, rho <= r + 0.01, angles, 6)[0] & (r > 0) & ~tiny
         tiers += torch.stack((tiny.sum(), mid.sum(), ((r > 0) & ~tiny & ~mid).sum()))

@@ -20,7 +20,6 @@ def in_row_blocks(fn, rows: int, chunk: int):
     return torch.cat(outs)
 
 
-
 def block_rows(rows: int, chunk: int, budget: int, per_row: int, multiple: int = 32) -> int:
     """Rows per block for :func:`in_row_blocks` over ``rows`` rows: at most ``chunk`` (0: one call), and with a
     ``budget`` (0: none) at most that many elements of ``per_row`` each, in whole multiples of ``multiple`` rows and

@@ -84,9 +84,9 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
     small discs of a scan's local map (ARP's roll-out: segments between neighbouring returns, isolated
     returns, people) that is a few of the 64 beams. Objects whose angle spans more than ``half`` beams either
     side (minus a beam of margin for rounding; or within 1 cm of the sensor) are cast against every beam as
-    in :func:`cast_rays`; the others against the ``2 half + 1`` beams around their bearing, and each beam keeps
-    the nearest hit (a minimum: exact, whatever the order). A per-row host read of the wide objects' count
-    (a CPU path)."""
+    in :func:`cast_rays`; the others against the ``2 half + 1`` beams around their bearing (discs narrow enough
+    for ``2 TINY_HALF + 1`` beams against those first), and each beam keeps the nearest hit (a minimum: exact,
+    whatever the order). A per-row host read of the wide objects' count (a CPU path)."""
     b, n = origins.shape[0], angles.shape[0]
     theta = headings[:, None] + angles[None, :]
     d = unit_vector(theta)  # (B, N, 2)
@@ -99,11 +99,18 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
         t = torch.where(valid, t, range_max)
         out.scatter_reduce_(1, idx.reshape(b, -1), t.reshape(b, -1), "amin")
 
-    def dense(mask: torch.Tensor, hits) -> None:  # the wide objects of each row, gathered to the front, every beam
+    def front(mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Each row's entries in ``mask`` gathered to the front: their indices and validity ``(B, m)``, m the largest
+        count of any row (a host read), or None where no row has one."""
         m = int(mask.sum(-1).max()) if mask.numel() else 0
-        if m:
-            order = (~mask).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
-            keep = mask.gather(1, order)
+        if not m:
+            return None
+        order = (~mask).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
+        return order, mask.gather(1, order)
+
+    def dense(mask: torch.Tensor, hits) -> None:  # the wide objects of each row, gathered to the front, every beam
+        if (sel := front(mask)) is not None:
+            order, keep = sel
             t = hits(order)  # (B, N, m)
             out.copy_(torch.minimum(out, torch.where(keep[:, None, :], t, range_max).amin(-1)))
 
@@ -137,16 +144,14 @@ def cast_rays_windowed(origins: torch.Tensor, headings: torch.Tensor, angles: to
         narrow = narrow & present
         scatter(_disc_t(beams(idx), oc[:, :, None, :], r[:, :, None], range_max), idx, valid & present[..., None])
         rest = present & ~narrow
-        m = int(rest.sum(-1).max()) if rest.numel() and tiny < half else 0
-        if m:
-            order = (~rest).to(torch.uint8).argsort(dim=-1, stable=True)[:, :m]
-            keep = rest.gather(1, order)
+        if tiny < half and (sel := front(rest)) is not None:
+            order, keep = sel
             oc_m, r_m = gather_rows(oc, order), r.gather(1, order)
-            wide, idx, valid = _narrow_windows(rel.gather(1, order), halfw.gather(1, order), near.gather(1, order),
-                                               angles, half)
-            wide = wide & keep
-            scatter(_disc_t(beams(idx), oc_m[:, :, None, :], r_m[:, :, None], range_max), idx, valid & wide[..., None])
-            rest = rest & ~torch.zeros_like(rest).scatter(1, order, wide)  # the ones wider than 2 half + 1 beams
+            mid, idx, valid = _narrow_windows(rel.gather(1, order), halfw.gather(1, order), near.gather(1, order),
+                                              angles, half)
+            mid = mid & keep
+            scatter(_disc_t(beams(idx), oc_m[:, :, None, :], r_m[:, :, None], range_max), idx, valid & mid[..., None])
+            rest = rest & ~torch.zeros_like(rest).scatter(1, order, mid)  # left: the ones wider than 2 half + 1 beams
 
         def disc_all(order):
             sel = gather_rows(circles, order)
