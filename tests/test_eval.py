@@ -411,6 +411,13 @@ def test_a_new_arp_version_recomputes_only_arp_cells(tmp_path, monkeypatch):
     assert again["empty-6/arp/gt"]["policy"]["strategy_version"] == "arp-test"
     assert again["empty-6/op/gt"]["wall_s"] == first["empty-6/op/gt"]["wall_s"]  # kept, not recomputed
     assert again["empty-6/hyb/gt"]["wall_s"] == first["empty-6/hyb/gt"]["wall_s"]
+    # The compiled roll-out's cells are its own (other rounding): its version says so.
+    from trl_nav.eval.harness import ModelSpec
+
+    spec = ModelSpec(strategy="arp", checkpoint=recipe["models"]["op"]["checkpoint"],
+                     params={"arp": {"compile": "rollout"}})
+    assert Harness(load_recipe(path), tmp_path / "out")._model_id(spec)["strategy_version"] == \
+        f"arp-test+{arp_mod.ROLLOUT_VERSION}"
 
 
 def test_a_new_crowd_version_recomputes_only_the_cells_with_that_crowd(tmp_path, monkeypatch):

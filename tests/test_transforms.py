@@ -39,6 +39,10 @@ def test_cp_force_properties():
                                             torch.tensor([[True]]), torch.tensor([1.0])).norm()) == 0.0
     assert float(collision_prediction_force(torch.tensor([[[2.0, 0.0]]]), torch.tensor([[[-2.0, 0.0]]]),
                                             torch.tensor([[False]]), torch.tensor([1.0])).norm()) == 0.0
+    # Nobody tracked (no agent columns at all): no force, for every row.
+    none = collision_prediction_force(torch.zeros(3, 0, 2), torch.zeros(3, 0, 2), torch.zeros(3, 0, dtype=torch.bool),
+                                      torch.ones(3))
+    assert none.shape == (3, 2) and not none.any()
     # A person crossing from the left pushes the robot to the right (negative lateral force).
     f = collision_prediction_force(torch.tensor([[[2.0, 1.0]]]), torch.tensor([[[-1.0, -0.5]]]),
                                    torch.tensor([[True]]), torch.tensor([1.0]))
@@ -335,7 +339,7 @@ def test_arp_local_map_compaction_changes_no_action(monkeypatch):
         return torch.stack(acts)
 
     fast = run()
-    monkeypatch.setattr(arp_mod, "_compact", lambda x, keep: x)
+    monkeypatch.setattr(arp_mod, "_compact", lambda x, keep, min_columns=1: x)
     assert torch.equal(fast, run())
 
 
@@ -451,27 +455,32 @@ def _arp_observation(b=6, k=5, seed=0):
                       batch_size=[b])
 
 
-def test_arp_on_the_fixed_shape_local_map_is_arp():
-    """``compile="rollout"`` rolls out over the local map's fixed shapes: eager on them, ARP chooses bit for bit
-    what it chooses on the compacted map (the dropped columns are absent padding)."""
+def test_the_compiled_roll_outs_padding_is_absent():
+    """``compile="rollout"`` pads its shapes to MIN_COMPILED_SIZE: the local map's columns and the tracked agents with
+    absent entries (eager on those shapes, ARP chooses bit for bit what it chooses without them), one row by rolling
+    it out twice (the same roll-out step; the action to float rounding: a batch of 2 rounds its transcendental
+    functions otherwise than a batch of 1)."""
     from trl_nav.models import make_actor
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 
     torch.manual_seed(0)
     arp = RobotPedestrianPropagation(make_actor())
-    fixed = RobotPedestrianPropagation(arp.policy, arp.sfm)
-    fixed._rollout = True  # the uncompacted map and every row, without compiling
-    for seed in range(3):
-        td = _arp_observation(seed=seed)
-        (a, k), (a2, k2) = arp._choose(td), fixed._choose(td)
-        assert torch.equal(a, a2) and torch.equal(k, k2)
+    padded = RobotPedestrianPropagation(arp.policy, arp.sfm)
+    padded._rollout = True  # the compiled roll-out's shapes, without compiling
+    for seed, (b, k) in enumerate(((6, 5), (1, 5), (4, 1), (3, 0))):
+        td = _arp_observation(b=b, k=k, seed=seed)
+        with torch.no_grad():
+            (a, k1), (a2, k2) = arp._choose(td), padded._choose(td)
+        assert a.shape == (b, 2) and torch.equal(k1, k2)
+        assert torch.equal(a, a2) if b > 1 else torch.allclose(a, a2, atol=1e-5)
     with pytest.raises(ValueError, match="compile"):
         RobotPedestrianPropagation(arp.policy, compile="everything")
 
 
 def test_arp_compiled_rollout_step_matches_eager_and_compiles_once():
     """``compile="rollout"``: one virtual step (cast, policy, SFM delta, clearance, kinematics) as one graph — the
-    eager step's values to float tolerance, and compiled once for every call of the roll-out."""
+    eager step's values to float tolerance — compiled once for roll-outs of any number of rows, tracked agents and
+    local-map columns (dynamic shapes, the sizes 0 and 1 padded away)."""
     from trl_nav.models import make_actor
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation, local_map
 
@@ -482,15 +491,19 @@ def test_arp_compiled_rollout_step_matches_eager_and_compiles_once():
     for call in range(3):
         td = _arp_observation(seed=call)
         ag = td["agents"]
-        segs, discs = local_map(td["lidar"], arp.angles, 5.0, ag["rel_pos"], ag["mask"], compact=False)
+        segs, discs = local_map(td["lidar"], arp.angles, 5.0, ag["rel_pos"], ag["mask"], min_columns=2)
         goal = torch.randn(6, 2, generator=g) * 3
         pose = torch.cat((torch.randn(6, 2, generator=g) * 0.3, torch.randn(6, 1, generator=g)), -1)
         args = (ag["rel_pos"], pose, td["robot_vel"], torch.ones(6, dtype=torch.bool), ag["mask"], ag["rel_vel"],
                 segs, discs, goal)
-        with torch._dynamo.config.patch(error_on_recompile=call > 0):
-            compiled = arp._virtual(*args)
-        for c, e in zip(compiled, arp._virtual_step(*args)):
+        with torch.no_grad(), torch._dynamo.config.patch(error_on_recompile=call > 0):  # as ARP's inv runs it
+            compiled, eager = arp._virtual(*args), arp._virtual_step(*args)
+        for c, e in zip(compiled, eager):
             assert torch.allclose(c.float(), e.float(), atol=1e-4), (c, e)
+    with torch.no_grad(), torch._dynamo.config.patch(error_on_recompile=True):
+        for seed, (b, k) in enumerate(((1, 5), (3, 1), (7, 0), (40, 12))):
+            a, kstar = arp._choose(_arp_observation(b=b, k=k, seed=seed))
+            assert a.shape == (b, 2) and bool(torch.isfinite(a).all()) and kstar.shape == (b,)
 
 
 def test_every_preset_leaves_the_env_generator_where_the_others_do():

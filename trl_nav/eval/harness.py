@@ -218,9 +218,9 @@ class Harness:
                     "frames": None}
         pid = self._policy_id(model.checkpoint)
         if "arp" in _strategy_names(model):  # a changed roll-out recomputes ARP's cells (the weights did not change)
-            from trl_nav.transforms.robot_pedestrian_propagation import ARP_VERSION
+            from trl_nav.transforms.robot_pedestrian_propagation import arp_version
 
-            pid = {**pid, "strategy_version": ARP_VERSION}
+            pid = {**pid, "strategy_version": arp_version(model.params.get("arp", {}).get("compile", False))}
         return pid
 
     def _world_id(self, scenario: str) -> dict:

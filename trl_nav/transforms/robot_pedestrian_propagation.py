@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
+from torch._dynamo import config as dynamo_config
+from torch.fx.experimental import _config as fx_config
 
 from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.observation import agent_keys
@@ -34,15 +36,28 @@ from trl_nav.transforms.social_force_delta import SocialForceDelta
 #: finished rows are not rolled out (the live rows' actions then differ from a whole-batch roll-out in the last
 #: bits of float32: the vectorised transcendental kernels round the elements of a tensor's tail differently).
 ARP_VERSION = "arp-2"
+#: What ``compile="rollout"`` adds to it (its own cells: compiled kernels round otherwise than eager ones).
+#: ``rollout-1``: the live rows only, over the compacted local map, with dynamic shapes.
+ROLLOUT_VERSION = "rollout-1"
+#: A compiled roll-out's rows, local-map columns and tracked agents are padded to at least this many (absent
+#: entries, a repeated row): sizes 0 and 1 would each compile a graph of their own (dynamo's 0/1 specialisation).
+MIN_COMPILED_SIZE = 2
+
+
+def arp_version(compile: bool | str = False) -> str:
+    """Which ARP computed a cell: :data:`ARP_VERSION`, with :data:`ROLLOUT_VERSION` for ``compile="rollout"``."""
+    return f"{ARP_VERSION}+{ROLLOUT_VERSION}" if compile == "rollout" else ARP_VERSION
 
 
 def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_pos: torch.Tensor,
               moving: torch.Tensor, agent_radius: float = 0.3, exclude_margin: float = 0.15, gap_m: float = 0.3,
-              point_radius: float = 0.05, compact: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+              point_radius: float = 0.05, compact: bool = True, min_columns: int = 1
+              ) -> tuple[torch.Tensor, torch.Tensor]:
     """Static geometry of a scan in the robot frame: segments ``(B, N-1, 4)`` between consecutive returns
     closer than ``gap_m`` and discs ``(B, N, 3)`` for isolated returns (absent entries are far away / r = 0);
     returns near a moving tracked agent are left out (the agent is a disc of its own). ``compact``: the present
-    entries first and the columns no row uses dropped (where the host may read them; False: the fixed shapes)."""
+    entries first and the columns no row uses dropped, keeping at least ``min_columns`` (where the host may read
+    them; False: the fixed shapes)."""
     pts, ret = scan_points(ranges, angles, range_max)
     d = torch.linalg.vector_norm(pts[:, :, None, :] - rel_pos[:, None, :, :], dim=-1)
     ret = ret & ~((d < agent_radius + exclude_margin) & moving[:, None, :]).any(-1)
@@ -57,17 +72,17 @@ def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_
     discs = torch.cat((pts, torch.where(iso, point_radius, 0.0)[..., None]), -1)
     if not compact:
         return segs, discs
-    return _compact(segs, link), _compact(discs, iso)
+    return _compact(segs, link, min_columns), _compact(discs, iso, min_columns)
 
 
-def _compact(x: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
+def _compact(x: torch.Tensor, keep: torch.Tensor, min_columns: int = 1) -> torch.Tensor:
     """Move the kept entries of ``x`` ``(B, M, F)`` to the front (stable) and drop the columns no row keeps
-    (at least one stays). The dropped ones are absent padding, so every hit and distance is unchanged;
-    the roll-out then casts against the few isolated returns instead of all N beams (one host read: on an
-    accelerator all columns stay, trl_nav.sim.device)."""
+    (at least ``min_columns`` stay, at most M). The dropped ones are absent padding, so every hit and distance is
+    unchanged; the roll-out then casts against the few isolated returns instead of all N beams (one host read: on
+    an accelerator all columns stay, trl_nav.sim.device)."""
     if not host_reads_ok(keep):  # the absent entries are already far away / of radius 0
         return x
-    n = max(int(keep.sum(-1).max()), 1) if keep.numel() else 1
+    n = min(max(int(keep.sum(-1).max()) if keep.numel() else 0, min_columns, 1), x.shape[1])
     order = torch.argsort((~keep).to(torch.int8), dim=1, stable=True)[:, :n]
     return x.gather(1, order[..., None].expand(-1, -1, x.shape[-1]))
 
@@ -85,10 +100,11 @@ class RobotPedestrianPropagation(ActionTransform):
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
         compile: ``True`` (or ``"casts"``): fuse the roll-out's ray casting with ``torch.compile(dynamic=True)``
             (faster at large B on CPU, slower at B = 1; compiles once, see docs/performance.md); ``"rollout"``: each
-            virtual step whole (cast, policy, SFM delta, clearance, kinematics) as one ``torch.compile`` graph, over
-            every row and the local map's fixed shapes (no host read; compiles once per batch size). Ranges differ
-            from eager by ~1e-5 m, so not bit-identical: where two roll-out steps tie in clearance the chosen step
-            (the action) can differ.
+            virtual step whole (cast, policy, SFM delta, clearance, kinematics) as one ``torch.compile`` graph with
+            dynamic shapes, over the live rows and the compacted local map (padded to :data:`MIN_COMPILED_SIZE`;
+            compiles once per configuration and process, and raises rather than fall back to eager at dynamo's
+            recompile limit). Not bit-identical to eager (ranges differ by ~1e-5 m: the compiled square root is
+            correctly rounded, the eager one is not), so its cells are its own (:func:`arp_version`).
     """
 
     if TYPE_CHECKING:  # buffers (register_buffer), for the type checker; TorchScript must not see them
@@ -116,13 +132,23 @@ class RobotPedestrianPropagation(ActionTransform):
         if compile not in (False, True, "casts", "rollout"):
             raise ValueError(f"ARP compile must be false, true / 'casts' or 'rollout', got {compile!r}")
         self._cast = torch.compile(cast_rays, dynamic=True) if compile in (True, "casts") else None
-        #: ``compile="rollout"``: one virtual step as one graph (its shapes fixed: every row, uncompacted map).
+        #: ``compile="rollout"``: one virtual step as one graph (dynamic shapes: live rows, compacted map).
         self._rollout = compile == "rollout"
-        self._virtual = torch.compile(self._virtual_step, dynamic=False) if self._rollout else self._virtual_step
+        self._compiled = torch.compile(self._virtual_step, dynamic=True) if self._rollout else None
         # The roll-out calls a plain (lidar, goal) -> action TensorDictModule's network on tensors (the same
         # forward, without the TensorDict round trip 20 times per step); any other policy gets a TensorDict.
         self._direct = isinstance(policy, TensorDictModule) and list(policy.in_keys) == ["lidar", "goal"] \
             and list(policy.out_keys) == ["action"]
+
+    def _virtual(self, *args):
+        """One roll-out step: :meth:`_virtual_step`, compiled under ``compile="rollout"``. There without duck
+        sizing (dims that happen to be equal would otherwise be guarded equal and recompile when they part, so a cell's
+        graph would depend on what the process computed before), and an error where dynamo would give up compiling
+        and run the rest eagerly (other values, silently)."""
+        if self._compiled is None:
+            return self._virtual_step(*args)
+        with fx_config.patch(use_duck_shape=False), dynamo_config.patch(fail_on_recompile_limit_hit=True):
+            return self._compiled(*args)
 
     def _virtual_step(self, apos, pose, vel, live, mask, v_abs, segs, discs, goal):
         """One step of the roll-out: the virtual robot at ``pose`` ``(R, 3)`` (last command ``vel``, still ``live``)
@@ -172,7 +198,7 @@ class RobotPedestrianPropagation(ActionTransform):
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         # Rows whose episode is over (``episode_live`` False, written by run_first_episodes) keep the hybrid action:
         # nothing reads what they do, and the roll-out is ARP's whole cost (a host read, so on CPU only).
-        rows = None if self._rollout else live_rows(td.get(LIVE_KEY, None))
+        rows = live_rows(td.get(LIVE_KEY, None))
         if rows is not None:
             chosen = td["action"].clone()
             kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
@@ -193,13 +219,21 @@ class RobotPedestrianPropagation(ActionTransform):
         n = self.angles.shape[0]
         if scan.shape[-1] != n:
             raise ValueError(f"ARP rolls the policy on single scans: needs θ_n = 1 ({n} beams), got {scan.shape[-1]}")
+        if self._rollout and 0 < scan.shape[0] < MIN_COMPILED_SIZE:  # one row: rolled out twice, the first kept
+            twice, kstar = self._choose(torch.cat([td] * MIN_COMPILED_SIZE))
+            return twice[:1], kstar[:1]
         b, dev = scan.shape[0], scan.device
         ag = td["agents"]
+        rel_pos, rel_vel, mask = ag["rel_pos"], ag["rel_vel"], ag["mask"]
+        if self._rollout and rel_pos.shape[1] < MIN_COMPILED_SIZE:  # absent agents (masked out) up to the minimum
+            pad = MIN_COMPILED_SIZE - rel_pos.shape[1]
+            rel_pos, rel_vel = (torch.cat((x, x.new_zeros(b, pad, 2)), 1) for x in (rel_pos, rel_vel))
+            mask = torch.cat((mask, mask.new_zeros(b, pad)), 1)
         v_r = td["robot_vel"]
-        v_abs = absolute_agent_velocity(ag["rel_vel"], v_r[:, 0])
-        moving = ag["mask"] & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
-        segs, discs = local_map(scan, self.angles, self.range_max, ag["rel_pos"], moving, self.agent_radius,
-                                compact=not self._rollout)
+        v_abs = absolute_agent_velocity(rel_vel, v_r[:, 0])
+        moving = mask & (torch.linalg.vector_norm(v_abs, dim=-1) > self.moving_speed)
+        segs, discs = local_map(scan, self.angles, self.range_max, rel_pos, moving, self.agent_radius,
+                                min_columns=MIN_COMPILED_SIZE if self._rollout else 1)
         gd, gb = td["goal"][:, -2], td["goal"][:, -1]
         goal = torch.stack((gd * torch.cos(gb), gd * torch.sin(gb)), -1)
         pose = torch.zeros(b, 3, device=dev)
@@ -207,8 +241,8 @@ class RobotPedestrianPropagation(ActionTransform):
         live = torch.ones(b, dtype=torch.bool, device=dev)
         actions, clear = [], []
         for k in range(self.horizon):
-            apos = ag["rel_pos"] + k * self.dt * v_abs * moving[..., None]
-            a, d, pose, live = self._virtual(apos, pose, vel, live, ag["mask"], v_abs, segs, discs, goal)
+            apos = rel_pos + k * self.dt * v_abs * moving[..., None]
+            a, d, pose, live = self._virtual(apos, pose, vel, live, mask, v_abs, segs, discs, goal)
             actions.append(a)
             clear.append(d)
             vel = a

@@ -83,6 +83,10 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
         >>> round(float(f.norm()), 3)
         0.126
     """
+    if cp_time not in ("common", "pairwise"):
+        raise ValueError("cp_time must be 'common' or 'pairwise', got " + cp_time)
+    if rel_pos.shape[-2] == 0:  # nobody tracked: no force (and no minimum over an empty set)
+        return rel_pos.new_zeros(rel_pos.shape[0], 2)
     r_ij = -rel_pos  # robot minus agent
     v_ij = -rel_vel
     vv = (v_ij * v_ij).sum(-1)
