@@ -4,9 +4,9 @@
   auto-reset (as a collector steps it); env-steps/s = B x steps / s, the device synchronised before the
   clock stops. ``--compile-step`` adds a column: the whole step as one compiled graph (``NavEnvConfig.compile_step``).
 - learner: the shipped recipe's networks and DDPGLoss (TorchRL), a replay buffer of random transitions on the
-  device, updates/s at batch 256 and 4,096: eager (the trainer's update), and the same update captured in a
-  CUDA graph (``tensordict.nn.CudaGraphModule``, fused Adam with ``capturable=True``; TorchRL's DDPG example
-  does the same).
+  device, updates/s at batch 256 and 4,096: the trainer's update eager, and with ``optim.cudagraphs`` (the same
+  update captured in one CUDA graph, ``tensordict.nn.CudaGraphModule``, fused Adam with ``capturable=True``; TorchRL's
+  DDPG example does the same).
 
 A variant that fails (memory, a capture error) prints its error and the run goes on. ``--device cpu`` runs the
 same script at small sizes on a CPU (a smoke test; the CUDA-graph variant is skipped there).
@@ -61,48 +61,22 @@ def random_buffer(tr, n: int, device: str) -> None:
     tr.buffer.extend(td)
 
 
-def eager_rate(tr, updates: int, device: str) -> float:
-    tr.update(10)  # warm-up
-    _sync(device)
-    t0 = time.perf_counter()
-    tr.update(updates)
-    _sync(device)
-    return updates / (time.perf_counter() - t0)
+def update_rate(recipe: str, overrides: list[str], updates: int, device: str) -> float:
+    """Updates/s of the trainer's ``update`` (loss, backward, clipping, Adam, soft target update) on a buffer of
+    random transitions; with ``optim.cudagraphs=true`` in ``overrides`` that update is one captured CUDA graph
+    (the warm-up covers its eager calls and the capture)."""
+    from trl_nav.train.ddpg import CUDAGRAPH_WARMUP, Trainer
 
-
-def cudagraph_rate(tr, updates: int, device: str) -> float:
-    """The trainer's update (loss, backward, clipping, Adam, soft target update) captured in a CUDA graph."""
-    from tensordict.nn import CudaGraphModule
-
-    o = tr.cfg.optim
-    actor_p = list(tr.loss.actor_network_params.values(True, True))
-    critic_p = list(tr.loss.value_network_params.values(True, True))
-    opt_a = torch.optim.Adam(actor_p, lr=o.actor_lr, fused=True, capturable=True)
-    opt_c = torch.optim.Adam(critic_p, lr=o.critic_lr, weight_decay=o.critic_weight_decay, fused=True,
-                             capturable=True)
-    params = list(tr.loss.parameters())
-
-    def step(batch):
-        out = tr.loss(batch)
-        opt_a.zero_grad(set_to_none=False)
-        opt_c.zero_grad(set_to_none=False)
-        (out["loss_actor"] + out["loss_value"]).backward()
-        torch.nn.utils.clip_grad_norm_(params, o.max_grad_norm, foreach=True)
-        opt_c.step()
-        opt_a.step()
-        tr.target_updater.step()
-        return out.select("loss_actor", "loss_value").detach()
-
-    graphed = CudaGraphModule(step, warmup=10)
-    batches = [tr.buffer.sample() for _ in range(4)]
-    for i in range(20):  # warm-up and capture
-        graphed(batches[i % 4])
-    _sync(device)
-    t0 = time.perf_counter()
-    for _ in range(updates):
-        graphed(tr.buffer.sample())
-    _sync(device)
-    return updates / (time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = load_config(TrainConfig, recipe, [f"logger.dir={tmp}", "logger.tensorboard=false", *overrides])
+        tr = Trainer(cfg)
+        random_buffer(tr, 50_000, device)
+        tr.update(CUDAGRAPH_WARMUP + 5)  # warm-up (and capture)
+        _sync(device)
+        t0 = time.perf_counter()
+        tr.update(updates)
+        _sync(device)
+        return updates / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -140,27 +114,20 @@ def main() -> None:
             if dev.startswith("cuda"):
                 torch.cuda.empty_cache()
     print("\n| update batch | eager updates/s | CUDA graph updates/s | ratio |\n|---|---|---|---|")
-    from trl_nav.train.ddpg import Trainer
-
     for ub in args.update_batches:
-        with tempfile.TemporaryDirectory() as tmp:
-            cfg = load_config(TrainConfig, args.recipe, [f"logger.dir={tmp}", "logger.tensorboard=false",
-                                                         f"device={dev}", f"buffer.batch_size={ub}",
-                                                         "buffer.size=100000", "env.scenario=train"])
-            tr = Trainer(cfg)
-            random_buffer(tr, 50_000, dev)
-            eager = eager_rate(tr, args.updates, dev)
-            graph = None
-            if dev.startswith("cuda"):
-                try:
-                    graph = cudagraph_rate(tr, args.updates, dev)
-                except Exception as err:
-                    print(f"CUDA graph at batch {ub} failed: {type(err).__name__}: {str(err)[:120]}")
-            out["update"][f"batch{ub}"] = {"eager": round(eager, 1), "cudagraph": None if graph is None else
-                                           round(graph, 1)}
-            g = "—" if graph is None else f"{graph:,.0f}"
-            ratio = "—" if graph is None else f"{graph / eager:.2f}x"
-            print(f"| {ub} | {eager:,.0f} | {g} | {ratio} |", flush=True)
+        overrides = [f"device={dev}", f"buffer.batch_size={ub}", "buffer.size=100000", "env.scenario=train"]
+        eager = update_rate(args.recipe, overrides, args.updates, dev)
+        graph = None
+        if dev.startswith("cuda"):
+            try:
+                graph = update_rate(args.recipe, [*overrides, "optim.cudagraphs=true"], args.updates, dev)
+            except Exception as err:
+                print(f"CUDA graph at batch {ub} failed: {type(err).__name__}: {str(err)[:120]}")
+        out["update"][f"batch{ub}"] = {"eager": round(eager, 1), "cudagraph": None if graph is None else
+                                       round(graph, 1)}
+        g = "—" if graph is None else f"{graph:,.0f}"
+        ratio = "—" if graph is None else f"{graph / eager:.2f}x"
+        print(f"| {ub} | {eager:,.0f} | {g} | {ratio} |", flush=True)
     if args.json:
         from trl_nav.atomic import atomic_write_text
 

@@ -168,3 +168,36 @@ def test_training_and_an_eval_cell_run_on_cuda(tmp_path):
     res = Harness(load_recipe(path, ["device=cuda"]), tmp_path / "eval").run()
     assert res["cells"] and all(c["spec"]["device"] == "cuda" for c in res["cells"].values()
                                 if "dwa" not in c["model"].lower())
+
+
+def test_the_cuda_graph_learner_matches_eager_and_checkpoints_load():
+    """``optim.cudagraphs``: the whole update captured in one CUDA graph after its eager warm-up calls, then
+    replayed; from the same batches the same losses and weights as the eager CUDA learner (float tolerance), and a
+    checkpoint the eager learner loads."""
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_train import _tiny
+
+    from trl_nav.train.ddpg import BUFFER_KEYS, CUDAGRAPH_WARMUP, Trainer
+
+    runs = {}
+    for graphed in (False, True):
+        torch.manual_seed(0)
+        tmp = Path(tempfile.mkdtemp())
+        tr = Trainer(_tiny(tmp, device="cuda", optim={"updates_per_batch": 4, "cudagraphs": graphed}))
+        with torch.no_grad():
+            td = tr.env.rollout(40, tr.explore, break_when_any_done=False)
+        tr.buffer.extend(td.reshape(-1).select(*BUFFER_KEYS))
+        torch.manual_seed(1)  # the same sampled batches for both
+        stats = tr.update(CUDAGRAPH_WARMUP + 6)  # warm-up, capture and replays
+        torch.cuda.synchronize()
+        runs[graphed] = (stats, {k: v.detach().clone() for k, v in tr.loss.state_dict().items()}, tr)
+    (s0, w0, eager), (s1, w1, graph) = runs[False], runs[True]
+    for k in ("loss_value", "loss_actor"):
+        assert float(s0[k]) == pytest.approx(float(s1[k]), rel=1e-3, abs=1e-5)
+    assert w0.keys() == w1.keys() and all(torch.allclose(w0[k], w1[k], atol=1e-4) for k in w0)
+    assert graph.updates == eager.updates == CUDAGRAPH_WARMUP + 6
+    eager.load_state_dict(graph.state_dict())

@@ -577,6 +577,17 @@ def test_compiled_learner_matches_eager_on_a_fixed_batch(tmp_path):
     eager.load_state_dict(comp.state_dict())  # checkpoints are interchangeable
 
 
+def test_cuda_graphs_need_a_cuda_device_and_the_fused_adam(tmp_path):
+    """``optim.cudagraphs`` is refused on a CPU recipe, and without ``optim.fused``, before anything runs (the case
+    on CUDA: tests/test_cuda.py)."""
+    from trl_nav.typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="optim.cudagraphs.*device is 'cpu'"):
+        _tiny(tmp_path, optim={"cudagraphs": True})
+    with pytest.raises(ConfigError, match="optim.cudagraphs.*optim.fused"):
+        _tiny(tmp_path, device="cuda", optim={"cudagraphs": True, "fused": False})
+
+
 def train_on_workers(tmp_path, collector: dict, twice: bool) -> None:
     """A tiny run of 1,024 frames collected by ``collector`` (a ``processes`` or ``ray`` section) with a
     two-stage curriculum: its frames, updates, evaluations, progress rows and checkpoint are the recipe's, and

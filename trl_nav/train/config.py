@@ -131,6 +131,11 @@ class OptimSection:
     # torch.compile the loss and its backward (TorchRL's DDPG example does the same; the networks, optimisers
     # and checkpoints are those of the eager learner). The first update compiles (~30 s on CPU).
     compile: bool = False
+    # The whole update (loss, backward, clipping, Adam, soft target update) captured once in a CUDA graph and
+    # replayed (tensordict.nn.CudaGraphModule, fused Adam with capturable=True), as TorchRL's DDPG example does:
+    # no kernel launches from Python per update. CUDA only (``device: cuda``); with ``compile`` the captured
+    # update calls the compiled loss.
+    cudagraphs: bool = False
 
     def __post_init__(self) -> None:
         _at_least("optim", self, 1, "n_steps")
@@ -226,6 +231,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         _at_least("", self, 1, "threads")
+        require(not self.optim.cudagraphs or self.device.startswith("cuda"), "optim.cudagraphs",
+                f"false unless device is cuda (a CUDA graph needs a GPU; device is {self.device!r})",
+                self.optim.cudagraphs)
+        require(not self.optim.cudagraphs or self.optim.fused, "optim.cudagraphs",
+                "false unless optim.fused (the captured Adam is the fused, capturable one)", self.optim.cudagraphs)
         require_device("device", self.device)
         c = self.collector
         if c.backend != "local":

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers import RandomSampler
@@ -51,6 +52,8 @@ log = logging.getLogger(__name__)
 #: Keys a transition needs in the replay buffer (the rest of the tensordict stays out).
 BUFFER_KEYS = ("lidar", "goal", "action", ("next", "lidar"), ("next", "goal"), ("next", "reward"),
                ("next", "done"), ("next", "terminated"), ("next", "truncated"))
+#: ``optim.cudagraphs``: eager updates before the capture (TorchRL's DDPG example warms up the same way).
+CUDAGRAPH_WARMUP = 10
 
 
 def build_exploration(cfg: TrainConfig, env):
@@ -109,6 +112,8 @@ class Trainer:
         # ``optim.fused``: one fused kernel per optimiser step instead of a Python loop over parameters
         # (same Adam maths, within float rounding; torch's CPU and CUDA builds both have it).
         adam: dict[str, Any] = {"fused": True} if o.fused else {"foreach": False}
+        if o.cudagraphs:  # Adam's step count on the device, so that a graph replay advances it
+            adam["capturable"] = True
         self.opt_actor = torch.optim.Adam(list(self.loss.actor_network_params.values(True, True)), lr=o.actor_lr,
                                           **adam)
         self.opt_critic = torch.optim.Adam(list(self.loss.value_network_params.values(True, True)), lr=o.critic_lr,
@@ -125,6 +130,13 @@ class Trainer:
             else self._loss_and_backward
         self._soft_update = torch.compile(self.target_updater.step, options=unguarded) if o.compile \
             else self.target_updater.step
+        # optim.cudagraphs: the whole update as one CUDA graph (its first calls run eagerly on a side stream,
+        # then it is captured and replayed with each sampled batch copied into its static inputs).
+        self._graphed = None
+        if o.cudagraphs:
+            from tensordict.nn import CudaGraphModule
+
+            self._graphed = CudaGraphModule(self._graph_update, warmup=CUDAGRAPH_WARMUP)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer.size, device=cfg.device),
                                              sampler=RandomSampler(), batch_size=cfg.buffer.batch_size)
         self.frames = 0
@@ -207,6 +219,18 @@ class Trainer:
         (out["loss_actor"] + out["loss_value"]).backward()
         return out["loss_actor"].detach(), out["loss_value"].detach()
 
+    def _graph_update(self, batch: TensorDictBase) -> TensorDictBase:
+        """One whole update for ``optim.cudagraphs`` (what :meth:`update` does per step, gradients zeroed in place:
+        a captured graph keeps its buffers). Returns the detached losses."""
+        self.opt_actor.zero_grad(set_to_none=False)
+        self.opt_critic.zero_grad(set_to_none=False)
+        loss_actor, loss_value = self._loss_backward(batch)
+        torch.nn.utils.clip_grad_norm_(list(self.loss.parameters()), self.cfg.optim.max_grad_norm, foreach=True)
+        self.opt_critic.step()
+        self.opt_actor.step()
+        self._soft_update()
+        return TensorDict({"loss_actor": loss_actor, "loss_value": loss_value}, batch_size=[])
+
     def update(self, n: int) -> dict:
         """``n`` gradient steps on critic and actor (each loss only reaches its own network). Returns the mean
         losses as 0-d tensors on the learner's device (read on the host only when logged: no device sync)."""
@@ -216,6 +240,14 @@ class Trainer:
             t0 = time.perf_counter()
             batch = self.buffer.sample()
             t1 = time.perf_counter()
+            if self._graphed is not None:
+                out = self._graphed(batch)
+                self.updates += 1
+                stats["loss_actor"] = stats["loss_actor"] + out["loss_actor"].clone() / n
+                stats["loss_value"] = stats["loss_value"] + out["loss_value"].clone() / n
+                self.timing["sample"] += t1 - t0
+                self.timing["update"] += time.perf_counter() - t1
+                continue
             self.opt_actor.zero_grad(set_to_none=True)
             self.opt_critic.zero_grad(set_to_none=True)
             loss_actor, loss_value = self._loss_backward(batch)
