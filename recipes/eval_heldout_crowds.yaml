@@ -31,4 +31,10 @@ models:
                       params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP (furnished pool): {strategy: app, checkpoint: checkpoints/op_ddpg_furnished.pt,
                    params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # The collision-prediction force from every approaching person, not only those within ±90° of the heading
+  # (sfm_delta.cp_sector: all; SPEC §4.1 step 3 is a [PROP]): tried here, on the selection set, before any table.
+  Hybrid (CP all around): {strategy: hybrid, checkpoint: checkpoints/op_ddpg.pt,
+                           params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, cp_sector: all}}}
+  APP (CP all around): {strategy: app, checkpoint: checkpoints/op_ddpg.pt,
+                        params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, cp_sector: all}}}
 baseline: OP-DDPG

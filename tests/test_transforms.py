@@ -39,6 +39,14 @@ def test_cp_force_properties():
                                             torch.tensor([[True]]), torch.tensor([1.0])).norm()) == 0.0
     assert float(collision_prediction_force(torch.tensor([[[2.0, 0.0]]]), torch.tensor([[[-2.0, 0.0]]]),
                                             torch.tensor([[False]]), torch.tensor([1.0])).norm()) == 0.0
+    # cp_sector "all": a person closing in from behind and to the side counts too (forward and to the other side,
+    # discounted by the anisotropy weight); "ahead" (default) ignores them.
+    behind = (torch.tensor([[[-1.0, 1.0]]]), torch.tensor([[[1.5, -1.5]]]), torch.tensor([[True]]), torch.tensor([1.0]))
+    assert float(collision_prediction_force(*behind).norm()) == 0.0
+    f = collision_prediction_force(*behind, cp_sector="all")
+    assert float(f[0, 1]) < 0 and float(f.norm()) > 0
+    with pytest.raises(ValueError, match="cp_sector"):
+        collision_prediction_force(*behind, cp_sector="rear")
     # Nobody tracked (no agent columns at all): no force, for every row.
     none = collision_prediction_force(torch.zeros(3, 0, 2), torch.zeros(3, 0, 2), torch.zeros(3, 0, dtype=torch.bool),
                                       torch.ones(3))

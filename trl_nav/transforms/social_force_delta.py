@@ -60,7 +60,8 @@ def obstacle_force(ranges: torch.Tensor, angles: torch.Tensor, robot_radius: flo
 def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor,
                                robot_speed: torch.Tensor, a: float = 0.7, b: float = 10.0 / 17.0,
                                lam: float = 0.29, t_floor: float = 0.2, d_floor: float = 0.6,
-                               cp_time: str = "common", speed_source: str = "robot") -> torch.Tensor:
+                               cp_time: str = "common", speed_source: str = "robot",
+                               cp_sector: str = "ahead") -> torch.Tensor:
     """Zanlungo (2011) collision-prediction force on the robot, SPEC §4.1, in the robot frame.
 
     Args:
@@ -73,6 +74,9 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
         t_floor: floor of the prediction time [s]; d_floor: floor of the predicted distance [m].
         cp_time: ``common`` (one t_i = min_j t_ij, Zanlungo) or ``pairwise`` (each pair its own t_ij).
         speed_source: ``robot`` (‖v_i‖, faithful: zero force at rest) or ``relative`` (‖v_ij‖, Menge).
+        cp_sector: which approaching agents interact: ``ahead`` (within ±90° of the heading, SPEC §4.1 step 3's
+            [PROP], IRI's heading test) or ``all`` (any approaching tracked agent, as Menge keeps any; the
+            anisotropy weight still discounts those behind to λ).
 
     Returns:
         ``(B, 2)`` force [m/s²], robot frame.
@@ -85,14 +89,17 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
     """
     if cp_time not in ("common", "pairwise"):
         raise ValueError("cp_time must be 'common' or 'pairwise', got " + cp_time)
+    if cp_sector not in ("ahead", "all"):
+        raise ValueError("cp_sector must be 'ahead' or 'all', got " + cp_sector)
     if rel_pos.shape[-2] == 0:  # nobody tracked: no force (and no minimum over an empty set)
         return rel_pos.new_zeros(rel_pos.shape[0], 2)
     r_ij = -rel_pos  # robot minus agent
     v_ij = -rel_vel
     vv = (v_ij * v_ij).sum(-1)
     t = -(r_ij * v_ij).sum(-1) / vv.clamp_min(1e-12)
-    ahead = rel_pos[..., 0] > 0  # the agent is within ±90° of the robot heading
-    inter = mask & (vv > 1e-12) & (t > 0) & ahead
+    inter = mask & (vv > 1e-12) & (t > 0)
+    if cp_sector == "ahead":
+        inter = inter & (rel_pos[..., 0] > 0)  # the agent is within ±90° of the robot heading
     if cp_time == "common":
         t_i = torch.where(inter, t, torch.full_like(t, float("inf"))).amin(-1, keepdim=True)
         t_use = t_i.expand_as(t)
@@ -142,7 +149,7 @@ class SocialForceDelta(ActionTransform):
     """Add the SFM collision-prediction velocity change to the action on its way into the env (hybrid model).
 
     Args:
-        a, b, lam, t_floor, d_floor, cp_time, speed_source: see :func:`collision_prediction_force`.
+        a, b, lam, t_floor, d_floor, cp_time, speed_source, cp_sector: see :func:`collision_prediction_force`.
         conversion: force → (Δv_l, Δv_φ) mapping, SPEC §4.2.
         obstacle_a, obstacle_b, obstacle_d_max, obstacle_aggregation, obstacle_nearest, obstacle_theta_ref:
             the static-obstacle term of SPEC §4.4 (:func:`obstacle_force`); ``obstacle_a = 0`` (default) leaves
@@ -166,12 +173,14 @@ class SocialForceDelta(ActionTransform):
                  agents_key: str = "agents", obstacle_a: float = 0.0, obstacle_b: float = 0.2,
                  obstacle_d_max: float = 1.0, obstacle_aggregation: str = "beams", obstacle_nearest: int = 3,
                  obstacle_theta_ref: float = 1.0, robot_radius: float = 0.3, num_beams: int = 64,
-                 fov_deg: float = 220.0) -> None:
+                 fov_deg: float = 220.0, cp_sector: str = "ahead") -> None:
         # Reads the tracked agents and the robot's velocity; with the obstacle term also the scan (the real
         # one under ``lidar_real`` where APP left it, else ``lidar``). Writes only the action (inv).
         scan_keys = ["lidar", "lidar_real"] if obstacle_a > 0 else []
         super().__init__(in_keys=[*agent_keys(agents_key), "robot_vel", *scan_keys], out_keys=[],
                          in_keys_inv=["action"], out_keys_inv=["action"])
+        if cp_sector not in ("ahead", "all"):
+            raise ValueError(f"cp_sector must be 'ahead' or 'all', got {cp_sector!r}")
         if conversion not in CONVERSIONS:
             raise ValueError(f"conversion must be one of {CONVERSIONS}, got {conversion!r}")
         if obstacle_aggregation not in AGGREGATIONS:
@@ -191,7 +200,7 @@ class SocialForceDelta(ActionTransform):
         self.register_buffer("high", torch.tensor(high, dtype=torch.float32))
         self.lam, self.t_floor, self.d_floor = float(lam), float(t_floor), float(d_floor)
         self.cp_time, self.speed_source, self.conversion, self.dt = cp_time, speed_source, conversion, float(dt)
-        self.agents_key = agents_key
+        self.agents_key, self.cp_sector = agents_key, cp_sector
 
     def _inputs(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor,
                                                     torch.Tensor | None]:
@@ -212,7 +221,8 @@ class SocialForceDelta(ActionTransform):
         """:meth:`delta` from tensors: tracked agents (robot frame, ``(B, K, 2)`` and mask ``(B, K)``), the robot's
         (v, ω) ``(B, 2)`` and the real scan ``(B, ..., N)`` (its last N beams; read only with the obstacle term)."""
         force = collision_prediction_force(rel_pos, rel_vel, mask, robot_vel[..., 0], self.a_host, self.b_host,
-                                           self.lam, self.t_floor, self.d_floor, self.cp_time, self.speed_source)
+                                           self.lam, self.t_floor, self.d_floor, self.cp_time, self.speed_source,
+                                           self.cp_sector)
         if self.obstacle["a"] > 0:
             if scan is None:
                 raise ValueError("SocialForceDelta with the obstacle term (obstacle_a > 0) needs the scan")
