@@ -37,4 +37,14 @@ models:
                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, cp_sector: all}}}
   APP (CP all around): {strategy: app, checkpoint: checkpoints/op_ddpg.pt,
                         params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, cp_sector: all}}}
+  # A stronger collision-prediction force than the paper's A = 0.7, B = 10/17 m: Zanlungo's calibrated values as
+  # stored in IRI's code (SPEC §4.1), and a stronger pair; tried here before any table.
+  Hybrid (IRI-calibrated CP): {strategy: hybrid, checkpoint: checkpoints/op_ddpg.pt,
+                               params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 1.13, b: 0.71}}}
+  APP (IRI-calibrated CP): {strategy: app, checkpoint: checkpoints/op_ddpg.pt,
+                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 1.13, b: 0.71}}}
+  Hybrid (strong CP): {strategy: hybrid, checkpoint: checkpoints/op_ddpg.pt,
+                       params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 2.0, b: 1.0}}}
+  APP (strong CP): {strategy: app, checkpoint: checkpoints/op_ddpg.pt,
+                    params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 2.0, b: 1.0}}}
 baseline: OP-DDPG
