@@ -504,12 +504,12 @@ def test_arp_compiled_rollout_step_matches_eager_and_compiles_once():
         pose = torch.cat((torch.randn(6, 2, generator=g) * 0.3, torch.randn(6, 1, generator=g)), -1)
         args = (ag["rel_pos"], pose, td["robot_vel"], torch.ones(6, dtype=torch.bool), ag["mask"], ag["rel_vel"],
                 segs, discs, goal)
-        with torch.no_grad(), torch._dynamo.config.patch(error_on_recompile=call > 0):  # as ARP's inv runs it
-            compiled, eager = arp._virtual(*args), arp._virtual_step(*args)
+        with torch.no_grad(), torch._dynamo.config.patch(error_on_recompile=call > 0), arp._compile_settings():
+            compiled, eager = arp._virtual(*args), arp._virtual_step(*args)  # as ARP's roll-out runs them
         for c, e in zip(compiled, eager):
             assert torch.allclose(c.float(), e.float(), atol=1e-4), (c, e)
     with torch.no_grad(), torch._dynamo.config.patch(error_on_recompile=True):
-        for seed, (b, k) in enumerate(((1, 5), (3, 1), (7, 0), (40, 12))):
+        for seed, (b, k) in enumerate(((1, 5), (3, 1), (7, 0), (40, 30))):
             a, kstar = arp._choose(_arp_observation(b=b, k=k, seed=seed))
             assert a.shape == (b, 2) and bool(torch.isfinite(a).all()) and kstar.shape == (b,)
 

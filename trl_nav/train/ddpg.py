@@ -132,6 +132,7 @@ class Trainer:
             else self.target_updater.step
         # optim.cudagraphs: the whole update as one CUDA graph (its first calls run eagerly on a side stream,
         # then it is captured and replayed with each sampled batch copied into its static inputs).
+        self._params = list(self.loss.parameters())  # what the gradient clipping sees
         self._graphed = None
         if o.cudagraphs:
             from tensordict.nn import CudaGraphModule
@@ -219,42 +220,37 @@ class Trainer:
         (out["loss_actor"] + out["loss_value"]).backward()
         return out["loss_actor"].detach(), out["loss_value"].detach()
 
-    def _graph_update(self, batch: TensorDictBase) -> TensorDictBase:
-        """One whole update for ``optim.cudagraphs`` (what :meth:`update` does per step, gradients zeroed in place:
-        a captured graph keeps its buffers). Returns the detached losses."""
-        self.opt_actor.zero_grad(set_to_none=False)
-        self.opt_critic.zero_grad(set_to_none=False)
+    def _update_step(self, batch: TensorDictBase, set_to_none: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+        """One gradient step on critic and actor from ``batch``: losses and backward, clipping, both Adam steps and
+        the soft target update. Returns the detached losses."""
+        self.opt_actor.zero_grad(set_to_none=set_to_none)
+        self.opt_critic.zero_grad(set_to_none=set_to_none)
         loss_actor, loss_value = self._loss_backward(batch)
-        torch.nn.utils.clip_grad_norm_(list(self.loss.parameters()), self.cfg.optim.max_grad_norm, foreach=True)
+        torch.nn.utils.clip_grad_norm_(self._params, self.cfg.optim.max_grad_norm, foreach=self.cfg.optim.fused)
         self.opt_critic.step()
         self.opt_actor.step()
         self._soft_update()
+        return loss_actor, loss_value
+
+    def _graph_update(self, batch: TensorDictBase) -> TensorDictBase:
+        """:meth:`_update_step` as ``optim.cudagraphs`` captures it: gradients zeroed in place (a captured graph keeps
+        its buffers), the losses in a TensorDict."""
+        loss_actor, loss_value = self._update_step(batch, set_to_none=False)
         return TensorDict({"loss_actor": loss_actor, "loss_value": loss_value}, batch_size=[])
 
     def update(self, n: int) -> dict:
         """``n`` gradient steps on critic and actor (each loss only reaches its own network). Returns the mean
         losses as 0-d tensors on the learner's device (read on the host only when logged: no device sync)."""
         stats: dict[str, Any] = {"loss_actor": 0.0, "loss_value": 0.0}
-        params = list(self.loss.parameters())
         for _ in range(n):
             t0 = time.perf_counter()
             batch = self.buffer.sample()
             t1 = time.perf_counter()
-            if self._graphed is not None:
+            if self._graphed is None:
+                loss_actor, loss_value = self._update_step(batch)
+            else:  # a replay's outputs are the graph's static buffers: copied before the next replay
                 out = self._graphed(batch)
-                self.updates += 1
-                stats["loss_actor"] = stats["loss_actor"] + out["loss_actor"].clone() / n
-                stats["loss_value"] = stats["loss_value"] + out["loss_value"].clone() / n
-                self.timing["sample"] += t1 - t0
-                self.timing["update"] += time.perf_counter() - t1
-                continue
-            self.opt_actor.zero_grad(set_to_none=True)
-            self.opt_critic.zero_grad(set_to_none=True)
-            loss_actor, loss_value = self._loss_backward(batch)
-            torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.max_grad_norm, foreach=self.cfg.optim.fused)
-            self.opt_critic.step()
-            self.opt_actor.step()
-            self._soft_update()
+                loss_actor, loss_value = out["loss_actor"].clone(), out["loss_value"].clone()
             self.updates += 1
             stats["loss_actor"] = stats["loss_actor"] + loss_actor / n
             stats["loss_value"] = stats["loss_value"] + loss_value / n

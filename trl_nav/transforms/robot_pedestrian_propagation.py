@@ -14,6 +14,7 @@ see ``ARP_VERSION``).
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager, ExitStack, nullcontext
 from typing import TYPE_CHECKING
 
 import torch
@@ -141,14 +142,21 @@ class RobotPedestrianPropagation(ActionTransform):
             and list(policy.out_keys) == ["action"]
 
     def _virtual(self, *args):
-        """One roll-out step: :meth:`_virtual_step`, compiled under ``compile="rollout"``. There without duck
-        sizing (dims that happen to be equal would otherwise be guarded equal and recompile when they part, so a cell's
-        graph would depend on what the process computed before), and an error where dynamo would give up compiling
-        and run the rest eagerly (other values, silently)."""
+        """One roll-out step: :meth:`_virtual_step`, compiled under ``compile="rollout"`` (called inside
+        :meth:`_compile_settings`)."""
+        return self._virtual_step(*args) if self._compiled is None else self._compiled(*args)
+
+    def _compile_settings(self) -> AbstractContextManager:
+        """Where the compiled roll-out runs: without duck sizing (dims that happen to be equal would otherwise be
+        guarded equal and recompile when they part, so a cell's graph would depend on what the process computed
+        before), and with an error where dynamo would give up compiling and run the rest eagerly (other values,
+        silently). Entered once per roll-out (~55 µs), not per virtual step."""
         if self._compiled is None:
-            return self._virtual_step(*args)
-        with fx_config.patch(use_duck_shape=False), dynamo_config.patch(fail_on_recompile_limit_hit=True):
-            return self._compiled(*args)
+            return nullcontext()
+        stack = ExitStack()
+        stack.enter_context(fx_config.patch(use_duck_shape=False))  # type: ignore[attr-defined]  # installed at import
+        stack.enter_context(dynamo_config.patch(fail_on_recompile_limit_hit=True))
+        return stack
 
     def _virtual_step(self, apos, pose, vel, live, mask, v_abs, segs, discs, goal):
         """One step of the roll-out: the virtual robot at ``pose`` ``(R, 3)`` (last command ``vel``, still ``live``)
@@ -240,12 +248,13 @@ class RobotPedestrianPropagation(ActionTransform):
         vel = v_r.clone()
         live = torch.ones(b, dtype=torch.bool, device=dev)
         actions, clear = [], []
-        for k in range(self.horizon):
-            apos = rel_pos + k * self.dt * v_abs * moving[..., None]
-            a, d, pose, live = self._virtual(apos, pose, vel, live, mask, v_abs, segs, discs, goal)
-            actions.append(a)
-            clear.append(d)
-            vel = a
+        with self._compile_settings():
+            for k in range(self.horizon):
+                apos = rel_pos + k * self.dt * v_abs * moving[..., None]
+                a, d, pose, live = self._virtual(apos, pose, vel, live, mask, v_abs, segs, discs, goal)
+                actions.append(a)
+                clear.append(d)
+                vel = a
         acts = torch.stack(actions, 1)
         dk = torch.stack(clear, 1)
         kstar = dk.argmin(1)  # ties → smallest k

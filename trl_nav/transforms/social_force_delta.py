@@ -22,6 +22,9 @@ from trl_nav.transforms.action_transform import ActionTransform
 
 CONVERSIONS = ("iri_projection", "geometric", "no_dt")
 AGGREGATIONS = ("beams", "nearest")
+#: ``cp_time`` and ``cp_sector`` of :func:`collision_prediction_force`.
+CP_TIMES = ("common", "pairwise")
+CP_SECTORS = ("ahead", "all")
 
 
 def obstacle_force(ranges: torch.Tensor, angles: torch.Tensor, robot_radius: float = 0.3, a: float = 0.0,
@@ -87,7 +90,7 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
         >>> round(float(f.norm()), 3)
         0.126
     """
-    if cp_time not in ("common", "pairwise"):
+    if cp_time not in ("common", "pairwise"):  # CP_TIMES / CP_SECTORS spelled out: TorchScript reads no global tuple
         raise ValueError("cp_time must be 'common' or 'pairwise', got " + cp_time)
     if cp_sector not in ("ahead", "all"):
         raise ValueError("cp_sector must be 'ahead' or 'all', got " + cp_sector)
@@ -103,10 +106,8 @@ def collision_prediction_force(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mas
     if cp_time == "common":
         t_i = torch.where(inter, t, torch.full_like(t, float("inf"))).amin(-1, keepdim=True)
         t_use = t_i.expand_as(t)
-    elif cp_time == "pairwise":
+    else:  # pairwise
         t_use = t
-    else:
-        raise ValueError("cp_time must be 'common' or 'pairwise', got " + cp_time)
     t_use = torch.where(inter, t_use.clamp_min(t_floor), torch.ones_like(t_use))
     d_pred = r_ij + v_ij * t_use[..., None]
     n = torch.linalg.vector_norm(d_pred, dim=-1)
@@ -179,8 +180,8 @@ class SocialForceDelta(ActionTransform):
         scan_keys = ["lidar", "lidar_real"] if obstacle_a > 0 else []
         super().__init__(in_keys=[*agent_keys(agents_key), "robot_vel", *scan_keys], out_keys=[],
                          in_keys_inv=["action"], out_keys_inv=["action"])
-        if cp_sector not in ("ahead", "all"):
-            raise ValueError(f"cp_sector must be 'ahead' or 'all', got {cp_sector!r}")
+        if cp_sector not in CP_SECTORS:
+            raise ValueError(f"cp_sector must be one of {CP_SECTORS}, got {cp_sector!r}")
         if conversion not in CONVERSIONS:
             raise ValueError(f"conversion must be one of {CONVERSIONS}, got {conversion!r}")
         if obstacle_aggregation not in AGGREGATIONS:
