@@ -358,6 +358,43 @@ def test_nstep_run_and_init_from_a_run_or_a_shipped_policy(tmp_path):
         Trainer(_tiny(tmp_path / "d", network={"actor_hidden": [32, 8, 8]}, init_from=str(shipped)))
 
 
+def test_init_from_a_single_frame_run_widens_to_a_history_only_when_asked(tmp_path):
+    src = ROOT / "checkpoints" / "op_ddpg_resume.pt"  # θ_n = 1: actor, critic and targets
+    with pytest.raises(CheckpointError, match=r"θ_n = 1 frames, this recipe's env.history is 3; set init_widen"):
+        Trainer(_tiny(tmp_path / "a", env={"history": 3}, init_from=str(src)))
+    tr = Trainer(_tiny(tmp_path / "b", env={"history": 3}, init_from=str(src), init_widen_history=True))
+    one = Trainer(_tiny(tmp_path / "c", init_from=str(src)))
+    td = tr.env.reset()
+    assert td["lidar"].shape == (4, 192) and td["goal"].shape == (4, 6)
+    old = td.clone()
+    old["lidar"], old["goal"] = td["lidar"].clone(), td["goal"].clone()
+    old["lidar"][:, :128] = torch.rand(4, 128) * 5  # the older frames: anything, they start at zero weight
+    old["goal"][:, :4] = torch.rand(4, 4)
+    newest = td.empty()
+    newest["lidar"], newest["goal"] = td["lidar"][:, -64:], td["goal"][:, -2:]
+    with torch.no_grad():
+        a3, a1 = tr.actor(old.clone())["action"], one.actor(newest.clone())["action"]
+        torch.testing.assert_close(a3, a1)  # the widened policy is the source's, on its newest frame
+        old["action"] = newest["action"] = a1
+        q3 = tr.critic(old.clone())["state_action_value"]
+        q1 = one.critic(newest.clone())["state_action_value"]
+        torch.testing.assert_close(q3, q1)
+    # The targets too: the widened ones equal the online ones, as in the source.
+    onl, tgt = tr.loss.value_network_params.flatten_keys(), tr.loss.target_value_network_params.flatten_keys()
+    w = "module.obs_tower.0.weight"
+    assert onl[w].shape == (84, 198) and torch.equal(onl[w][:, :128], torch.zeros(84, 128))
+    assert tgt[w].shape == (84, 198)
+    with pytest.raises(CheckpointError, match="more than this recipe's env.history 1"):
+        _narrow(tmp_path, tr)
+
+
+def _narrow(tmp_path, widened: Trainer) -> Trainer:
+    """A θ_n = 1 recipe started from a θ_n = 3 run's checkpoint."""
+    path = tmp_path / "wide.pt"
+    atomic_torch_save(widened.state_dict(), path)
+    return Trainer(_tiny(tmp_path / "e", init_from=str(path), init_widen_history=True))
+
+
 def test_fused_adam_matches_the_per_parameter_loop_on_a_fixed_batch(tmp_path):
     from trl_nav.train.ddpg import BUFFER_KEYS
 

@@ -640,3 +640,23 @@ def test_the_obstacle_term_slows_and_turns_a_robot_driving_at_a_wall():
     plain = torch.jit.script(PlannerPipeline(actor, app=False))
     args = (wall, torch.tensor([[5.0, 0.0]]), no_agents["rel_pos"], no_agents["rel_vel"], no_agents["mask"], straight)
     assert float(pipe(*args)[0, 0]) < float(plain(*args)[0, 0])
+
+
+def test_strategies_run_on_each_frame_before_the_history_stacks_it():
+    """θ_n = 3: the tracker and APP run per step, so every frame the policy sees is the θ_n = 1 pipeline's."""
+    from trl_nav.transforms.strategy import with_strategy
+
+    def cmd(td):
+        return td.set("action", torch.tensor([[0.6, 0.2]]).expand(4, 2).clone())
+
+    one = with_strategy(make_env("empty_ed_35", batch_size=4, seed=3), "app", tracker="lidar")
+    three = with_strategy(make_env("empty_ed_35", batch_size=4, seed=3, history=3), "app", tracker="lidar")
+    names = [type(t).__name__ for t in three.transform]
+    assert names.index("PedestrianPropagation") < names.index("CatFrames") == len(names) - 1
+    r1, r3 = one.rollout(6, cmd, break_when_any_done=False), three.rollout(6, cmd, break_when_any_done=False)
+    assert r3["next", "lidar"].shape == (4, 6, 192) and r3["next", "lidar_real"].shape == (4, 6, 64)
+    assert (r1["next", "app_circles"][..., 2] > 0).any()  # circles were drawn
+    torch.testing.assert_close(r3["next", "lidar"][..., -64:], r1["next", "lidar"], rtol=0, atol=0)
+    torch.testing.assert_close(r3["next", "lidar"][:, 1:, 64:128], r1["next", "lidar"][:, :-1], rtol=0, atol=0)
+    torch.testing.assert_close(r3["next", "goal"][..., -2:], r1["next", "goal"], rtol=0, atol=0)
+    torch.testing.assert_close(r3["action"], r1["action"], rtol=0, atol=0)  # the hybrid action on the newest scan

@@ -96,6 +96,30 @@ class CriticNet(nn.Module):
         return self.joint(torch.cat((h, a), -1))
 
 
+def widen_history(weight: torch.Tensor, num_beams: int, frames: int) -> torch.Tensor:
+    """A first layer's weight ``(out, θ·(N + 2))`` widened to ``frames`` ≥ θ frames for :class:`ObservationEncoder`'s
+    layout (all lidar frames, then all goal frames, newest last): the θ newest frames keep their weights, the older
+    ones start at zero, so the widened network computes what the narrow one did on its newest frames.
+
+    Example:
+        >>> w = torch.arange(6.0).reshape(1, 6)  # N = 4 beams, θ = 1: [l0 l1 l2 l3 d b]
+        >>> widen_history(w, 4, 2)
+        tensor([[0., 0., 0., 0., 0., 1., 2., 3., 0., 0., 4., 5.]])
+    """
+    width = weight.shape[-1]
+    if width % (num_beams + 2):
+        raise ValueError(f"a first layer of width {width} does not hold whole frames of {num_beams} beams + 2")
+    have = width // (num_beams + 2)
+    if frames < have:
+        raise ValueError(f"cannot narrow a θ_n = {have} layer to {frames} frames")
+    out = weight.shape[0]
+    lidar = weight.new_zeros(out, frames * num_beams)
+    goal = weight.new_zeros(out, frames * 2)
+    lidar[:, (frames - have) * num_beams:] = weight[:, :have * num_beams]
+    goal[:, (frames - have) * 2:] = weight[:, have * num_beams:]
+    return torch.cat((lidar, goal), -1)
+
+
 def make_actor(num_beams: int = 64, history: int = 1, hidden=(241, 12, 20), low=(-0.2, -1.0), high=(1.0, 1.0),
                range_max: float = 5.0) -> TensorDictModule:
     """The actor as a ``TensorDictModule`` reading ``lidar``, ``goal`` and writing ``action``."""

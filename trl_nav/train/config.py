@@ -219,6 +219,10 @@ class TrainConfig:
     # their targets; a shipped policy (actor only) gives the actor and its target, the critic starts fresh.
     # Frames, optimisers, exploration schedule and replay buffer start anew. null = random initialisation.
     init_from: str | None = None
+    # With init_from a run of fewer observation frames (θ_n) than env.history: true widens its first layers, the
+    # older frames' input weights starting at zero (so the first policy is the source's, reading its newest frame;
+    # models.networks.widen_history) [PROP]; false refuses the mismatch.
+    init_widen_history: bool = False
 
     def env_options(self) -> dict:
         """The env options of the recipe (noise, θ_n, reward, ``env.overrides``) for ``make_env`` /

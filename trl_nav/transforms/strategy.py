@@ -9,7 +9,7 @@ sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the
 
 from __future__ import annotations
 
-from torchrl.envs import Compose, EnvBase, Transform, TransformedEnv
+from torchrl.envs import CatFrames, Compose, EnvBase, Transform, TransformedEnv
 
 from trl_nav.envs.observation import derived_generator
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
@@ -125,7 +125,12 @@ def make_tracker(kind: str, env: EnvBase | None = None):
 def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", planner: bool = False,
                   **params) -> EnvBase:
     """``env`` wrapped with a tracker and a strategy (a preset name or a list of transform names);
-    ``planner``: the transforms wrap a map-based planner (``PLANNER_PRESETS``)."""
+    ``planner``: the transforms wrap a map-based planner (``PLANNER_PRESETS``).
+
+    With an observation history (θ_n > 1: ``env`` is a ``TransformedEnv`` holding a ``CatFrames``), the tracker
+    and the strategy are inserted into ``env``'s own transforms just before the history
+    (``TransformedEnv.insert_transform``) and ``env`` is returned: they see each step's own scan and goal, and
+    every frame the policy sees carries APP's circles of its own step, as when it was the newest."""
     if isinstance(names, str):
         presets = PLANNER_PRESETS if planner else PRESETS
         if names not in presets:
@@ -141,4 +146,17 @@ def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: st
     for p in parts:  # each randomised transform draws from a stream of its own, fixed by the env seed (CRN)
         p.to(base.device)  # its buffers where the env runs
         p.env_rng = derived_generator(base.rng, type(p).__name__)
+    at = _history_index(env)
+    if parts and at is not None:
+        for j, p in enumerate(parts):
+            env.insert_transform(at + j, p)
+        return env
     return TransformedEnv(env, Compose(*parts)) if parts else env
+
+
+def _history_index(env: EnvBase) -> int | None:
+    """Where ``env``'s θ_n history (a ``CatFrames`` among its own transforms) sits, or None."""
+    if not isinstance(env, TransformedEnv):
+        return None
+    ts = list(env.transform) if isinstance(env.transform, Compose) else [env.transform]
+    return next((i for i, t in enumerate(ts) if isinstance(t, CatFrames)), None)
