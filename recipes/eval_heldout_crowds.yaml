@@ -47,4 +47,23 @@ models:
                        params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 2.0, b: 1.0}}}
   APP (strong CP): {strategy: app, checkpoint: checkpoints/op_ddpg.pt,
                     params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0, a: 2.0, b: 1.0}}}
+  # A scan history among people (recipes/finetune_ddpg_crowd_history.yaml, θ_n = 3) against its control, the same
+  # fine-tune with θ_n = 1 (recipes/finetune_ddpg_crowd.yaml): both from the shipped weights, judged here first.
+  OP-DDPG (crowd fine-tune): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_ft.pt}
+  Hybrid (crowd fine-tune): {strategy: hybrid, checkpoint: checkpoints/op_ddpg_crowd_ft.pt,
+                             params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP (crowd fine-tune): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd_ft.pt,
+                          params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  OP-DDPG (θ_n 3 crowd fine-tune): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_hist.pt}
+  Hybrid (θ_n 3 crowd fine-tune): {strategy: hybrid, checkpoint: checkpoints/op_ddpg_crowd_hist.pt,
+                                   params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP (θ_n 3 crowd fine-tune): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd_hist.pt,
+                                params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # The crowd-trained policies from random weights: among blind crowds (checkpoints/op_ddpg_crowd.pt,
+  # recipes/train_ddpg_crowd.yaml) and among crowds of which half see the robot (recipes/train_ddpg_crowd_aware.yaml).
+  OP-DDPG (crowd-trained, blind crowds): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}
+  Hybrid (crowd-trained, blind crowds): {strategy: hybrid, checkpoint: checkpoints/op_ddpg_crowd.pt,
+                                         params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP (crowd-trained, blind crowds): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd.pt,
+                                      params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
 baseline: OP-DDPG

@@ -17,4 +17,6 @@ scenarios:
 models:
   shipped: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg.pt}
   furnished pool (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_furnished.pt}
+  crowd fine-tune (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_ft.pt}
+  θ_n 3 crowd fine-tune (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_hist.pt}
 baseline: shipped

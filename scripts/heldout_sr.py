@@ -12,6 +12,7 @@ Example (the crowd fine-tune against the shipped policy, among crowds that never
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 
 import torch
@@ -34,8 +35,10 @@ def main() -> None:
     cfg = load_config(TrainConfig, args.recipe, args.overrides)
     e = cfg.eval
     for ckpt in args.checkpoints:
-        actor, _, meta = load_actor(ckpt)
-        env = policy_env(cfg, batch_size=e.episodes, seed=e.seed, scenario=e.scenario)
+        actor, own, meta = load_actor(ckpt)
+        run = copy.deepcopy(cfg)
+        run.env.history = own.env.history  # each policy sees the frames it was trained on (the same episodes)
+        env = policy_env(run, batch_size=e.episodes, seed=e.seed, scenario=e.scenario)
         res = run_first_episodes(env, actor)
         print(json.dumps({"checkpoint": ckpt, "frames": meta.get("frames"), "episodes": e.episodes, "seed": e.seed,
                           **res.rates()}))
