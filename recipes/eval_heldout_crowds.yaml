@@ -66,4 +66,9 @@ models:
                                          params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP (crowd-trained, blind crowds): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd.pt,
                                       params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  OP-DDPG (crowd-trained, half see the robot): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_aware.pt}
+  Hybrid (crowd-trained, half see the robot): {strategy: hybrid, checkpoint: checkpoints/op_ddpg_crowd_aware.pt,
+                                               params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP (crowd-trained, half see the robot): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd_aware.pt,
+                                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
 baseline: OP-DDPG

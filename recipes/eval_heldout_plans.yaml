@@ -19,4 +19,6 @@ models:
   furnished pool (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_furnished.pt}
   crowd fine-tune (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_ft.pt}
   θ_n 3 crowd fine-tune (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_hist.pt}
+  crowd-trained, blind crowds: {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd.pt}
+  crowd-trained, half see the robot (not shipped): {strategy: op_ddpg, checkpoint: checkpoints/op_ddpg_crowd_aware.pt}
 baseline: shipped
