@@ -40,7 +40,7 @@ def main() -> None:
     ap.add_argument("run_dir")
     ap.add_argument("--out", default=None)
     ap.add_argument("--csv", default=None, help="also copy progress.csv here")
-    ap.add_argument("--title", default="OP-DDPG on the training map")
+    ap.add_argument("--title", default=None, help="default: the run directory's name")
     ap.add_argument("--before", nargs="+", default=[],
                     help="progress.csv[:FRAMES] of the runs this one descends from (FRAMES: where it branched)")
     ap.add_argument("--compare", nargs=2, metavar=("RUN_DIR", "LABEL"), default=None)
@@ -77,7 +77,7 @@ def main() -> None:
     a1.set_ylabel("% of episodes")
     a1.set_ylim(-2, 102)
     a1.legend(fontsize=8, loc="upper left")
-    a1.set_title(args.title)
+    a1.set_title(args.title or f"OP-DDPG: {run.resolve().name} (held-out episodes of its recipe)")
     a2.set_ylabel("training return / episode")
     a2.set_xlabel("env frames")
     fig.tight_layout()
