@@ -367,7 +367,6 @@ def test_init_from_a_single_frame_run_widens_to_a_history_only_when_asked(tmp_pa
     td = tr.env.reset()
     assert td["lidar"].shape == (4, 192) and td["goal"].shape == (4, 6)
     old = td.clone()
-    old["lidar"], old["goal"] = td["lidar"].clone(), td["goal"].clone()
     old["lidar"][:, :128] = torch.rand(4, 128) * 5  # the older frames: anything, they start at zero weight
     old["goal"][:, :4] = torch.rand(4, 4)
     newest = td.empty()
@@ -379,20 +378,15 @@ def test_init_from_a_single_frame_run_widens_to_a_history_only_when_asked(tmp_pa
         q3 = tr.critic(old.clone())["state_action_value"]
         q1 = one.critic(newest.clone())["state_action_value"]
         torch.testing.assert_close(q3, q1)
-    # The targets too: the widened ones equal the online ones, as in the source.
+    # The critic and its target are widened, the older frames at zero.
     onl, tgt = tr.loss.value_network_params.flatten_keys(), tr.loss.target_value_network_params.flatten_keys()
     w = "module.obs_tower.0.weight"
     assert onl[w].shape == (84, 198) and torch.equal(onl[w][:, :128], torch.zeros(84, 128))
-    assert tgt[w].shape == (84, 198)
+    assert tgt[w].shape == (84, 198) and torch.equal(tgt[w][:, :128], torch.zeros(84, 128))
+    # A θ_n = 3 run's checkpoint does not start a θ_n = 1 recipe, widening or not.
+    atomic_torch_save(tr.state_dict(), tmp_path / "wide.pt")
     with pytest.raises(CheckpointError, match="more than this recipe's env.history 1"):
-        _narrow(tmp_path, tr)
-
-
-def _narrow(tmp_path, widened: Trainer) -> Trainer:
-    """A θ_n = 1 recipe started from a θ_n = 3 run's checkpoint."""
-    path = tmp_path / "wide.pt"
-    atomic_torch_save(widened.state_dict(), path)
-    return Trainer(_tiny(tmp_path / "e", init_from=str(path), init_widen_history=True))
+        Trainer(_tiny(tmp_path / "e", init_from=str(tmp_path / "wide.pt"), init_widen_history=True))
 
 
 def test_fused_adam_matches_the_per_parameter_loop_on_a_fixed_batch(tmp_path):

@@ -96,6 +96,12 @@ class CriticNet(nn.Module):
         return self.joint(torch.cat((h, a), -1))
 
 
+def frames_of(weight: torch.Tensor, num_beams: int) -> int | None:
+    """How many observation frames (θ_n) a first layer's weight ``(out, θ·(N + 2))`` reads; None if not whole frames."""
+    width = weight.shape[-1]
+    return None if width % (num_beams + 2) else width // (num_beams + 2)
+
+
 def widen_history(weight: torch.Tensor, num_beams: int, frames: int) -> torch.Tensor:
     """A first layer's weight ``(out, θ·(N + 2))`` widened to ``frames`` ≥ θ frames for :class:`ObservationEncoder`'s
     layout (all lidar frames, then all goal frames, newest last): the θ newest frames keep their weights, the older
@@ -106,10 +112,10 @@ def widen_history(weight: torch.Tensor, num_beams: int, frames: int) -> torch.Te
         >>> widen_history(w, 4, 2)
         tensor([[0., 0., 0., 0., 0., 1., 2., 3., 0., 0., 4., 5.]])
     """
-    width = weight.shape[-1]
-    if width % (num_beams + 2):
-        raise ValueError(f"a first layer of width {width} does not hold whole frames of {num_beams} beams + 2")
-    have = width // (num_beams + 2)
+    have = frames_of(weight, num_beams)
+    if have is None:
+        raise ValueError(f"a first layer of width {weight.shape[-1]} does not hold whole frames of "
+                         f"{num_beams} beams + 2")
     if frames < have:
         raise ValueError(f"cannot narrow a θ_n = {have} layer to {frames} frames")
     out = weight.shape[0]

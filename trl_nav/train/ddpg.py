@@ -25,7 +25,7 @@ from tqdm import tqdm
 from trl_nav.atomic import atomic_write_text
 from trl_nav.envs.config import ENV_VERSION
 from trl_nav.envs.episodes import run_first_episodes
-from trl_nav.models.networks import widen_history
+from trl_nav.models.networks import frames_of, widen_history
 from trl_nav.train.checkpoint import (
     FORMAT,
     CheckpointError,
@@ -163,29 +163,30 @@ class Trainer:
                  "actor, critic and targets" if "loss" in ckpt else "actor only, fresh critic")
         return ckpt
 
-    FIRST_LAYERS = ("actor_network_params.module.body.0.weight", "target_actor_network_params.module.body.0.weight",
-                    "value_network_params.module.obs_tower.0.weight",
-                    "target_value_network_params.module.obs_tower.0.weight")
+    ACTOR_FIRST, CRITIC_FIRST = "module.body.0.weight", "module.obs_tower.0.weight"  # the layers reading frames
 
     def _widened(self, path: str, ckpt: dict) -> dict:
         """``ckpt`` with its first layers widened to this recipe's θ_n where ``init_widen_history`` asks for it."""
         beams, want = self.nav_env.cfg.num_beams, self.cfg.env.history
-        w = ckpt["actor"].get("module.body.0.weight")
-        have = None if w is None or w.shape[-1] % (beams + 2) else w.shape[-1] // (beams + 2)
+        w = ckpt["actor"].get(self.ACTOR_FIRST)
+        have = None if w is None else frames_of(w, beams)
         if have is None or have == want:
             return ckpt  # (a layer of another width fails the load below, naming both)
-        if not self.cfg.init_widen_history or have > want:
+        if have > want:
+            raise CheckpointError(f"init_from {path}: its networks read θ_n = {have} frames, more than this recipe's "
+                                  f"env.history {want}")
+        if not self.cfg.init_widen_history:
             raise CheckpointError(f"init_from {path}: its networks read θ_n = {have} frames, this recipe's env.history "
-                                  f"is {want}; set init_widen_history: true to start the older frames' weights at "
-                                  f"zero" if have < want else f"init_from {path}: its networks read θ_n = {have} "
-                                  f"frames, more than this recipe's env.history {want}")
+                                  f"is {want}; set init_widen_history: true to start the older frames' weights at zero")
         log.info("init_from %s: first layers widened from θ_n = %d to %d frames (older frames at zero)",
                  path, have, want)
+        a, c = self.ACTOR_FIRST, self.CRITIC_FIRST
+        first = {f"actor_network_params.{a}", f"target_actor_network_params.{a}", f"value_network_params.{c}",
+                 f"target_value_network_params.{c}"}  # the loss's online and target networks
         ckpt = dict(ckpt)
-        ckpt["actor"] = {**ckpt["actor"], "module.body.0.weight": widen_history(w, beams, want)}
+        ckpt["actor"] = {**ckpt["actor"], self.ACTOR_FIRST: widen_history(w, beams, want)}
         if "loss" in ckpt:
-            ckpt["loss"] = {k: widen_history(v, beams, want) if k in self.FIRST_LAYERS else v
-                            for k, v in ckpt["loss"].items()}
+            ckpt["loss"] = {k: widen_history(v, beams, want) if k in first else v for k, v in ckpt["loss"].items()}
         return ckpt
 
     # ---------------------------------------------------------------- state
