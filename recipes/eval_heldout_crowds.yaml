@@ -71,4 +71,40 @@ models:
                                                params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP (crowd-trained, half see the robot): {strategy: app, checkpoint: checkpoints/op_ddpg_crowd_aware.pt,
                                             params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # Tracks that outlive the field of view (track_memory: people the tracker stopped reporting kept coast_s at
+  # their constant-velocity prediction; beyond the paper), with the collision-prediction force from people ahead
+  # only (the default) and from all around (cp_sector: all): tried here before any table.
+  Hybrid (tracks kept 1 s): {strategy: [track_memory, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                             params: {track_memory: {coast_s: 1.0},
+                                      sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP (tracks kept 1 s): {strategy: [track_memory, app, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                          params: {track_memory: {coast_s: 1.0},
+                                   sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  Hybrid (tracks kept 1 s, CP all around): {strategy: [track_memory, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                                            params: {track_memory: {coast_s: 1.0},
+                                                     sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0,
+                                                                 cp_sector: all}}}
+  APP (tracks kept 1 s, CP all around): {strategy: [track_memory, app, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                                         params: {track_memory: {coast_s: 1.0},
+                                                  sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0,
+                                                              cp_sector: all}}}
+  Hybrid (tracks kept 2 s, CP all around): {strategy: [track_memory, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                                            params: {track_memory: {coast_s: 2.0},
+                                                     sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0,
+                                                                 cp_sector: all}}}
+  APP (tracks kept 2 s, CP all around): {strategy: [track_memory, app, sfm_delta], checkpoint: checkpoints/op_ddpg.pt,
+                                         params: {track_memory: {coast_s: 2.0},
+                                                  sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0,
+                                                              cp_sector: all}}}
+  # ARP (SPEC §5.2) as the tables run it (the literal rule: execute now the roll-out's action at its closest approach
+  # to any obstacle) and its two [PROP] variants: gated (override only where the roll-out predicts a collision or a
+  # clearance below R_r + 0.3 m) and gated on moving agents only; tried here before any table.
+  ARP: {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
+        params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, arp: {compile: rollout}}}
+  ARP (gated): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
+                params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                         arp: {compile: rollout, gated: true}}}
+  ARP (gated, moving agents only): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
+                                    params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                             arp: {compile: rollout, gated: true, min_over: moving_only}}}
 baseline: OP-DDPG

@@ -215,6 +215,14 @@ def test_strategy_builder_validates_order_and_combination():
         validate_strategy(["sfm_delta", "teleport"])
     with pytest.raises(ValueError, match="twice"):
         validate_strategy(["sfm_delta", "sfm_delta"])
+    assert validate_strategy(["track_memory", "app", "sfm_delta"]) == ["track_memory", "app", "sfm_delta"]
+    with pytest.raises(ValueError, match="track_memory completes the tracker's report"):
+        validate_strategy(["app", "track_memory", "sfm_delta"])
+    with pytest.raises(ValueError, match="alone it changes nothing"):
+        validate_strategy(["track_memory"])
+    assert validate_strategy(["track_memory", "app"], planner=True) == ["track_memory", "app"]
+    with pytest.raises(ValueError, match="before it"):
+        validate_strategy(["track_memory"], planner=True)
     c = build_strategy(["app", "sfm_delta", "at"])
     assert [type(t).__name__ for t in c] == ["PedestrianPropagation", "AnticipativeTurn", "SocialForceDelta"]
     env = with_strategy(make_env("empty_ed_35", batch_size=2, num_agents=8), "app_at")
@@ -557,14 +565,15 @@ def _contract_policy():
 def _contract_factories():
     from trl_nav.transforms.anticipative_turn import AnticipativeTurn
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+    from trl_nav.transforms.track_memory import TrackMemory
     from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
 
     return {"sfm_delta": SocialForceDelta, "app": PedestrianPropagation, "at": AnticipativeTurn,
             "arp": lambda: RobotPedestrianPropagation(_contract_policy()), "noisy": NoisyTracker,
-            "lidar_tracker": LidarTracker}
+            "lidar_tracker": LidarTracker, "track_memory": TrackMemory}
 
 
-@pytest.mark.parametrize("name", ["sfm_delta", "app", "at", "arp", "noisy", "lidar_tracker"])
+@pytest.mark.parametrize("name", ["sfm_delta", "app", "at", "arp", "noisy", "lidar_tracker", "track_memory"])
 class TestTransformContract:
     """Every strategy / tracker transform under the contract TorchRL holds its own transforms to."""
 
@@ -660,3 +669,72 @@ def test_strategies_run_on_each_frame_before_the_history_stacks_it():
     torch.testing.assert_close(r3["next", "lidar"][:, 1:, 64:128], r1["next", "lidar"][:, :-1], rtol=0, atol=0)
     torch.testing.assert_close(r3["next", "goal"][..., -2:], r1["next", "goal"], rtol=0, atol=0)
     torch.testing.assert_close(r3["action"], r1["action"], rtol=0, atol=0)  # the hybrid action on the newest scan
+
+
+def test_track_memory_keeps_who_the_tracker_lost_for_coast_s_at_the_prediction():
+    from trl_nav.sim.people_tracking import TrackMemory
+
+    mem = TrackMemory(capacity=3, dt=0.2, coast_s=1.0, gate_m=0.5)
+    rest = torch.zeros(1, 2)
+    pos = torch.tensor([[[2.0, 0.0], [0.0, 0.0], [0.0, 0.0]]])
+    vel = torch.tensor([[[0.0, 1.0], [0.0, 0.0], [0.0, 0.0]]])
+    seen, lost = torch.tensor([[True, False, False]]), torch.zeros(1, 3, dtype=torch.bool)
+    mem.update(pos, vel, seen, rest)
+    for step in range(1, 7):  # lost: kept 5 steps (1 s) at 2 m ahead, walking left 1 m/s; gone at the 6th
+        p, v, m = mem.update(pos, vel, lost, rest)
+        assert int(m.sum()) == (1 if step <= 5 else 0), step
+        if step <= 5:
+            assert torch.allclose(p[0, 0], torch.tensor([2.0, 0.2 * step])) and torch.allclose(v[0, 0], vel[0, 0])
+    # Seen again near the prediction: the report replaces the memory (one person, not two).
+    mem.update(pos, vel, seen, rest)
+    p, v, m = mem.update(pos + torch.tensor([0.0, 0.2]), vel, seen, rest)
+    assert int(m.sum()) == 1 and torch.allclose(p[0, 0], torch.tensor([2.0, 0.2]))
+    # The robot turns in place at 1 rad/s: the remembered (standing) person turns the other way in its frame.
+    mem = TrackMemory(capacity=3, dt=0.2, coast_s=1.0)
+    mem.update(pos, torch.zeros_like(vel), seen, rest)
+    p, v, m = mem.update(pos, vel, lost, torch.tensor([[0.0, 1.0]]))
+    assert torch.allclose(p[0, 0], torch.tensor([2 * math.cos(-0.2), 2 * math.sin(-0.2)]), atol=1e-6)
+    # A reset row forgets; the capacity keeps the nearest.
+    p, v, m = mem.update(pos, vel, lost, rest, fresh=torch.tensor([True]))
+    assert not m.any()
+    mem = TrackMemory(capacity=1, dt=0.2, coast_s=1.0)
+    mem.update(torch.tensor([[[1.0, 0.0], [3.0, 0.0]]]), torch.zeros(1, 2, 2), torch.tensor([[True, True]]), rest)
+    p, v, m = mem.update(torch.tensor([[[3.0, 0.0], [0.0, 0.0]]]), torch.zeros(1, 2, 2), torch.tensor([[True, False]]),
+                         rest)
+    assert m.tolist() == [[True]] and p[0, 0].tolist() == [1.0, 0.0]  # the lost one at 1 m before the seen at 3 m
+    with pytest.raises(ValueError, match="coast_s >= 0"):
+        TrackMemory(coast_s=-1.0)
+
+
+def test_track_memory_adds_people_out_of_view_where_they_are_and_nothing_with_coast_0():
+    """In a crowd, with the ground-truth tracker: coast_s = 0 reports what the env does, bit for bit; with 1 s the
+    people it adds are out of the env's report and (constant-velocity predictions of SFM people) near a real one."""
+    from trl_nav.sim.geometry import rotate_to_frame
+    from trl_nav.transforms.track_memory import TrackMemory
+
+    policy = _contract_policy()
+    for coast in (0.0, 1.0):
+        env = make_env("empty_ed_35", batch_size=4, seed=2, num_agents=35)
+        base = env.base_env
+        t = TrackMemory(coast_s=coast)
+        env = TransformedEnv(env, t)
+        td = env.reset()
+        added, near = 0, 0
+        for _ in range(40):
+            td = env.step(policy(td))
+            raw = base._last_tracked
+            out = td["next", "agents"]
+            if coast == 0.0:
+                assert torch.equal(out["mask"], raw[2]) and torch.equal(out["rel_pos"], raw[0]), "coast 0 changed it"
+            else:
+                true = rotate_to_frame(base.crowd.pos - base.pose[:, None, :2], base.pose[:, 2][:, None])
+                gap = torch.linalg.vector_norm(out["rel_pos"][:, :, None] - raw[0][:, None], dim=-1)
+                new = out["mask"] & ~(gap.amin(-1) < 1e-6)  # reported, but not by the env
+                err = torch.linalg.vector_norm(out["rel_pos"][:, :, None] - true[:, None], dim=-1).amin(-1)
+                added += int(new.sum())
+                near += int((new & (err < 0.5)).sum())
+            td = td["next"]
+            if td["done"].any():
+                td = env.reset(td.set("_reset", td["done"].clone()))
+        if coast == 1.0:
+            assert added > 20 and near >= 0.9 * added, (added, near)

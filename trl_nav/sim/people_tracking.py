@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import torch
 from torch import nn
 
-from trl_nav.sim.geometry import forward_velocity, scan_points
+from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, scan_points
 from trl_nav.sim.lidar import beam_angles
 
 
@@ -95,13 +95,8 @@ class TrackerCore(nn.Module):
             self.misses = torch.full((b, self.k), 10**6, dtype=torch.long, device=device)
 
     def _ego_motion(self, robot_vel: torch.Tensor) -> None:
-        v, w = robot_vel[:, 0], robot_vel[:, 1]
-        th = w * self.dt
-        tx, ty = v * self.dt * torch.cos(th / 2), v * self.dt * torch.sin(th / 2)
-        c, s = torch.cos(-th)[:, None], torch.sin(-th)[:, None]
-        px, py = self.x[..., 0] - tx[:, None], self.x[..., 1] - ty[:, None]
-        vx, vy = self.x[..., 2], self.x[..., 3]
-        self.x = torch.stack((c * px - s * py, s * px + c * py, c * vx - s * vy, s * vx + c * vy), -1)
+        pos, vel = ego_motion(self.x[..., :2], self.x[..., 2:], robot_vel, self.dt)
+        self.x = torch.cat((pos, vel), -1)
 
     def update(self, scan: torch.Tensor, robot_vel: torch.Tensor, fresh: torch.Tensor | None = None):
         """One step: ``scan`` (B, N) [m], ``robot_vel`` (B, 2) the last executed (v, ω); ``fresh`` rows forget
@@ -157,6 +152,96 @@ class TrackerCore(nn.Module):
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
         # The track state is sized by the batch it last saw: take the saved size.
         for name in self.STATE:
+            saved = state_dict.get(prefix + name)
+            if saved is not None:
+                setattr(self, name, torch.zeros_like(saved))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+
+def ego_motion(pos: torch.Tensor, vel: torch.Tensor, robot_vel: torch.Tensor, dt: float):
+    """Positions and velocities ``(B, K, 2)`` in the robot frame, re-expressed in the frame the robot reached by
+    driving ``robot_vel`` (B, 2) = (v, ω) for ``dt`` (the midpoint-heading unicycle step of SPEC §1.2)."""
+    v, w = robot_vel[:, 0], robot_vel[:, 1]
+    th = w * dt
+    tx, ty = v * dt * torch.cos(th / 2), v * dt * torch.sin(th / 2)
+    c, s = torch.cos(-th)[:, None], torch.sin(-th)[:, None]
+    px, py = pos[..., 0] - tx[:, None], pos[..., 1] - ty[:, None]
+    vx, vy = vel[..., 0], vel[..., 1]
+    return torch.stack((c * px - s * py, s * px + c * py), -1), torch.stack((c * vx - s * vy, s * vx + c * vy), -1)
+
+
+class TrackMemory(nn.Module):
+    """People who left the tracker's report (out of the field of view, occluded, missed), kept for ``coast_s``
+    seconds at their constant-velocity prediction, compensating the robot's own motion.
+
+    Each step the remembered people are predicted one step ahead; one the tracker reports again (a report within
+    ``gate_m`` of the prediction) is replaced by that report; the others are reported as long as they were last
+    seen at most ``coast_s`` ago. Of the tracker's reports and the remembered people, the ``capacity`` nearest are
+    reported (and remembered). Works on any tracker's output (ground truth, noisy, lidar): it needs no identities.
+
+    Args:
+        capacity: K, the slots of the tracker's report. dt: step [s]. coast_s: how long a person is kept after
+            the last report [s] (0: the tracker's report unchanged). gate_m: a report this close to a prediction
+            is the same person [m].
+    """
+
+    STATE = ("pos", "vel", "age")
+    if TYPE_CHECKING:
+        pos: torch.Tensor
+        vel: torch.Tensor
+        age: torch.Tensor
+
+    def __init__(self, capacity: int = 10, dt: float = 0.2, coast_s: float = 1.0, gate_m: float = 0.5) -> None:
+        super().__init__()
+        if not (capacity >= 1 and dt > 0 and coast_s >= 0 and gate_m > 0):
+            raise ValueError("TrackMemory needs capacity >= 1, dt > 0, coast_s >= 0 and gate_m > 0, got "
+                             f"capacity={capacity}, dt={dt}, coast_s={coast_s}, gate_m={gate_m}")
+        self.k, self.dt, self.gate = int(capacity), float(dt), float(gate_m)
+        self.coast_steps = int(round(coast_s / dt))
+        for name, shape, dtype in (("pos", (0, capacity, 2), torch.float32), ("vel", (0, capacity, 2), torch.float32),
+                                   ("age", (0, capacity), torch.long)):
+            self.register_buffer(name, torch.zeros(shape, dtype=dtype))
+
+    def ensure(self, b: int, device) -> None:
+        """Size the memory for a batch of ``b`` robots (nobody remembered)."""
+        if self.pos.shape[0] != b:
+            self.pos = torch.zeros(b, self.k, 2, device=device)
+            self.vel = torch.zeros(b, self.k, 2, device=device)
+            self.age = torch.full((b, self.k), 10**6, dtype=torch.long, device=device)
+
+    def update(self, rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor, robot_vel: torch.Tensor,
+               fresh: torch.Tensor | None = None):
+        """One step: the tracker's report (``rel_pos``, ``rel_vel`` (B, K', 2), ``mask`` (B, K'), robot frame,
+        ``rel_vel`` = agent − robot velocity) and ``robot_vel`` (B, 2) the (v, ω) executed since the last step;
+        ``fresh`` rows forget first. Returns the report with the remembered people, ``(B, K, 2)``, ``(B, K, 2)``,
+        ``(B, K)``, nearest first."""
+        b, dev = rel_pos.shape[0], rel_pos.device
+        self.ensure(b, dev)
+        if fresh is not None:
+            self.age = torch.where(fresh[:, None], 10**6, self.age)
+        pos, vel = ego_motion(self.pos, self.vel, robot_vel, self.dt)
+        pos = pos + vel * self.dt
+        age = self.age + 1
+        speed = robot_vel[:, 0]
+        gap = torch.linalg.vector_norm(pos[:, :, None] - rel_pos[:, None], dim=-1)  # (B, K, K')
+        gap = torch.where(mask[:, None, :], gap, torch.full_like(gap, float("inf")))
+        seen = (gap.amin(-1) < self.gate) if gap.shape[-1] else torch.zeros_like(age, dtype=torch.bool)
+        kept = (age <= self.coast_steps) & ~seen
+        c_pos = torch.cat((rel_pos, pos), 1)
+        c_vel = torch.cat((absolute_agent_velocity(rel_vel, speed), vel), 1)
+        c_age = torch.cat((torch.zeros_like(mask, dtype=torch.long), age), 1)
+        valid = torch.cat((mask, kept), 1)
+        key = torch.where(valid, torch.linalg.vector_norm(c_pos, dim=-1), torch.full_like(c_pos[..., 0], float("inf")))
+        order = key.topk(self.k, dim=-1, largest=False).indices  # nearest first (ties: the tracker's order)
+        out = valid.gather(1, order)
+        self.pos = c_pos.gather(1, order[..., None].expand(-1, -1, 2)) * out[..., None]
+        self.vel = c_vel.gather(1, order[..., None].expand(-1, -1, 2)) * out[..., None]
+        self.age = torch.where(out, c_age.gather(1, order), 10**6)
+        rel = (self.vel - forward_velocity(speed)[:, None]) * out[..., None]
+        return self.pos, rel, out
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        for name in self.STATE:  # sized by the batch it last saw: take the saved size
             saved = state_dict.get(prefix + name)
             if saved is not None:
                 setattr(self, name, torch.zeros_like(saved))

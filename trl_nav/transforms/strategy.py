@@ -4,7 +4,9 @@ Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid ac
 ``app`` (observation) → ``sfm_delta`` (hybrid action) → ``at`` (override). ``[]`` is OP-DDPG,
 ``[sfm_delta]`` the hybrid model, ``[sfm_delta, at]`` AT, ``[app, sfm_delta]`` APP,
 ``[app, sfm_delta, at]`` APP+AT. Beyond the paper, ``global_path`` (first: it rewrites the goal the policy
-sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the others.
+sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the others, and ``track_memory``
+(first of all: it keeps the people the tracker stopped reporting, :mod:`trl_nav.transforms.track_memory`) with
+any stage that reads the tracks.
 """
 
 from __future__ import annotations
@@ -17,11 +19,13 @@ from trl_nav.transforms.global_path import GlobalPathGoal
 from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
 from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 from trl_nav.transforms.social_force_delta import SocialForceDelta
+from trl_nav.transforms.track_memory import TrackMemory
 
-FACTORIES = {"global_path": GlobalPathGoal, "app": PedestrianPropagation, "sfm_delta": SocialForceDelta,
-             "arp": RobotPedestrianPropagation, "at": AnticipativeTurn}
-PIPELINE_ORDER = ("global_path", "app", "sfm_delta", "arp", "at")
-OBSERVATION_STAGES = ("global_path", "app")  # they rewrite what the policy sees; the others its action (inv)
+FACTORIES = {"track_memory": TrackMemory, "global_path": GlobalPathGoal, "app": PedestrianPropagation,
+             "sfm_delta": SocialForceDelta, "arp": RobotPedestrianPropagation, "at": AnticipativeTurn}
+PIPELINE_ORDER = ("track_memory", "global_path", "app", "sfm_delta", "arp", "at")
+#: They rewrite what the policy (and the later stages) see; the others its action (inv).
+OBSERVATION_STAGES = ("track_memory", "global_path", "app")
 WHY = {
     ("sfm_delta", "app"): "APP changes the lidar the policy sees, so it must come before the hybrid action",
     ("at", "sfm_delta"): "AT overrides the hybrid action, so it must come after sfm_delta",
@@ -31,6 +35,8 @@ WHY = {
     ("arp", "app"): "ARP reads the scan APP leaves under lidar_real, so APP must come first",
     **{(n, "global_path"): "global_path rewrites the goal every other stage and the policy read, so it comes first"
        for n in ("app", "sfm_delta", "arp", "at")},
+    **{(n, "track_memory"): "track_memory completes the tracker's report that every other stage reads, so it "
+       "comes first" for n in ("global_path", "app", "sfm_delta", "arp", "at")},
 }
 
 PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "arp": ["sfm_delta", "arp"],
@@ -46,10 +52,13 @@ def validate_strategy(names: list[str], planner: bool = False) -> list[str]:
     """Check a transform list; raise ``ValueError`` saying what is wrong and why. With ``planner``, the
     list wraps a map-based planner (only ``app`` may: its circles enter the planner's costmap)."""
     if planner:
-        bad = [n for n in names if n != "app"]
+        bad = [n for n in names if n not in ("track_memory", "app")]
         if bad:
             raise ValueError(f"transform(s) {bad} act on the learned policy's action; around a planner only "
-                             "app (circles in its costmap) applies")
+                             "app (circles in its costmap, after track_memory) applies")
+        if "track_memory" in names and names != ["track_memory", "app"]:
+            raise ValueError("track_memory completes the tracks that app reads: around a planner it comes with "
+                             "app, before it ([track_memory, app])")
         return list(names)
     unknown = [n for n in names if n not in FACTORIES]
     if unknown:
@@ -57,6 +66,9 @@ def validate_strategy(names: list[str], planner: bool = False) -> list[str]:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValueError(f"transform(s) {dup} listed twice; each stage runs once per step")
+    if "track_memory" in names and "sfm_delta" not in names:
+        raise ValueError("track_memory keeps tracks for the stages that read them (app, sfm_delta, arp, at); "
+                         "alone it changes nothing the policy sees")
     if any(n in names for n in ("app", "arp", "at")) and "sfm_delta" not in names:
         raise ValueError("app, arp and at run on top of the hybrid model (SPEC §5: never on OP-DDPG alone); "
                          "add sfm_delta")
@@ -78,7 +90,8 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
     if env is not None:
         base = env.base_env if hasattr(env, "base_env") else env
         c = base.cfg
-        geo = {"app": dict(dt=c.dt, agent_radius=c.agent_radius, robot_radius=c.robot_radius, range_max=c.range_max,
+        geo = {"track_memory": dict(capacity=c.max_tracked, dt=c.dt),
+               "app": dict(dt=c.dt, agent_radius=c.agent_radius, robot_radius=c.robot_radius, range_max=c.range_max,
                            num_beams=c.num_beams, fov_deg=c.fov_deg),
                "sfm_delta": dict(dt=c.dt, low=(c.v_min, -c.w_max), high=(c.v_max, c.w_max),
                                  robot_radius=c.robot_radius, num_beams=c.num_beams, fov_deg=c.fov_deg),
