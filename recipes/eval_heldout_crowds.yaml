@@ -107,4 +107,10 @@ models:
   ARP (gated, moving agents only): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
                                     params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
                                              arp: {compile: rollout, gated: true, min_over: moving_only}}}
+  ARP (gated on predicted collisions): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
+                                        params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                                 arp: {compile: rollout, gated: true, gate_margin: 0.0}}}
+  ARP (gated on predicted collisions with moving agents): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
+      params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+               arp: {compile: rollout, gated: true, gate_margin: 0.0, min_over: moving_only}}}
 baseline: OP-DDPG

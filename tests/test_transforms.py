@@ -312,6 +312,34 @@ def test_arp_rolls_the_policy_and_executes_the_min_distance_action():
         build_strategy(["sfm_delta", "arp"])
 
 
+def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predicted_collision():
+    from tensordict.nn import TensorDictModule
+
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    class Dodge(torch.nn.Module):  # straight at 0.8 m/s; turns left at 0.9 rad/s once anything is within 1 m
+        def forward(self, lidar, goal):
+            near = lidar.amin(-1) < 1.0
+            return torch.stack((torch.full_like(near, 0.8, dtype=torch.float32), near.float() * 0.9), -1)
+
+    policy = TensorDictModule(Dodge(), in_keys=["lidar", "goal"], out_keys=["action"])
+    # A person walking at the robot, 3 m ahead: row 0 (the person 0.4 m to the right) dodges it at a clearance between
+    # R_r and R_r + 0.3 m (a near miss); row 1 (0.3 m to the left) turns into it (a predicted collision).
+    hybrid = torch.tensor([[0.8, 0.0]] * 2)
+    td = TensorDict({"lidar": torch.full((2, 64), 5.0), "goal": torch.tensor([[8.0, 0.0]] * 2),
+                     "robot_vel": hybrid.clone(), "action": hybrid.clone(),
+                     "agents": TensorDict({"rel_pos": torch.tensor([[[3.0, -0.4]], [[3.0, 0.3]]]),
+                                           "rel_vel": torch.tensor([[[-0.8, 0.0]]] * 2),
+                                           "mask": torch.ones(2, 1, dtype=torch.bool)}, batch_size=[2])}, batch_size=[2])
+    overridden = {}
+    for margin in (0.0, 0.3):
+        arp = RobotPedestrianPropagation(policy, gated=True, gate_margin=margin, min_over="moving_only")
+        overridden[margin] = [not torch.equal(a, h) for a, h in zip(arp.inv(td.clone())["action"], hybrid)]
+    assert overridden == {0.0: [False, True], 0.3: [True, True]}
+    with pytest.raises(ValueError, match="gate_margin"):
+        RobotPedestrianPropagation(policy, gated=True, gate_margin=-0.1)
+
+
 def test_arp_contract_on_env():
     from trl_nav.models import make_actor
     from trl_nav.transforms.strategy import with_strategy

@@ -52,10 +52,15 @@ CLAIMS = [
     ("table2", "APP+AT", "OP-DDPG", True),
     ("table2", "APP+AT", "Hybrid", True),
     ("table2", "APP+AT", "ARP", True),
+    ("table2", "APP+AT", "ARP (collision-gated)", True),  # ARP with SPEC §5.2's gated [PROP] variant (ours)
     ("table2", "APP+AT", "APP", True),
     ("table2", "APP+AT (robust)", "APP", True),
     ("table3", "APP", "Hybrid", True),
     ("table3", "APP", "ARP", True),
+    ("table3", "APP", "ARP (collision-gated)", True),
+    # "the ARP and APP models improve the performance of the other models" (the paper's conclusions; its Table 3)
+    ("table3", "ARP", "Hybrid", False),
+    ("table3", "ARP (collision-gated)", "Hybrid", False),
 ]
 
 

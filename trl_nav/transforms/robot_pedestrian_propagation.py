@@ -96,7 +96,9 @@ class RobotPedestrianPropagation(ActionTransform):
         sfm: the hybrid correction applied inside the roll-out (default :class:`SocialForceDelta`).
         horizon: n virtual steps (SPEC: 20).
         min_over: ``any`` obstacle (default) or ``moving_only`` agents define the minimum distance.
-        gated: only override when the roll-out predicts a collision or a clearance below R_r + 0.3 m.
+        gated: only override when the roll-out predicts a collision or a clearance below R_r + ``gate_margin``.
+        gate_margin: the clearance [m] beyond the robot's radius below which a gated ARP overrides (0: only a
+            predicted collision) [PROP].
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
         compile: ``True`` (or ``"casts"``): fuse the roll-out's ray casting with ``torch.compile(dynamic=True)``
@@ -114,7 +116,7 @@ class RobotPedestrianPropagation(ActionTransform):
     def __init__(self, policy, sfm: SocialForceDelta | None = None, horizon: int = 20, min_over: str = "any",
                  gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
                  range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
-                 moving_speed: float = 0.1, compile: bool = False) -> None:
+                 moving_speed: float = 0.1, compile: bool = False, gate_margin: float = 0.3) -> None:
         # Reads what the policy reads (its roll-out restarts from the current observation), the scan (the real one
         # under ``lidar_real`` where APP left it), the tracked agents, the robot's velocity and the goal; writes
         # only the action (inv).
@@ -125,7 +127,9 @@ class RobotPedestrianPropagation(ActionTransform):
             raise ValueError(f"min_over must be 'any' or 'moving_only', got {min_over!r}")
         self.policy = policy
         self.sfm = sfm or SocialForceDelta(dt=dt)
-        self.horizon, self.min_over, self.gated = int(horizon), min_over, gated
+        if gate_margin < 0:
+            raise ValueError(f"gate_margin must be >= 0 [m], got {gate_margin}")
+        self.horizon, self.min_over, self.gated, self.gate_margin = int(horizon), min_over, gated, float(gate_margin)
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
@@ -261,6 +265,6 @@ class RobotPedestrianPropagation(ActionTransform):
         kstar = torch.where(torch.isfinite(dk.amin(1)), kstar, 0)  # nothing in sight: act now
         chosen = acts.gather(1, kstar[:, None, None].expand(-1, 1, 2)).squeeze(1)
         if self.gated:
-            threat = dk.amin(1) < self.robot_radius + 0.3
+            threat = dk.amin(1) < self.robot_radius + self.gate_margin
             chosen = torch.where(threat[:, None], chosen, td["action"])
         return chosen, kstar
