@@ -326,11 +326,11 @@ def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predic
     # A person walking at the robot, 3 m ahead: row 0 (the person 0.4 m to the right) dodges it at a clearance between
     # R_r and R_r + 0.3 m (a near miss); row 1 (0.3 m to the left) turns into it (a predicted collision).
     hybrid = torch.tensor([[0.8, 0.0]] * 2)
+    agents = TensorDict({"rel_pos": torch.tensor([[[3.0, -0.4]], [[3.0, 0.3]]]),
+                         "rel_vel": torch.tensor([[[-0.8, 0.0]]] * 2), "mask": torch.ones(2, 1, dtype=torch.bool)},
+                        batch_size=[2])
     td = TensorDict({"lidar": torch.full((2, 64), 5.0), "goal": torch.tensor([[8.0, 0.0]] * 2),
-                     "robot_vel": hybrid.clone(), "action": hybrid.clone(),
-                     "agents": TensorDict({"rel_pos": torch.tensor([[[3.0, -0.4]], [[3.0, 0.3]]]),
-                                           "rel_vel": torch.tensor([[[-0.8, 0.0]]] * 2),
-                                           "mask": torch.ones(2, 1, dtype=torch.bool)}, batch_size=[2])}, batch_size=[2])
+                     "robot_vel": hybrid.clone(), "action": hybrid.clone(), "agents": agents}, batch_size=[2])
     overridden = {}
     for margin in (0.0, 0.3):
         arp = RobotPedestrianPropagation(policy, gated=True, gate_margin=margin, min_over="moving_only")
