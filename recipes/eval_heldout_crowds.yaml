@@ -113,4 +113,9 @@ models:
   ARP (gated on predicted collisions with moving agents): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
       params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
                arp: {compile: rollout, gated: true, gate_margin: 0.0, min_over: moving_only}}}
+  # APP's circles for the policy and the collision-gated ARP on top ([app, sfm_delta, arp]: ARP's roll-out reads the
+  # real scan APP leaves under lidar_real).
+  APP+ARP (collision-gated): {strategy: [app, sfm_delta, arp], checkpoint: checkpoints/op_ddpg.pt,
+                              params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                       arp: {compile: rollout, gated: true, gate_margin: 0.0, min_over: moving_only}}}
 baseline: OP-DDPG

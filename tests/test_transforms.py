@@ -340,6 +340,26 @@ def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predic
         RobotPedestrianPropagation(policy, gated=True, gate_margin=-0.1)
 
 
+def test_gated_arp_over_people_rolls_out_only_the_rows_that_track_someone(monkeypatch):
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation, arp_version
+
+    env = make_env("empty_ed_35", batch_size=6, seed=3)
+    td = env.reset()
+    assert td["agents", "mask"][1:].any(-1).all()  # 35 people: the robots of rows 1-5 see someone
+    td["agents", "mask"][:3] = False  # rows 0-2 track nobody
+    td["action"] = torch.tensor([[0.8, 0.3]] * 6)
+    seen = []
+    arp = RobotPedestrianPropagation(_contract_policy(), gated=True, gate_margin=0.3, min_over="moving_only")
+    choose = arp._choose
+    monkeypatch.setattr(arp, "_choose", lambda t: (seen.append(t.batch_size[0]), choose(t))[1])
+    out = arp.inv(td.clone())["action"]
+    assert seen == [3]  # only the rows with people were rolled out
+    assert torch.equal(out[:3], td["action"][:3])  # the others keep the hybrid action
+    full = choose(td.clone())[0]  # the same ARP rolling out every row
+    assert torch.allclose(out[3:], full[3:], atol=1e-5)
+    assert arp_version(gated=True, min_over="moving_only") != arp_version(gated=True)
+
+
 def test_arp_contract_on_env():
     from trl_nav.models import make_actor
     from trl_nav.transforms.strategy import with_strategy

@@ -220,7 +220,9 @@ class Harness:
         if "arp" in _strategy_names(model):  # a changed roll-out recomputes ARP's cells (the weights did not change)
             from trl_nav.transforms.robot_pedestrian_propagation import arp_version
 
-            pid = {**pid, "strategy_version": arp_version(model.params.get("arp", {}).get("compile", False))}
+            arp = model.params.get("arp", {})
+            pid = {**pid, "strategy_version": arp_version(arp.get("compile", False), arp.get("gated", False),
+                                                          arp.get("min_over", "any"))}
         return pid
 
     def _world_id(self, scenario: str) -> dict:

@@ -45,9 +45,17 @@ ROLLOUT_VERSION = "rollout-1"
 MIN_COMPILED_SIZE = 2
 
 
-def arp_version(compile: bool | str = False) -> str:
-    """Which ARP computed a cell: :data:`ARP_VERSION`, with :data:`ROLLOUT_VERSION` for ``compile="rollout"``."""
-    return f"{ARP_VERSION}+{ROLLOUT_VERSION}" if compile == "rollout" else ARP_VERSION
+#: What a gated ARP over people only (``gated``, ``min_over="moving_only"``) adds to it. ``people-rows-1``: the rows
+#: that track nobody keep the hybrid action without a roll-out (what the roll-out would give them; the other rows'
+#: actions then differ from a roll-out of every row in the last bits of float32, see ``ARP_VERSION``).
+PEOPLE_ROWS_VERSION = "people-rows-1"
+
+
+def arp_version(compile: bool | str = False, gated: bool = False, min_over: str = "any") -> str:
+    """Which ARP computed a cell: :data:`ARP_VERSION`, with :data:`ROLLOUT_VERSION` for ``compile="rollout"`` and
+    :data:`PEOPLE_ROWS_VERSION` for a gated ARP over people only."""
+    v = f"{ARP_VERSION}+{ROLLOUT_VERSION}" if compile == "rollout" else ARP_VERSION
+    return f"{v}+{PEOPLE_ROWS_VERSION}" if gated and min_over == "moving_only" else v
 
 
 def local_map(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, rel_pos: torch.Tensor,
@@ -210,7 +218,13 @@ class RobotPedestrianPropagation(ActionTransform):
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         # Rows whose episode is over (``episode_live`` False, written by run_first_episodes) keep the hybrid action:
         # nothing reads what they do, and the roll-out is ARP's whole cost (a host read, so on CPU only).
-        rows = live_rows(td.get(LIVE_KEY, None))
+        live = td.get(LIVE_KEY, None)
+        if self.gated and self.min_over == "moving_only":
+            # Gated over people only, ARP overrides only where the roll-out comes within the margin of a tracked
+            # person: a row that tracks nobody keeps the hybrid action, and needs no roll-out.
+            people = td["agents", "mask"].any(-1)
+            live = people if live is None else live.reshape(-1) & people
+        rows = live_rows(live)
         if rows is not None:
             chosen = td["action"].clone()
             kstar = torch.zeros(chosen.shape[0], dtype=torch.long, device=chosen.device)
