@@ -185,7 +185,8 @@ def test_claim_verdicts_on_hand_built_cells():
     assert judge(cell(5), cell(30), strict=False)[0] == "fails"
     cells = {"E. Map ED-35/APP/gt": cell(30), "E. Map ED-35/Hybrid/gt": cell(10), "E. Map ED-35/ARP/gt": cell(31)}
     rows = claim_rows("table3", cells, "gt")
-    assert [(r["claim"], r["verdict"]) for r in rows] == [("APP > Hybrid", "holds"), ("APP > ARP", "fails")]
+    assert [(r["claim"], r["verdict"]) for r in rows] == [("APP > Hybrid", "holds"), ("APP > ARP", "fails"),
+                                                          ("ARP ≥ Hybrid", "holds")]
 
 
 def test_reproduction_report_from_results(tmp_path):
