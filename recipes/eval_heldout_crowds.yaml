@@ -98,7 +98,8 @@ models:
                                                               cp_sector: all}}}
   # ARP (SPEC §5.2) as the tables run it (the literal rule: execute now the roll-out's action at its closest approach
   # to any obstacle) and its two [PROP] variants: gated (override only where the roll-out predicts a collision or a
-  # clearance below R_r + 0.3 m) and gated on moving agents only; tried here before any table.
+  # clearance below R_r + 0.3 m) and gated on the tracked people only (min_over: moving_only counts every tracked
+  # person, moving or standing, not the walls); tried here before any table.
   ARP: {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,
         params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, arp: {compile: rollout}}}
   ARP (gated): {strategy: arp, checkpoint: checkpoints/op_ddpg.pt,

@@ -17,7 +17,7 @@ models:
   Hybrid: {strategy: hybrid, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   # ARP's virtual steps as one compiled graph over the live rows (arp.compile: rollout, docs/performance.md).
   ARP: {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, arp: {compile: rollout}}}
-  # ARP gated on predicted collisions with moving agents (arp.gated, gate_margin 0, min_over moving_only; SPEC §5.2's
+  # ARP gated on predicted collisions with people (arp.gated, gate_margin 0, min_over moving_only; SPEC §5.2's
   # [PROP] variants), chosen on the selection set among people (recipes/eval_heldout_crowds.yaml) before this table.
   ARP (collision-gated): {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
                                                   arp: {compile: rollout, gated: true, gate_margin: 0.0,

@@ -218,7 +218,7 @@ def test_strategy_builder_validates_order_and_combination():
     assert validate_strategy(["track_memory", "app", "sfm_delta"]) == ["track_memory", "app", "sfm_delta"]
     with pytest.raises(ValueError, match="track_memory completes the tracker's report"):
         validate_strategy(["app", "track_memory", "sfm_delta"])
-    with pytest.raises(ValueError, match="alone it changes nothing"):
+    with pytest.raises(ValueError, match="without sfm_delta nothing reads them"):
         validate_strategy(["track_memory"])
     assert validate_strategy(["track_memory", "app"], planner=True) == ["track_memory", "app"]
     with pytest.raises(ValueError, match="before it"):

@@ -103,7 +103,8 @@ class RobotPedestrianPropagation(ActionTransform):
         policy: the actor (TensorDict module reading ``lidar``, ``goal``; θ_n = 1).
         sfm: the hybrid correction applied inside the roll-out (default :class:`SocialForceDelta`).
         horizon: n virtual steps (SPEC: 20).
-        min_over: ``any`` obstacle (default) or ``moving_only`` agents define the minimum distance.
+        min_over: ``any`` obstacle (default) or ``moving_only`` (SPEC's name: the tracked people, moving or standing,
+            not the walls) define the minimum distance.
         gated: only override when the roll-out predicts a collision or a clearance below R_r + ``gate_margin``.
         gate_margin: the clearance [m] beyond the robot's radius below which a gated ARP overrides (0: only a
             predicted collision) [PROP].

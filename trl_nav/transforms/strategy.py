@@ -67,8 +67,8 @@ def validate_strategy(names: list[str], planner: bool = False) -> list[str]:
     if dup:
         raise ValueError(f"transform(s) {dup} listed twice; each stage runs once per step")
     if "track_memory" in names and "sfm_delta" not in names:
-        raise ValueError("track_memory keeps tracks for the stages that read them (app, sfm_delta, arp, at); "
-                         "alone it changes nothing the policy sees")
+        raise ValueError("track_memory keeps tracks for the stages that read them (sfm_delta and app, arp, at on "
+                         "top of it): without sfm_delta nothing reads them")
     if any(n in names for n in ("app", "arp", "at")) and "sfm_delta" not in names:
         raise ValueError("app, arp and at run on top of the hybrid model (SPEC §5: never on OP-DDPG alone); "
                          "add sfm_delta")
