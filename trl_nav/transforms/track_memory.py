@@ -11,15 +11,14 @@ Keeps per-row state, forgotten on the rows a (partial) reset resets.
 
 from __future__ import annotations
 
-import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.envs import Transform
 
-from trl_nav.envs.observation import agent_keys, reset_rows
+from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.people_tracking import TrackMemory as TrackMemoryCore
+from trl_nav.transforms.trackers import TrackStateTransform
 
 
-class TrackMemory(Transform):
+class TrackMemory(TrackStateTransform):
     """The tracked people plus those reported within the last ``coast_s`` seconds, predicted forward.
 
     Args:
@@ -49,24 +48,3 @@ class TrackMemory(Transform):
         pos, vel, mask = self.core.update(ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], fresh)
         td.set("agents", TensorDict({"rel_pos": pos, "rel_vel": vel, "mask": mask}, batch_size=td.batch_size))
         return td
-
-    def _call(self, td: TensorDictBase) -> TensorDictBase:
-        return self._update(td)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        b = tensordict_reset.batch_size[0]
-        fresh = reset_rows(self, tensordict, b, tensordict_reset.device)
-        core = self.core
-        if core.pos.shape[0] != b:  # the first reset: nobody is remembered yet
-            return self._update(tensordict_reset, fresh)
-        # The rows a partial reset keeps are not stepped: their memory and report stay as they were.
-        keep = {n: getattr(core, n).clone() for n in core.STATE}
-        out = self._update(tensordict_reset, fresh)
-        for n, prev in keep.items():
-            m = fresh.view(b, *([1] * (prev.dim() - 1)))
-            setattr(core, n, torch.where(m, getattr(core, n), prev))
-        return out
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        """Apply to a standalone TensorDict (advances the memory)."""
-        return self._call(td)

@@ -11,6 +11,8 @@ All keep ``rel_vel`` = agent velocity − robot velocity, robot frame, like the 
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Unbounded
@@ -62,7 +64,39 @@ class NoisyTracker(Transform):
         return self._call(td)
 
 
-class LidarTracker(Transform):
+class TrackStateTransform(Transform):
+    """A transform around a per-row track state: ``self.core`` holds it in the tensors its ``STATE`` names, sized by
+    the batch. A step updates every row (:meth:`_update`); a (partial) reset forgets the reset rows and leaves the
+    others' state untouched (the rows it keeps are not stepped)."""
+
+    core: Any  # an nn.Module whose STATE tuple names its per-row tensors
+
+    def _update(self, td: TensorDictBase, fresh: torch.Tensor | None = None) -> TensorDictBase:
+        raise NotImplementedError
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        return self._update(td)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        b = tensordict_reset.batch_size[0]
+        fresh = reset_rows(self, tensordict, b, tensordict_reset.device)
+        core = self.core
+        names = core.STATE
+        sized = getattr(core, names[0]).shape[0] == b
+        keep = {n: getattr(core, n).clone() for n in names} if sized else None
+        out = self._update(tensordict_reset, fresh)
+        if keep is not None:  # update, then merge the kept rows' old state back
+            for n, old in keep.items():
+                m = fresh.view(b, *([1] * (old.dim() - 1)))
+                setattr(core, n, torch.where(m, getattr(core, n), old))
+        return out
+
+    def forward(self, td):
+        """Apply to a standalone TensorDict (advances the state)."""
+        return self._call(td)
+
+
+class LidarTracker(TrackStateTransform):
     """Lidar-only people tracker as a transform around :class:`~trl_nav.sim.people_tracking.TrackerCore`.
 
     Reads the scan (``scan_key``) and ``robot_vel``; writes ``agents``; keeps the track state (reset per
@@ -82,26 +116,6 @@ class LidarTracker(Transform):
         td.set("agents", TensorDict({"rel_pos": rel_pos, "rel_vel": rel_vel, "mask": mask}, batch_size=td.batch_size))
         return td
 
-    def _call(self, td: TensorDictBase) -> TensorDictBase:
-        return self._update(td)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        b = tensordict_reset.batch_size[0]
-        fresh = reset_rows(self, tensordict, b, tensordict_reset.device)
-        core = self.core
-        # Rows not being reset keep their state untouched: update, then merge the old state back.
-        keep = {n: getattr(core, n).clone() for n in core.STATE} if core.x.shape[0] == b else None
-        out = self._update(tensordict_reset, fresh)
-        if keep is not None:
-            for n, old in keep.items():
-                m = fresh.view(b, *([1] * (old.dim() - 1)))
-                setattr(core, n, torch.where(m, getattr(core, n), old))
-        return out
-
     def transform_observation_spec(self, observation_spec):
         """Declare the keys this transform writes (TorchRL's spec hook)."""
         return estimated_positions_spec(observation_spec)
-
-    def forward(self, td):
-        """Apply to a standalone TensorDict (advances the tracks)."""
-        return self._call(td)
