@@ -25,6 +25,12 @@ models:
   ARP (collision-gated): {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
                                                   arp: {compile: rollout, gated: true, gate_margin: 0.0,
                                                         min_over: moving_only}}}
+  # ... and standing down where the scan's own noise estimate exceeds 0.3 m (arp.max_noise_m: AT's noise gate, its
+  # threshold chosen for AT on the training pool by recipes/sweep_at_noise_gate.yaml; not tuned for ARP).
+  ARP (collision-gated, noise-gated): {strategy: arp, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4,
+                                                                           obstacle_d_max: 1.0},
+                                                               arp: {compile: rollout, gated: true, gate_margin: 0.0,
+                                                                     min_over: moving_only, max_noise_m: 0.3}}}
   APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP+AT (robust): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3}}}

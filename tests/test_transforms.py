@@ -340,6 +340,38 @@ def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predic
         RobotPedestrianPropagation(policy, gated=True, gate_margin=-0.1)
 
 
+def test_arp_stands_down_on_a_scan_noisier_than_max_noise_m_on_both_paths():
+    from tensordict.nn import TensorDictModule
+
+    from trl_nav.sim.device import no_host_syncs
+    from trl_nav.transforms.anticipative_turn import scan_noise
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    class Dodge(torch.nn.Module):  # straight at 0.8 m/s; turns left at 0.9 rad/s once anything is within 1 m
+        def forward(self, lidar, goal):
+            near = lidar.amin(-1) < 1.0
+            return torch.stack((torch.full_like(near, 0.8, dtype=torch.float32), near.float() * 0.9), -1)
+
+    policy = TensorDictModule(Dodge(), in_keys=["lidar", "goal"], out_keys=["action"])
+    lidar = torch.full((2, 64), 4.0)  # a wall 4 m around; row 1 seen through 0.8 m of noise
+    lidar[1] = (4.0 + 0.8 * torch.randn(64, generator=torch.Generator().manual_seed(0))).clamp(0.5, 4.99)
+    assert float(scan_noise(lidar, 5.0)[0]) < 0.3 < float(scan_noise(lidar, 5.0)[1])
+    hybrid = torch.tensor([[0.8, 0.0]] * 2)
+    agents = TensorDict({"rel_pos": torch.tensor([[[3.0, 0.3]]] * 2), "rel_vel": torch.tensor([[[-0.8, 0.0]]] * 2),
+                         "mask": torch.ones(2, 1, dtype=torch.bool)}, batch_size=[2])  # a collision course
+    td = TensorDict({"lidar": lidar, "goal": torch.tensor([[8.0, 0.0]] * 2), "robot_vel": hybrid.clone(),
+                     "action": hybrid.clone(), "agents": agents}, batch_size=[2])
+    for gate, overridden in ((0.0, [True, True]), (0.3, [True, False])):
+        arp = RobotPedestrianPropagation(policy, gated=True, gate_margin=0.0, min_over="moving_only", max_noise_m=gate)
+        sparse = arp.inv(td.clone())["action"]
+        with no_host_syncs():  # the accelerator's path: every row rolled out, the noisy ones stand down after
+            dense = arp.inv(td.clone())["action"]
+        assert torch.equal(sparse, dense)
+        assert [not torch.equal(a, h) for a, h in zip(sparse, hybrid)] == overridden
+    with pytest.raises(ValueError, match="max_noise_m"):
+        RobotPedestrianPropagation(policy, max_noise_m=-1.0)
+
+
 def test_gated_arp_over_people_rolls_out_only_the_rows_that_track_someone(monkeypatch):
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation, arp_version
 

@@ -14,6 +14,7 @@ see ``ARP_VERSION``).
 
 from __future__ import annotations
 
+import math
 from contextlib import AbstractContextManager, ExitStack, nullcontext
 from typing import TYPE_CHECKING
 
@@ -31,6 +32,7 @@ from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rota
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
 from trl_nav.transforms.action_transform import ActionTransform
+from trl_nav.transforms.anticipative_turn import scan_noise
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
 #: Part of an evaluation cell's model id: a new version recomputes ARP's stored cells. ``arp-2``: an evaluation's
@@ -108,6 +110,9 @@ class RobotPedestrianPropagation(ActionTransform):
         gated: only override when the roll-out predicts a collision or a clearance below R_r + ``gate_margin``.
         gate_margin: the clearance [m] beyond the robot's radius below which a gated ARP overrides (0: only a
             predicted collision) [PROP].
+        max_noise_m: stand down above this lidar noise [PROP] (0: never), as AT's gate does: where the scan's own
+            noise estimate (:func:`~trl_nav.transforms.anticipative_turn.scan_noise`) exceeds it, the local map and
+            the tracks read from that scan say little, and the hybrid action passes (without a roll-out).
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].
         compile: ``True`` (or ``"casts"``): fuse the roll-out's ray casting with ``torch.compile(dynamic=True)``
@@ -125,7 +130,8 @@ class RobotPedestrianPropagation(ActionTransform):
     def __init__(self, policy, sfm: SocialForceDelta | None = None, horizon: int = 20, min_over: str = "any",
                  gated: bool = False, dt: float = 0.2, robot_radius: float = 0.3, agent_radius: float = 0.3,
                  range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0, goal_tolerance: float = 0.3,
-                 moving_speed: float = 0.1, compile: bool = False, gate_margin: float = 0.3) -> None:
+                 moving_speed: float = 0.1, compile: bool = False, gate_margin: float = 0.3,
+                 max_noise_m: float = 0.0) -> None:
         # Reads what the policy reads (its roll-out restarts from the current observation), the scan (the real one
         # under ``lidar_real`` where APP left it), the tracked agents, the robot's velocity and the goal; writes
         # only the action (inv).
@@ -138,6 +144,9 @@ class RobotPedestrianPropagation(ActionTransform):
         self.sfm = sfm or SocialForceDelta(dt=dt)
         if gate_margin < 0:
             raise ValueError(f"gate_margin must be >= 0 [m], got {gate_margin}")
+        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
+            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
+        self.max_noise_m = float(max_noise_m)
         self.horizon, self.min_over, self.gated, self.gate_margin = int(horizon), min_over, gated, float(gate_margin)
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
@@ -225,6 +234,12 @@ class RobotPedestrianPropagation(ActionTransform):
             # person: a row that tracks nobody keeps the hybrid action, and needs no roll-out.
             people = td["agents", "mask"].any(-1)
             live = people if live is None else live.reshape(-1) & people
+        quiet = None
+        if self.max_noise_m > 0:  # too noisy a scan to predict from: the hybrid action (and, on CPU, no roll-out)
+            scan = td.get("lidar_real", None)
+            scan = (td["lidar"] if scan is None else scan)[..., -self.angles.shape[0]:]
+            quiet = scan_noise(scan, self.range_max) <= self.max_noise_m
+            live = quiet if live is None else live.reshape(-1) & quiet
         rows = live_rows(live)
         if rows is not None:
             chosen = td["action"].clone()
@@ -234,6 +249,9 @@ class RobotPedestrianPropagation(ActionTransform):
                 chosen, kstar = chosen.index_put((rows,), c), kstar.index_put((rows,), k)
         else:
             chosen, kstar = self._choose(td)
+            if quiet is not None:  # every row was rolled out (an accelerator): the noisy ones stand down here
+                chosen = torch.where(quiet[:, None], chosen, td["action"])
+                kstar = torch.where(quiet, kstar, 0)
         self.last_k = kstar
         td.set("action", chosen)
         return td
