@@ -312,17 +312,22 @@ def test_arp_rolls_the_policy_and_executes_the_min_distance_action():
         build_strategy(["sfm_delta", "arp"])
 
 
-def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predicted_collision():
+def _dodge_policy():
+    """A policy that drives straight at 0.8 m/s and turns left at 0.9 rad/s once anything is within 1 m."""
     from tensordict.nn import TensorDictModule
 
-    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
-
-    class Dodge(torch.nn.Module):  # straight at 0.8 m/s; turns left at 0.9 rad/s once anything is within 1 m
+    class Dodge(torch.nn.Module):
         def forward(self, lidar, goal):
             near = lidar.amin(-1) < 1.0
             return torch.stack((torch.full_like(near, 0.8, dtype=torch.float32), near.float() * 0.9), -1)
 
-    policy = TensorDictModule(Dodge(), in_keys=["lidar", "goal"], out_keys=["action"])
+    return TensorDictModule(Dodge(), in_keys=["lidar", "goal"], out_keys=["action"])
+
+
+def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predicted_collision():
+    from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
+
+    policy = _dodge_policy()
     # A person walking at the robot, 3 m ahead: row 0 (the person 0.4 m to the right) dodges it at a clearance between
     # R_r and R_r + 0.3 m (a near miss); row 1 (0.3 m to the left) turns into it (a predicted collision).
     hybrid = torch.tensor([[0.8, 0.0]] * 2)
@@ -341,18 +346,11 @@ def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predic
 
 
 def test_arp_stands_down_on_a_scan_noisier_than_max_noise_m_on_both_paths():
-    from tensordict.nn import TensorDictModule
-
     from trl_nav.sim.device import no_host_syncs
     from trl_nav.transforms.anticipative_turn import scan_noise
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 
-    class Dodge(torch.nn.Module):  # straight at 0.8 m/s; turns left at 0.9 rad/s once anything is within 1 m
-        def forward(self, lidar, goal):
-            near = lidar.amin(-1) < 1.0
-            return torch.stack((torch.full_like(near, 0.8, dtype=torch.float32), near.float() * 0.9), -1)
-
-    policy = TensorDictModule(Dodge(), in_keys=["lidar", "goal"], out_keys=["action"])
+    policy = _dodge_policy()
     lidar = torch.full((2, 64), 4.0)  # a wall 4 m around; row 1 seen through 0.8 m of noise
     lidar[1] = (4.0 + 0.8 * torch.randn(64, generator=torch.Generator().manual_seed(0))).clamp(0.5, 4.99)
     assert float(scan_noise(lidar, 5.0)[0]) < 0.3 < float(scan_noise(lidar, 5.0)[1])
