@@ -816,3 +816,21 @@ def test_track_memory_adds_people_out_of_view_where_they_are_and_nothing_with_co
                 td = env.reset(td.set("_reset", td["done"].clone()))
         if coast == 1.0:
             assert added > 20 and near >= 0.9 * added, (added, near)
+
+
+def test_track_memory_declares_its_predictions_unbounded():
+    """A remembered person walking away is predicted beyond the lidar's range: the env's bounded spec of what the
+    sensor sees would reject the report, so the stage declares estimated positions, as the trackers do."""
+    from trl_nav.transforms.track_memory import TrackMemory
+
+    env = make_env("empty_ed_35", batch_size=1, seed=0, num_agents=4)
+    bounded = env.observation_spec["agents", "rel_pos"]
+    mem = TrackMemory(capacity=bounded.shape[-2], coast_s=1.0)
+    wrapped = TransformedEnv(env, mem)
+    k = bounded.shape[-2]
+    pos, vel, mask = torch.zeros(1, k, 2), torch.zeros(1, k, 2), torch.zeros(1, k, dtype=torch.bool)
+    pos[0, 0], vel[0, 0], mask[0, 0] = torch.tensor([5.2, 0.0]), torch.tensor([1.0, 0.0]), True
+    mem.core.update(pos, vel, mask, torch.zeros(1, 2))
+    out = mem.core.update(pos, vel, torch.zeros_like(mask), torch.zeros(1, 2))[0]  # lost: predicted at 5.4 m
+    assert float(out[0, 0, 0]) == pytest.approx(5.4)
+    assert not bounded.is_in(out) and wrapped.observation_spec["agents", "rel_pos"].is_in(out)

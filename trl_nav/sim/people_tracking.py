@@ -47,7 +47,21 @@ def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, g
     return centres, valid
 
 
-class TrackerCore(nn.Module):
+class BatchState(nn.Module):
+    """A module whose per-row state lives in the buffers ``STATE`` names, sized by the batch it last saw: a state dict
+    loads whatever batch size it was saved with."""
+
+    STATE: tuple[str, ...] = ()
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        for name in self.STATE:
+            saved = state_dict.get(prefix + name)
+            if saved is not None:
+                setattr(self, name, torch.zeros_like(saved))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+
+class TrackerCore(BatchState):
     """K track slots in the robot frame, each a constant-velocity Kalman filter ``(x, y, vx, vy)``.
 
     Args:
@@ -149,13 +163,6 @@ class TrackerCore(nn.Module):
         rel_vel = self.x[..., 2:] - forward_velocity(rv)[:, None]
         return self.x[..., :2] * report[..., None], rel_vel * report[..., None], report
 
-    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
-        # The track state is sized by the batch it last saw: take the saved size.
-        for name in self.STATE:
-            saved = state_dict.get(prefix + name)
-            if saved is not None:
-                setattr(self, name, torch.zeros_like(saved))
-        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
 def ego_motion(pos: torch.Tensor, vel: torch.Tensor, robot_vel: torch.Tensor, dt: float):
@@ -170,7 +177,7 @@ def ego_motion(pos: torch.Tensor, vel: torch.Tensor, robot_vel: torch.Tensor, dt
     return torch.stack((c * px - s * py, s * px + c * py), -1), torch.stack((c * vx - s * vy, s * vx + c * vy), -1)
 
 
-class TrackMemory(nn.Module):
+class TrackMemory(BatchState):
     """People who left the tracker's report (out of the field of view, occluded, missed), kept for ``coast_s``
     seconds at their constant-velocity prediction, compensating the robot's own motion.
 
@@ -239,10 +246,3 @@ class TrackMemory(nn.Module):
         self.age = torch.where(out, c_age.gather(1, order), 10**6)
         rel = (self.vel - forward_velocity(speed)[:, None]) * out[..., None]
         return self.pos, rel, out
-
-    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
-        for name in self.STATE:  # sized by the batch it last saw: take the saved size
-            saved = state_dict.get(prefix + name)
-            if saved is not None:
-                setattr(self, name, torch.zeros_like(saved))
-        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)

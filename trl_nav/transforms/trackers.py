@@ -67,9 +67,10 @@ class NoisyTracker(Transform):
 class TrackStateTransform(Transform):
     """A transform around a per-row track state: ``self.core`` holds it in the tensors its ``STATE`` names, sized by
     the batch. A step updates every row (:meth:`_update`); a (partial) reset forgets the reset rows and leaves the
-    others' state untouched (the rows it keeps are not stepped)."""
+    others' state untouched (the rows it keeps are not stepped). Its positions are estimates, so their spec is
+    unbounded (a tracked or predicted person may lie beyond the sensor's range)."""
 
-    core: Any  # an nn.Module whose STATE tuple names its per-row tensors
+    core: Any  # a people_tracking.BatchState
 
     def _update(self, td: TensorDictBase, fresh: torch.Tensor | None = None) -> TensorDictBase:
         raise NotImplementedError
@@ -90,6 +91,10 @@ class TrackStateTransform(Transform):
                 m = fresh.view(b, *([1] * (old.dim() - 1)))
                 setattr(core, n, torch.where(m, getattr(core, n), old))
         return out
+
+    def transform_observation_spec(self, observation_spec):
+        """Declare the keys this transform writes (TorchRL's spec hook): estimated positions, unbounded."""
+        return estimated_positions_spec(observation_spec)
 
     def forward(self, td):
         """Apply to a standalone TensorDict (advances the state)."""
@@ -115,7 +120,3 @@ class LidarTracker(TrackStateTransform):
         rel_pos, rel_vel, mask = self.core.update(td[self.scan_key], td["robot_vel"], fresh)
         td.set("agents", TensorDict({"rel_pos": rel_pos, "rel_vel": rel_vel, "mask": mask}, batch_size=td.batch_size))
         return td
-
-    def transform_observation_spec(self, observation_spec):
-        """Declare the keys this transform writes (TorchRL's spec hook)."""
-        return estimated_positions_spec(observation_spec)
