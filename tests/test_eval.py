@@ -137,6 +137,8 @@ def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     ({"trackers": ["radar"]}, "unknown tracker"),
     ({"scenarios": {"x": {"scenario": "train", "overrides": {"num_agent": 3}}}}, "unknown override"),
     ({"x_label": "speed"}, r"x_label is set .* no x value"),
+    ({"x_label": "speed", "scenarios": {"a": {"scenario": "empty", "x": 1.0}, "b": {"scenario": "train", "x": 1.0}}},
+     r"scenarios 'a' and 'b' share x = 1.0"),
     ({"scenarios": {"x": {"scenario": "empty_crossing", "overrides": {"crossing_cases": [99]}}}}, "crossing_cases"),
 ])
 def test_bad_recipes_fail_before_running(tiny_recipe, tmp_path, patch, match):

@@ -141,6 +141,12 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
         missing = [k for k, s in recipe.scenarios.items() if s.x is None]
         if missing:
             raise ConfigError(f"{path}: x_label is set (a sweep) but scenarios {missing} have no x value")
+        seen: dict[float, str] = {}
+        for k, s in recipe.scenarios.items():  # one point per x on each line of the sweep plot
+            if s.x in seen:
+                raise ConfigError(f"{path}: x_label is set (a sweep) but scenarios {seen[s.x]!r} and {k!r} share "
+                                  f"x = {s.x}; each scenario of a sweep needs its own x")
+            seen[s.x] = k
     bad = [t for t in recipe.trackers if t not in TRACKERS]
     if bad:
         raise ConfigError(f"{path}: unknown tracker(s) {bad}; valid: {', '.join(TRACKERS)}")
