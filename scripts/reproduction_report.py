@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from trl_nav.atomic import atomic_write_text  # noqa: E402
-from trl_nav.eval.reproduction import PAPER, claim_rows, comparison_table, sr_cr_tr  # noqa: E402
+from trl_nav.eval.metrics import mcnemar_exact, paired_difference_interval  # noqa: E402
+from trl_nav.eval.reproduction import CLAIMS, PAPER, claim_rows, comparison_table, judge, sr_cr_tr  # noqa: E402
 from trl_nav.train.checkpoint import file_sha256  # noqa: E402
 
 EXPERIMENTS = {  # name -> (recipe, title)
@@ -52,6 +53,10 @@ SECTIONS = {
     "driving": ("recipes/eval_driving.yaml", "How the policies drive: static maps, SPL and smoothness"),
     "robot_awareness": ("recipes/eval_robot_awareness.yaml",
                         "Robot-blind vs robot-aware pedestrians (SPEC O-17), against the seed's Table 3 hybrid column"),
+    "table1_precision": ("recipes/eval_table1_precision.yaml",
+                         "Table 1's orderings at 400 episodes per cell, and pooled over its six rows"),
+    "noise_precision": ("recipes/eval_noise_precision.yaml",
+                        "The noise study's bar at 400 episodes per cell (σ_lidar 0.1 against 0.8, Building 2)"),
 }
 #: The sections that are experiments of the paper (the others, like the extra columns, go beyond it).
 PAPER_SECTIONS = ["encounters"]
@@ -105,6 +110,54 @@ def _section(name: str, res: dict) -> list[str]:
             n = s.split("-")[1].split()[0] if "-" in s else ""
             vals = [sr_cr_tr(cells[f"{s}/{m}/{t}"]) if f"{s}/{m}/{t}" in cells else "—" for m in models]
             lines.append(f"| {s} | " + " | ".join(vals) + f" | {paper.get(n, '—')} |")
+        return lines
+    if name == "table1_precision":
+        lines = ["Each claim of Table 1 per row and pooled over the rows (every row's episodes side by side: "
+                 f"{len(scen)} × {rec['episodes']} paired episodes); the difference with its paired Wald 95 % "
+                 "interval, the exact McNemar p and the verdict of the full table's rule.", "",
+                 "| claim | row | SR [%] | Δ SR [points] (95 % CI) | McNemar p | verdict |",
+                 "|---|---|---|---|---|---|"]
+        for table, better, worse, strict in CLAIMS:
+            if table != "table1" or better not in models or worse not in models:
+                continue
+            pooled_b: list[int] = []
+            pooled_w: list[int] = []
+            for row in [*scen, "pooled"]:
+                if row == "pooled":
+                    cb, cw = {"outcomes": pooled_b}, {"outcomes": pooled_w}
+                    for c in (cb, cw):
+                        c["SR"] = 100 * sum(o == 0 for o in c["outcomes"]) / len(c["outcomes"])
+                else:
+                    cb, cw = cells.get(f"{row}/{better}/{t}"), cells.get(f"{row}/{worse}/{t}")
+                    if cb is None or cw is None:
+                        continue
+                    pooled_b += cb["outcomes"]
+                    pooled_w += cw["outcomes"]
+                verdict, _, p = judge(cb, cw, strict)
+                d, dlo, dhi = paired_difference_interval([o == 0 for o in cw["outcomes"]],
+                                                         [o == 0 for o in cb["outcomes"]])
+                label = f"**{row}**" if row == "pooled" else row
+                lines.append(f"| {better} {'>' if strict else '≥'} {worse} | {label} | {cb['SR']:.1f} vs "
+                             f"{cw['SR']:.1f} | {d:+.1f} ({dlo:+.1f}, {dhi:+.1f}) | {p:.3g} | {verdict} |")
+        return lines
+    if name == "noise_precision":
+        lo, hi = scen[0], scen[-1]
+        lines = [f"SR from `{lo}` to `{hi}` on the same episodes (same starts, goals and crowds; other noise draws); "
+                 "the change with its paired Wald 95 % interval and the exact McNemar p. The issue's bar: a drop of "
+                 "less than 3 points.", "",
+                 f"| model (tracker) | SR {lo} [%] | SR {hi} [%] | change [points] (95 % CI) | McNemar p | bar |",
+                 "|---|---|---|---|---|---|"]
+        for tr in trackers:
+            for m in models:
+                a, b = cells.get(f"{lo}/{m}/{tr}"), cells.get(f"{hi}/{m}/{tr}")
+                if a is None or b is None:
+                    continue
+                sa, sb = [o == 0 for o in a["outcomes"]], [o == 0 for o in b["outcomes"]]
+                d, dlo, dhi = paired_difference_interval(sa, sb)
+                p = mcnemar_exact(sa, sb)["p_value"]
+                bar = "met" if d > -3 else "missed"
+                lines.append(f"| {m} ({tr}) | {a['SR']:.1f} | {b['SR']:.1f} | {d:+.1f} ({dlo:+.1f}, {dhi:+.1f}) | "
+                             f"{p:.3g} | {bar} |")
         return lines
     return []
 

@@ -11,7 +11,7 @@ from conftest import write_tiny_eval_recipe
 from trl_nav import make_env
 from trl_nav.cli import main
 from trl_nav.eval.harness import Harness, load_recipe
-from trl_nav.eval.metrics import mcnemar_exact, summarize, wilson_interval
+from trl_nav.eval.metrics import mcnemar_exact, paired_difference_interval, summarize, wilson_interval
 from trl_nav.typed_config import ConfigError
 
 
@@ -33,6 +33,25 @@ def test_mcnemar_exact_on_hand_built_pairs():
     assert r["p_value"] == pytest.approx(0.7539, abs=1e-4)
     with pytest.raises(ValueError, match="same episodes"):
         mcnemar_exact([True], [True, False])
+
+
+def test_paired_difference_interval_against_a_simulation():
+    # Known difference and discordant rates: the interval is centred on the observed difference, and over many
+    # simulated paired samples it covers the true difference about 95 % of the time.
+    rng = np.random.default_rng(0)
+    n, p_a_only, p_b_only = 400, 0.06, 0.02  # true difference: -4 points
+    cover = 0
+    for _ in range(2000):
+        u = rng.random(n)
+        a = [bool(x < p_a_only) or x >= p_a_only + p_b_only for x in u]
+        b = [bool(p_a_only <= x < p_a_only + p_b_only) or x >= p_a_only + p_b_only for x in u]
+        d, lo, hi = paired_difference_interval(a, b)
+        assert lo <= d <= hi
+        cover += lo <= -4.0 <= hi
+    assert 0.93 <= cover / 2000 <= 0.97
+    assert paired_difference_interval([True, False], [True, False]) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="same episodes"):
+        paired_difference_interval([True], [True, False])
 
 
 def test_summarize_sums_to_100_and_splits_collisions():
@@ -137,6 +156,15 @@ def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     ({"trackers": ["radar"]}, "unknown tracker"),
     ({"scenarios": {"x": {"scenario": "train", "overrides": {"num_agent": 3}}}}, "unknown override"),
     ({"x_label": "speed"}, r"x_label is set .* no x value"),
+    ({"trackers": ["lidar"], "models": {"m": {"strategy": "hybrid", "params": {"lidar_tracker": {"gate": 1.0}}}}},
+     r"models.m: .*'gate'"),
+    ({"trackers": ["lidar"], "models": {"m": {"strategy": "hybrid", "params": {"lidar_tracker": {"capacity": 3}}}}},
+     r"models.m: params.lidar_tracker \['capacity'\]: the tracker's layout comes from the env"),
+    ({"models": {"m": {"strategy": "hybrid", "params": {"at": {"min_points": 3}}}}},
+     r"models.m: parameters given for transform\(s\) \['at'\] that are not in the strategy"),
+    ({"trackers": ["lidar"], "models": {"m": {"strategy": "hybrid",
+                                               "params": {"lidar_tracker": {"scan_noise_weight": -1}}}}},
+     r"models.m: scan_noise_weight must be"),
     ({"x_label": "speed", "scenarios": {"a": {"scenario": "empty", "x": 1.0}, "b": {"scenario": "train", "x": 1.0}}},
      r"scenarios 'a' and 'b' share x = 1.0"),
     ({"scenarios": {"x": {"scenario": "empty_crossing", "overrides": {"crossing_cases": [99]}}}}, "crossing_cases"),
@@ -210,7 +238,23 @@ def test_reproduction_report_from_results(tmp_path):
     sw = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "x_label": "agent speed [m/s]",
                      "models": {"APP": {}}, "scenarios": {"v1": {"x": 1.0}, "v6": {"x": 6.0}}},
           "cells": {"v1/APP/gt": cell("v1", "APP", "gt", 15), "v6/APP/gt": cell("v6", "APP", "gt", 3)}}
-    for name, res in (("table3", t3), ("speed_sweep", sw)):
+    def paired(s, m, t, succ_eps, n=20):  # a cell that succeeds on exactly the episodes ``succ_eps``
+        c = cell(s, m, t, 0, n)
+        c["outcomes"] = [0 if i in succ_eps else 1 for i in range(n)]
+        c["SR"] = 100 * len(succ_eps) / n
+        return c
+
+    # Table 1's claims per row and pooled: the hybrid succeeds on 2 more episodes than OP-DDPG in each row.
+    t1p = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "models": {"OP-DDPG": {}, "Hybrid": {}},
+                      "scenarios": {"B1": {"x": None}, "B2": {"x": None}}},
+           "cells": {**{f"{r}/OP-DDPG/gt": paired(r, "OP-DDPG", "gt", set(range(10))) for r in ("B1", "B2")},
+                     **{f"{r}/Hybrid/gt": paired(r, "Hybrid", "gt", set(range(12))) for r in ("B1", "B2")}}}
+    # The noise bar: 18 of 20 at the low end, 14 at the high end (the same episodes and 4 lost): a drop of 20.
+    npc = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "models": {"APP": {}},
+                      "scenarios": {"sigma 0.1": {"x": None}, "sigma 0.8": {"x": None}}},
+           "cells": {"sigma 0.1/APP/gt": paired("sigma 0.1", "APP", "gt", set(range(18))),
+                     "sigma 0.8/APP/gt": paired("sigma 0.8", "APP", "gt", set(range(14)))}}
+    for name, res in (("table3", t3), ("speed_sweep", sw), ("table1_precision", t1p), ("noise_precision", npc)):
         (tmp_path / name).mkdir()
         (tmp_path / name / "results.json").write_text(json.dumps(res))
     out = tmp_path / "R.md"
@@ -222,6 +266,10 @@ def test_reproduction_report_from_results(tmp_path):
     assert "| APP > Hybrid | E. Map ED-35 | gt | 90 vs 25 | +65 |" in text and "| holds |" in text
     assert "| APP (gt) | 75 | 15 | -60 |" in text
     assert "Table 2 (E2)" in text and "Not run yet" in text
+    # Per row 2 discordant pairs of 20 (p = 0.5), pooled 4 of 40 (p = 0.125); d = +10 points, Wald ± 13.1 per row.
+    assert "| Hybrid > OP-DDPG | B1 | 60.0 vs 50.0 | +10.0 (-3.1, +23.1) | 0.5 | not significant |" in text
+    assert "| Hybrid > OP-DDPG | **pooled** | 60.0 vs 50.0 | +10.0 (+0.7, +19.3) | 0.125 | not significant |" in text
+    assert "| APP (gt) | 90.0 | 70.0 | -20.0 (-37.5, -2.5) | 0.125 | missed |" in text
     assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
     # Weights that are not the shipped checkpoints/op_ddpg.pt (nor any file there) are flagged as such.
     assert "**Not the shipped policy:** weights sha256 abc123 (no file in `checkpoints/`)" in text

@@ -111,6 +111,31 @@ def test_app_inserts_virtual_obstacles_only():
     assert float(out["lidar"][0, beam]) == pytest.approx(math.hypot(2, 1) - 0.35, abs=0.05)
 
 
+def test_app_noise_gate_stands_down_only_on_a_noisy_scan():
+    """max_noise_m: two rows with the same tracked person 3 m ahead; row 0's scan is clean (walls 2 m away on 48
+    beams), row 1's the same with σ 0.8 m noise. The gate at 0.3 m keeps row 0's circles exactly and draws
+    none in row 1, where the policy then sees the real scan; without the gate both rows get circles."""
+    g = torch.Generator().manual_seed(0)
+    clean = torch.full((64,), 5.0)
+    clean[:24], clean[40:] = 2.0, 2.0
+    clean[30:34] = 2.7  # the person's disc on the central beams
+    noisy = (clean + 0.8 * torch.randn(64, generator=g) * (clean < 5.0)).clamp(0.0, 5.0)
+    noisy[30:34] = clean[30:34]  # the person still returns where its disc is (the detection test passes)
+    lidar = torch.stack((clean, noisy))
+    args = (torch.tensor([[[3.0, 0.0]]] * 2), torch.tensor([[[-1.0, 1.0]]] * 2), torch.tensor([[True]] * 2),
+            torch.zeros(2), lidar, beam_angles())
+    ungated, gated = app_circles(*args), app_circles(*args, max_noise_m=0.3)
+    assert (ungated[:, :, 2] > 0).any(-1).all()
+    assert torch.equal(gated[0], ungated[0]) and float(gated[1, :, 2].abs().sum()) == 0.0
+    td = TensorDict({"lidar": lidar.clone(), "robot_vel": torch.zeros(2, 2),
+                     "agents": TensorDict({"rel_pos": args[0], "rel_vel": args[1], "mask": args[2]}, batch_size=[2])},
+                    batch_size=[2])
+    out = PedestrianPropagation(max_noise_m=0.3)(td)
+    assert torch.equal(out["lidar"][1], lidar[1]) and (out["lidar"][0] < lidar[0]).any()
+    with pytest.raises(ValueError, match="max_noise_m"):
+        PedestrianPropagation(max_noise_m=float("nan"))
+
+
 TRANSFORMS = {"sfm_delta": lambda: SocialForceDelta(), "app": lambda: PedestrianPropagation()}
 
 
@@ -181,8 +206,8 @@ def test_scan_noise_estimates_sigma_and_the_gate_stands_at_down_on_a_noisy_scan(
     """scan_noise recovers σ from one scan (a wall 2 m away on every beam; 0 without returns), and AT with
     max_noise_m starts no turn where the scan is noisier than that, while the same wall ahead fires it on a
     clean scan."""
+    from trl_nav.sim.geometry import scan_noise
     from trl_nav.transforms import AnticipativeTurn
-    from trl_nav.transforms.anticipative_turn import scan_noise
 
     g = torch.Generator().manual_seed(0)
     for sigma in (0.1, 0.4, 0.8):
@@ -266,6 +291,71 @@ def test_lidar_tracker_follows_a_walking_person():
     assert float((est["rel_vel"][0, k] - gt["rel_vel"][0, 0]).norm()) < 0.25
 
 
+def _static_person_scans(sigma: float, steps: int, seed: int = 0) -> torch.Tensor:
+    """``(steps, 1, 64)`` noisy scans of a still robot: a wall 3 m away on beams 0-19, a person-sized arc at 2 m
+    on beams 30-34 (the 220° layout: ~0.6 m wide), max range elsewhere; Gaussian range noise σ on the returns."""
+    g = torch.Generator().manual_seed(seed)
+    clean = torch.full((64,), 5.0)
+    clean[:20], clean[30:35] = 3.0, 2.0
+    ret = clean < 5.0
+    noisy = clean + sigma * torch.randn(steps, 1, 64, generator=g) * ret
+    return noisy.clamp(0.0, 5.0)
+
+
+def test_lidar_tracker_scan_noise_weight_is_the_kalman_r_of_the_scans_noise():
+    """With scan_noise_weight w, each step's measurement noise is meas_std² + w·σ̂² (σ̂ the scan's own estimate):
+    a tracker with w = 1 evolves exactly as one with that R fixed, on scans whose σ̂ is the same every step."""
+    from trl_nav.sim.geometry import scan_noise
+    from trl_nav.sim.people_tracking import TrackerCore
+
+    scans = _static_person_scans(0.1, 1)[0]
+    sig = float(scan_noise(scans, 5.0)[0])
+    assert 0.02 < sig < 0.4
+    a = TrackerCore(scan_noise_weight=1.0)
+    b = TrackerCore(meas_std=(0.1 ** 2 + sig ** 2) ** 0.5)
+    still = torch.zeros(1, 2)
+    for _ in range(8):  # the same scan each step: the same σ̂
+        out_a, out_b = a.update(scans, still), b.update(scans, still)
+    assert bool(out_a[2].any())
+    for x, y in zip(out_a, out_b):
+        assert torch.allclose(x, y, atol=1e-6)
+    with pytest.raises(ValueError, match="scan_noise_weight"):
+        TrackerCore(scan_noise_weight=-1.0)
+
+
+def test_lidar_tracker_weighs_detections_by_the_scan_noise_under_heavy_noise():
+    """A person standing still 2 m ahead of a still robot, σ_lidar 0.3 m: with the fixed R the cluster centre's
+    jitter becomes velocity; weighing each detection by the scan's own noise (w = 1) keeps the estimate near 0."""
+    from trl_nav.sim.people_tracking import TrackerCore
+
+    scans = _static_person_scans(0.3, 60)
+    speeds = {}
+    for w in (0.0, 1.0):
+        core, still, sp = TrackerCore(scan_noise_weight=w), torch.zeros(1, 2), []
+        for t in range(60):
+            _, rel_vel, mask = core.update(scans[t], still)
+            near = mask[0] & (torch.linalg.vector_norm(core.x[0, :, :2] - torch.tensor([2.0, 0.0]), dim=-1) < 0.6)
+            sp += torch.linalg.vector_norm(rel_vel[0][near], dim=-1).tolist()
+        assert len(sp) > 20  # the person is tracked either way
+        speeds[w] = sum(sp) / len(sp)
+    assert speeds[1.0] < 0.6 * speeds[0.0]
+
+
+def test_tracker_options_reach_the_lidar_tracker_and_the_layout_stays_the_envs():
+    from trl_nav.transforms.strategy import make_tracker, with_strategy
+    from trl_nav.transforms.trackers import LidarTracker
+
+    env = make_env("empty_ed_35", batch_size=2, num_agents=5)
+    wrapped = with_strategy(env, "hybrid", tracker="lidar",
+                            lidar_tracker={"scan_noise_weight": 1.0, "confirm_hits": 3})
+    (trk,) = [t for t in wrapped.transform if isinstance(t, LidarTracker)]
+    assert trk.core.scan_noise_weight == 1.0 and trk.core.confirm_hits == 3
+    assert trk.core.k == env.cfg.max_tracked  # the layout from the env
+    assert make_tracker("gt", env, scan_noise_weight=1.0) is None  # ground truth: no tracker, no options
+    with pytest.raises(ValueError, match=r"\['num_beams'\] come from the env"):
+        make_tracker("lidar", env, num_beams=32)
+
+
 def test_noisy_tracker_and_tracker_contract():
     from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
 
@@ -347,7 +437,7 @@ def test_gated_arp_overrides_below_its_margin_and_with_margin_0_only_on_a_predic
 
 def test_arp_stands_down_on_a_scan_noisier_than_max_noise_m_on_both_paths():
     from trl_nav.sim.device import no_host_syncs
-    from trl_nav.transforms.anticipative_turn import scan_noise
+    from trl_nav.sim.geometry import scan_noise
     from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
 
     policy = _dodge_policy()

@@ -105,6 +105,21 @@ def _is_planner(spec: ModelSpec) -> bool:
     return isinstance(spec.strategy, str) and spec.strategy in PLANNER_PRESETS
 
 
+def _validate_tracker_options(params: dict) -> None:
+    """``params.lidar_tracker`` / ``params.noisy_tracker`` of a model: that tracker's options (its cells use them;
+    a ground-truth cell has no tracker)."""
+    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
+
+    for kind, cls in (("lidar", LidarTracker), ("noisy", NoisyTracker)):
+        options = params.get(f"{kind}_tracker", {})
+        if not isinstance(options, dict):
+            raise ValueError(f"params.{kind}_tracker must be a mapping of tracker options, got {options!r}")
+        layout = sorted(set(options) & {"capacity", "dt", "range_max", "num_beams", "fov_deg", "scan_key"})
+        if layout:
+            raise ValueError(f"params.{kind}_tracker {layout}: the tracker's layout comes from the env")
+        cls(**options)  # raises TypeError / ValueError naming the bad option or value
+
+
 def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
     """Fail before any episode runs: unknown scenario, override, model strategy, tracker or checkpoint."""
     if not recipe.scenarios or not recipe.models:
@@ -126,10 +141,16 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
                 if m.checkpoint is not None:
                     raise ValueError(f"strategy {m.strategy} is a map-based planner: it takes no checkpoint")
                 DWAConfig(**m.params.get("dwa", {}))
-                extra = sorted(set(m.params) - {"dwa", "app"})
+                extra = sorted(set(m.params) - {"dwa", "app", "lidar_tracker", "noisy_tracker"})
                 if extra:
-                    raise ValueError(f"params {extra}: a planner model takes params.dwa (DWAConfig fields) and "
-                                     "params.app")
+                    raise ValueError(f"params {extra}: a planner model takes params.dwa (DWAConfig fields), "
+                                     "params.app and the trackers' options (params.lidar_tracker, noisy_tracker)")
+            _validate_tracker_options(m.params)
+            if not _is_planner(m):
+                stray = sorted(set(m.params) - set(_strategy_names(m)) - {"lidar_tracker", "noisy_tracker"})
+                if stray:  # the same words as build_strategy's, before any cell runs
+                    raise ValueError(f"parameters given for transform(s) {stray} that are not in the strategy "
+                                     f"{_strategy_names(m)}")
         except (ValueError, TypeError) as err:
             raise ConfigError(f"{path}: models.{key}: {err}") from None
         if _is_planner(m):
@@ -141,7 +162,7 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
         missing = [k for k, s in recipe.scenarios.items() if s.x is None]
         if missing:
             raise ConfigError(f"{path}: x_label is set (a sweep) but scenarios {missing} have no x value")
-        seen: dict[float, str] = {}
+        seen: dict[float | None, str] = {}
         for k, s in recipe.scenarios.items():  # one point per x on each line of the sweep plot
             if s.x in seen:
                 raise ConfigError(f"{path}: x_label is set (a sweep) but scenarios {seen[s.x]!r} and {k!r} share "

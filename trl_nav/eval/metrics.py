@@ -54,6 +54,30 @@ def mcnemar_exact(a_success: list[bool], b_success: list[bool]) -> dict:
     return {"b_only": b_only, "a_only": a_only, "p_value": min(1.0, 2 * tail)}
 
 
+def paired_difference_interval(a_success: list[bool], b_success: list[bool], z: float = 1.959964
+                               ) -> tuple[float, float, float]:
+    """SR(B) − SR(A) on paired episodes and its Wald 95 % interval, in points (percent).
+
+    The pairing removes the spread of episode difficulty shared by both, so the interval is narrower than that of
+    two independent proportions; it rests only on the discordant episodes (B-only and A-only successes).
+
+    Example:
+        >>> d, lo, hi = paired_difference_interval([True] * 90 + [False] * 10, [True] * 85 + [False] * 15)
+        >>> round(d, 1), round(lo, 1), round(hi, 1)
+        (-5.0, -9.3, -0.7)
+    """
+    if len(a_success) != len(b_success):
+        raise ValueError(f"paired difference needs the same episodes: {len(a_success)} vs {len(b_success)}")
+    n = len(a_success)
+    if n == 0:
+        raise ValueError("paired difference of no episodes")
+    b_only = sum(1 for a, b in zip(a_success, b_success) if b and not a)
+    a_only = sum(1 for a, b in zip(a_success, b_success) if a and not b)
+    d = (b_only - a_only) / n
+    half = z * math.sqrt(max(0.0, (b_only + a_only) / n - d * d) / n)
+    return 100 * d, 100 * (d - half), 100 * (d + half)
+
+
 def outcome_rates(outcomes) -> dict[str, float]:
     """SR, CR, TR [%] of per-episode outcomes (0 success, 1 collision, 2 timeout; any iterable of ints)."""
     outcomes = [int(o) for o in outcomes]

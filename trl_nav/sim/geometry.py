@@ -107,3 +107,14 @@ def scan_points(ranges: torch.Tensor, angles: torch.Tensor, range_max: float) ->
     """Sensor-frame points ``(B, N, 2)`` of a scan ``(B, N)`` at beam ``angles`` ``(N,)`` and which beams hold
     a return (:func:`scan_returns`)."""
     return ranges[..., None] * unit_vector(angles), scan_returns(ranges, range_max)
+
+
+def scan_noise(ranges: torch.Tensor, range_max: float) -> torch.Tensor:
+    """Robust per-scan estimate ``(B,)`` of the lidar's range noise σ [m] from a scan ``(B, N)``: the median
+    |r_i − r_(i+1)| over neighbouring beams that both hold a return, / (√2 · 0.6745) (the median of |N(0, 2σ²)|).
+    Walls seen 3.5° apart add a few centimetres; a scan with fewer than 2 such pairs gives 0 (no evidence)."""
+    r, ret = ranges, scan_returns(ranges, range_max)
+    both = ret[..., 1:] & ret[..., :-1]
+    diff = torch.where(both, (r[..., 1:] - r[..., :-1]).abs(), torch.full_like(r[..., 1:], float("nan")))
+    med = torch.nanmedian(diff, dim=-1).values
+    return torch.where(both.sum(-1) >= 2, med, torch.zeros_like(med)) / (math.sqrt(2.0) * 0.6745)

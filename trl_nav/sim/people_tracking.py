@@ -5,12 +5,13 @@ Runs on the robot without TorchRL (``trl_nav.robot``) and inside the ``LidarTrac
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
 
-from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, scan_points
+from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, scan_noise, scan_points
 from trl_nav.sim.lidar import beam_angles
 
 
@@ -70,6 +71,11 @@ class TrackerCore(BatchState):
         gate_m: association gate [m]; max_misses: steps a track survives without a detection;
         confirm_hits: detections before a track is reported.
         meas_std: cluster-centre noise [m]; accel_std: process noise [m/s²].
+        scan_noise_weight: [PROP] a detection's measurement variance grows with the scan's own noise estimate σ̂
+            (:func:`~trl_nav.sim.geometry.scan_noise`, per row and step): R = (meas_std² + w · σ̂²) · I. 0 (default)
+            keeps R fixed. Under heavy lidar noise the cluster centres jitter by ~σ̂; a fixed R turns that jitter
+            into velocity, and walls into "people" walking about; w = 1 weighs each detection by the noise the
+            scan shows.
     """
 
     STATE = ("x", "P", "hits", "misses")
@@ -85,9 +91,12 @@ class TrackerCore(BatchState):
 
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
-                 meas_std: float = 0.1, accel_std: float = 1.0) -> None:
+                 meas_std: float = 0.1, accel_std: float = 1.0, scan_noise_weight: float = 0.0) -> None:
         super().__init__()
+        if not (math.isfinite(scan_noise_weight) and scan_noise_weight >= 0):
+            raise ValueError(f"scan_noise_weight must be a finite number >= 0 (0: fixed R), got {scan_noise_weight}")
         self.k, self.dt, self.range_max, self.gate = capacity, dt, range_max, gate_m
+        self.scan_noise_weight = float(scan_noise_weight)
         self.max_misses, self.confirm_hits = max_misses, confirm_hits
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         f = torch.eye(4)
@@ -136,7 +145,11 @@ class TrackerCore(BatchState):
         z = det.gather(1, best_det[..., None].expand(-1, -1, 2))
         h = torch.zeros(2, 4, device=dev)
         h[0, 0] = h[1, 1] = 1.0
-        s = h @ self.P @ h.T + self.R
+        r = self.R
+        if self.scan_noise_weight > 0:  # per row: (B, 1, 2, 2), broadcast over the K slots
+            var = self.scan_noise_weight * scan_noise(scan, self.range_max) ** 2
+            r = r + var[:, None, None, None] * torch.eye(2, device=dev)
+        s = h @ self.P @ h.T + r
         gain = self.P @ h.T @ torch.linalg.inv(s)
         x_new = self.x + (gain @ (z - self.x[..., :2])[..., None]).squeeze(-1)
         p_new = (torch.eye(4, device=dev) - gain @ h) @ self.P

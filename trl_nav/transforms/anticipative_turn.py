@@ -16,7 +16,7 @@ import torch
 from tensordict import TensorDictBase
 
 from trl_nav.envs.observation import agent_keys, env_generator, reset_rows
-from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_points, scan_returns
+from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_noise, scan_points
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
 
@@ -29,17 +29,6 @@ def swept_hits(points: torch.Tensor, valid: torch.Tensor, end: torch.Tensor, rad
     d = point_segment_distance(points, seg)[0]
     inside = (d < radius) & valid
     return inside.any(-1) if min_points <= 1 else inside.sum(-1) >= min_points
-
-
-def scan_noise(ranges: torch.Tensor, range_max: float) -> torch.Tensor:
-    """Robust per-scan estimate ``(B,)`` of the lidar's range noise σ [m] from a scan ``(B, N)``: the median
-    |r_i − r_(i+1)| over neighbouring beams that both hold a return, / (√2 · 0.6745) (the median of |N(0, 2σ²)|).
-    Walls seen 3.5° apart add a few centimetres; a scan with fewer than 2 such pairs gives 0 (no evidence)."""
-    r, ret = ranges, scan_returns(ranges, range_max)
-    both = ret[..., 1:] & ret[..., :-1]
-    diff = torch.where(both, (r[..., 1:] - r[..., :-1]).abs(), torch.full_like(r[..., 1:], float("nan")))
-    med = torch.nanmedian(diff, dim=-1).values
-    return torch.where(both.sum(-1) >= 2, med, torch.zeros_like(med)) / (math.sqrt(2.0) * 0.6745)
 
 
 class AnticipativeTurn(ActionTransform):

@@ -28,11 +28,10 @@ from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
 from trl_nav.sim.device import host_reads_ok, live_rows
-from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_points
+from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_noise, scan_points
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
 from trl_nav.transforms.action_transform import ActionTransform
-from trl_nav.transforms.anticipative_turn import scan_noise
 from trl_nav.transforms.social_force_delta import SocialForceDelta
 
 #: Part of an evaluation cell's model id: a new version recomputes ARP's stored cells. ``arp-2``: an evaluation's
@@ -111,7 +110,7 @@ class RobotPedestrianPropagation(ActionTransform):
         gate_margin: the clearance [m] beyond the robot's radius below which a gated ARP overrides (0: only a
             predicted collision) [PROP].
         max_noise_m: stand down above this lidar noise [PROP] (0: never), as AT's gate does: where the scan's own
-            noise estimate (:func:`~trl_nav.transforms.anticipative_turn.scan_noise`) exceeds it, the local map and
+            noise estimate (:func:`~trl_nav.sim.geometry.scan_noise`) exceeds it, the local map and
             the tracks read from that scan say little, and the hybrid action passes (without a roll-out).
         dt, robot_radius, agent_radius, range_max, num_beams, fov_deg, goal_tolerance: world constants.
         moving_speed: agents faster than this are propagated; slower ones are static obstacles [m/s].

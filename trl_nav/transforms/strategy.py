@@ -117,8 +117,10 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
 TRACKERS = ("gt", "noisy", "lidar")
 
 
-def make_tracker(kind: str, env: EnvBase | None = None):
-    """The tracker transform for ``kind`` (``gt`` = the env's own ground truth: None)."""
+def make_tracker(kind: str, env: EnvBase | None = None, **options):
+    """The tracker transform for ``kind`` (``gt`` = the env's own ground truth: None, and ``options`` do not
+    apply); ``options``: keyword arguments of :class:`~trl_nav.transforms.trackers.LidarTracker` (beyond the
+    lidar layout, which comes from the env) or of :class:`~trl_nav.transforms.trackers.NoisyTracker`."""
     if kind not in TRACKERS:
         raise ValueError(f"unknown tracker {kind!r}; valid: {', '.join(TRACKERS)}")
     if kind == "gt":
@@ -126,19 +128,26 @@ def make_tracker(kind: str, env: EnvBase | None = None):
     from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
 
     if kind == "noisy":
-        return NoisyTracker()
+        return NoisyTracker(**options)
     if env is None:
         raise ValueError("the lidar tracker is sized from the env (beams, FOV, range): pass env=<the env>")
     base = env.base_env if hasattr(env, "base_env") else env
     c = base.cfg
-    return LidarTracker(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams,
-                        fov_deg=c.fov_deg)
+    layout = dict(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams, fov_deg=c.fov_deg)
+    given = sorted(set(layout) & set(options))
+    if given:
+        raise ValueError(f"tracker options {given} come from the env (its lidar layout and step); give only the "
+                         "tracker's own options (gate_m, max_misses, confirm_hits, meas_std, accel_std, "
+                         "scan_noise_weight)")
+    return LidarTracker(**layout, **options)
 
 
 def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", planner: bool = False,
                   **params) -> EnvBase:
     """``env`` wrapped with a tracker and a strategy (a preset name or a list of transform names);
-    ``planner``: the transforms wrap a map-based planner (``PLANNER_PRESETS``).
+    ``planner``: the transforms wrap a map-based planner (``PLANNER_PRESETS``). ``params``: ``{stage: {kwarg:
+    value}}``; under ``lidar_tracker`` / ``noisy_tracker`` the options of that tracker (:func:`make_tracker`),
+    used where ``tracker`` names it.
 
     With an observation history (θ_n > 1: ``env`` is a ``TransformedEnv`` holding a ``CatFrames``), the tracker
     and the strategy are inserted into ``env``'s own transforms just before the history
@@ -150,7 +159,8 @@ def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: st
             raise ValueError(f"unknown strategy {names!r}; presets: {', '.join(presets)}")
         names = presets[names]
     parts = []
-    t = make_tracker(tracker, env)
+    options = {kind: params.pop(f"{kind}_tracker", {}) for kind in ("lidar", "noisy")}
+    t = make_tracker(tracker, env, **options.get(tracker, {}))
     if t is not None:
         parts.append(t)
     if names:
