@@ -37,3 +37,10 @@ models:
   # + AT's noise gate (max_noise_m 0.3: AT stands down where the scan's own noise estimate exceeds 0.3 m), chosen on
   # the training pool by recipes/sweep_at_noise_gate.yaml
   APP+AT (robust, gated): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3, max_noise_m: 0.3}}}
+  # APP's noise gate too (app.max_noise_m 0.3: APP draws no circles where the scan's own noise estimate exceeds
+  # 0.3 m, AT's threshold; recipes/sweep_app_noise_gate.yaml checked it on the training pool, docs/evaluation.md)
+  APP (noise-gated): {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                              app: {max_noise_m: 0.3}}}
+  APP+AT (noise-gated): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                                    app: {max_noise_m: 0.3},
+                                                    at: {min_points: 3, confirm_steps: 3, max_noise_m: 0.3}}}

@@ -20,3 +20,10 @@ models:
                                                                            obstacle_d_max: 1.0},
                                                                arp: {compile: rollout, gated: true, gate_margin: 0.0,
                                                                      min_over: moving_only, max_noise_m: 0.3}}}
+  # APP's noise gate too (app.max_noise_m 0.3: APP draws no circles where the scan's own noise estimate exceeds
+  # 0.3 m, AT's threshold; recipes/sweep_app_noise_gate.yaml checked it on the training pool, docs/evaluation.md)
+  APP (noise-gated): {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                              app: {max_noise_m: 0.3}}}
+  APP+AT (noise-gated): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                                    app: {max_noise_m: 0.3},
+                                                    at: {min_points: 3, confirm_steps: 3, max_noise_m: 0.3}}}

@@ -105,3 +105,49 @@ def test_pipeline_export_equals_the_eager_transform_stack(checkpoint):
                          capture_output=True, text=True, cwd=tmp, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert torch.equal(torch.load(tmp / "pout.pt", weights_only=True), eager)
+
+
+def test_pipeline_export_of_an_evaluated_model_equals_its_transforms(checkpoint, tmp_path):
+    """``trl-nav export --pipeline --model-from RECIPE MODEL``: the pipeline runs that model's obstacle term and APP
+    noise gate (the sidecar says so) and equals the eager transforms with those options, on noisy observations with
+    people around; a model with stages the pipeline cannot hold is refused before anything is written."""
+    import json
+
+    import yaml
+
+    from trl_nav import make_env
+    from trl_nav.cli import main
+    from trl_nav.sim.geometry import scan_noise
+    from trl_nav.transforms import PedestrianPropagation, SocialForceDelta
+
+    ckpt, _ = checkpoint
+    sfm = {"obstacle_a": 8.0, "obstacle_b": 0.4, "obstacle_d_max": 1.0}
+    recipe = {"name": "pipe", "episodes": 1, "seed": 0, "trackers": ["gt"],
+              "scenarios": {"e": {"scenario": "empty_ed_35"}},
+              "models": {"APP (gated)": {"strategy": "app", "checkpoint": str(ckpt),
+                                         "params": {"sfm_delta": sfm, "app": {"max_noise_m": 0.3}}},
+                         "APP+AT": {"strategy": "app_at", "checkpoint": str(ckpt)}}}
+    rp = tmp_path / "r.yaml"
+    rp.write_text(yaml.safe_dump(recipe))
+    with pytest.raises(SystemExit, match=r"models.APP\+AT: .*stages \['at'\]"):
+        main(["export", str(ckpt), "--pipeline", "--model-from", str(rp), "APP+AT", "--out", str(tmp_path / "x.ts")])
+    assert not (tmp_path / "x.ts").exists()
+    out = tmp_path / "gated.ts"
+    main(["export", str(ckpt), "--pipeline", "--model-from", str(rp), "APP (gated)", "--out", str(out)])
+    side = json.loads((tmp_path / "gated.ts.json").read_text())
+    assert side["obstacle"] == {"a": 8.0, "b": 0.4, "d_max": 1.0} and side["app_max_noise_m"] == 0.3
+    actor, _, _ = load_actor(ckpt)
+    rows = []
+    for sigma in (0.1, 0.8):  # a quiet and a noisy scan: the gate keeps APP in one and stands it down in the other
+        env = make_env("empty_ed_35", batch_size=8, seed=2, num_agents=20, lidar_noise_std=sigma)
+        rows.append(env.rollout(6, actor, break_when_any_done=False)[:, -1])
+    td = torch.cat(rows)
+    quiet = scan_noise(td["lidar"], 5.0) <= 0.3
+    assert quiet.any() and not quiet.all()
+    with torch.no_grad():
+        eager = PedestrianPropagation(max_noise_m=0.3)(td.clone())
+        eager = actor(eager)
+        eager = SocialForceDelta(**sfm).inv(eager)["action"]
+        pipe = torch.jit.load(str(out))(td["lidar"], td["goal"], td["agents", "rel_pos"], td["agents", "rel_vel"],
+                                        td["agents", "mask"], td["robot_vel"])
+    assert torch.equal(pipe, eager)

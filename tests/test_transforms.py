@@ -924,3 +924,19 @@ def test_track_memory_declares_its_predictions_unbounded():
     out = mem.core.update(pos, vel, torch.zeros_like(mask), torch.zeros(1, 2))[0]  # lost: predicted at 5.4 m
     assert float(out[0, 0, 0]) == pytest.approx(5.4)
     assert not bounded.is_in(out) and wrapped.observation_spec["agents", "rel_pos"].is_in(out)
+
+
+def test_tracker_quality_script_counts_true_and_false_reports():
+    """scripts/tracker_quality.py on an empty map with people: every report is true or false, and on an empty map
+    with a clean scan nearly all are true (no walls to take for people)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "tracker_quality.py"
+    spec = importlib.util.spec_from_file_location("tracker_quality", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.measure("empty_ed_35", 0.0, {"num_agents": 12}, {}, None, batch=4, steps=12, seed=0, match_m=0.6)
+    assert res["in range"] > 0.5 and res["reports"] > 0.2
+    assert res["true"] + res["false"] == pytest.approx(res["reports"])
+    assert res["false"] <= 0.2 * res["reports"] and res["false moving"] <= res["false"]

@@ -221,12 +221,28 @@ def cmd_export(args) -> None:
     """``trl-nav export``: the actor (or the whole pipeline) to TorchScript / torch.export."""
     from trl_nav.io.export import SUFFIX, export_actor
 
+    if args.model_from and not args.pipeline:
+        raise SystemExit("--model-from selects the stages of a --pipeline export; add --pipeline")
     if args.pipeline:
-        from trl_nav.io.export import export_pipeline
+        from trl_nav.io.export import export_pipeline, pipeline_options
 
+        options: dict = {}
+        if args.model_from:  # checked before anything is written
+            from trl_nav.eval.harness import _strategy_names, load_recipe
+
+            recipe_path, name = args.model_from
+            recipe = load_recipe(recipe_path)
+            if name not in recipe.models:
+                raise SystemExit(f"{recipe_path}: no model {name!r}; models: {', '.join(recipe.models)}")
+            model = recipe.models[name]
+            try:
+                options = pipeline_options(_strategy_names(model), model.params)
+            except ValueError as err:
+                raise SystemExit(f"{recipe_path}: models.{name}: {err}") from None
         out = args.out or str(Path(args.checkpoint).with_suffix(".pipeline.ts"))
-        path, side = export_pipeline(args.checkpoint, out)
-        print(f"pipeline (APP + actor + SFM delta, TorchScript): {path} (+ {side})")
+        path, side = export_pipeline(args.checkpoint, out, **options)
+        stages = " + ".join(["APP"] * options.get("app", True) + ["actor"] + ["SFM delta"] * options.get("sfm", True))
+        print(f"pipeline ({stages}, TorchScript): {path} (+ {side})")
         return
     out = args.out or str(Path(args.checkpoint).with_suffix(SUFFIX.get(args.format, "")))
     path, side = export_actor(args.checkpoint, args.format, out)
@@ -372,6 +388,10 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--format", default="torchscript", help="torchscript | export | onnx")
     x.add_argument("--out", default=None)
     x.add_argument("--pipeline", action="store_true", help="export APP + actor + SFM delta as one TorchScript module")
+    x.add_argument("--model-from", nargs=2, metavar=("RECIPE", "MODEL"), default=None,
+                   help="with --pipeline: the stages and options of MODEL in eval RECIPE (e.g. "
+                   "recipes/eval_table2.yaml APP: the hybrid model's obstacle term as the tables ran it); default: "
+                   "APP + the paper's delta")
     x.set_defaults(func=cmd_export)
 
     rc = sub.add_parser("record", help="record an episode as a ROS 2 bag (MCAP) for Foxglove / ROS 2 tools")

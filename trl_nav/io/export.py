@@ -106,10 +106,11 @@ class PlannerPipeline(nn.Module):
 
     def __init__(self, actor: ActorNet, app: bool = True, sfm: bool = True, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, dt: float = 0.2, low=(-0.2, -1.0),
-                 high=(1.0, 1.0), obstacle: dict | None = None) -> None:
+                 high=(1.0, 1.0), obstacle: dict | None = None, app_max_noise_m: float = 0.0) -> None:
         super().__init__()
         self.actor = actor.eval()
         self.use_app, self.use_sfm = app, sfm
+        self.app_max_noise_m = float(app_max_noise_m)  # APP's noise gate (PedestrianPropagation.max_noise_m)
         # The static-obstacle term of the hybrid model (SPEC §4.4; SocialForceDelta's obstacle_* values).
         o = {"a": 0.0, "b": 0.2, "d_max": 1.0, "aggregation": "beams", "nearest": 3, "theta_ref": 1.0,
              "robot_radius": 0.3, **(obstacle or {})}
@@ -128,7 +129,8 @@ class PlannerPipeline(nn.Module):
         """(v, ω) ``(B, 2)`` for one control step."""
         lidar = scan
         if self.use_app:
-            circles = app_circles(rel_pos, rel_vel, mask, robot_vel[:, 0], scan, self.angles)
+            circles = app_circles(rel_pos, rel_vel, mask, robot_vel[:, 0], scan, self.angles,
+                                  range_max=self.range_max, max_noise_m=self.app_max_noise_m)
             b = scan.shape[0]
             zeros = torch.zeros(b, 2, dtype=scan.dtype, device=scan.device)
             far = torch.full((b, 1, 4), 1e6, dtype=scan.dtype, device=scan.device)
@@ -145,10 +147,38 @@ class PlannerPipeline(nn.Module):
         return action
 
 
+#: SocialForceDelta's obstacle options → the pipeline's ``obstacle`` keys (those of :func:`obstacle_force`).
+_OBSTACLE_KEYS = {"obstacle_a": "a", "obstacle_b": "b", "obstacle_d_max": "d_max",
+                  "obstacle_aggregation": "aggregation", "obstacle_nearest": "nearest",
+                  "obstacle_theta_ref": "theta_ref"}
+
+
+def pipeline_options(stages: list[str], params: dict) -> dict:
+    """:func:`export_pipeline`'s options for an evaluated model (its strategy stages and ``params``, as in an eval
+    recipe), or ``ValueError`` naming what the pipeline cannot run: it holds APP, the actor and the hybrid
+    model's delta with the paper's force constants, its obstacle term and APP's noise gate."""
+    extra = [n for n in stages if n not in ("app", "sfm_delta")]
+    if extra:
+        raise ValueError(f"the exported pipeline runs app and sfm_delta around the actor; stages {extra} are not in "
+                         "it (run them from trl_nav.transforms)")
+    stray = sorted(set(params) - {"app", "sfm_delta", "lidar_tracker", "noisy_tracker"})
+    if stray:
+        raise ValueError(f"params {stray}: not stages of the exported pipeline")
+    sfm_params, app_params = dict(params.get("sfm_delta", {})), dict(params.get("app", {}))
+    bad = sorted(set(sfm_params) - set(_OBSTACLE_KEYS)) + sorted(f"app.{k}" for k in set(app_params) - {"max_noise_m"})
+    if bad:
+        raise ValueError(f"options {bad} are not in the exported pipeline (it takes sfm_delta's obstacle_* and "
+                         "app.max_noise_m; the force constants are the paper's)")
+    return {"app": "app" in stages, "sfm": "sfm_delta" in stages,
+            "obstacle": {_OBSTACLE_KEYS[k]: v for k, v in sfm_params.items()} or None,
+            "app_max_noise_m": float(app_params.get("max_noise_m", 0.0))}
+
+
 def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, sfm: bool = True,
-                    obstacle: dict | None = None) -> tuple[Path, Path]:
+                    obstacle: dict | None = None, app_max_noise_m: float = 0.0) -> tuple[Path, Path]:
     """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar;
-    ``obstacle``: the hybrid model's static-obstacle term (keys of :func:`obstacle_force`; default off)."""
+    ``obstacle``: the hybrid model's static-obstacle term (keys of :func:`obstacle_force`; default off);
+    ``app_max_noise_m``: APP's noise gate (0: off). :func:`pipeline_options` turns an evaluated model into these."""
     from trl_nav.envs.scenarios import scenario_config
     from trl_nav.train.policy import load_actor
 
@@ -160,14 +190,15 @@ def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, s
     model = PlannerPipeline(actor_mod.module, app=app, sfm=sfm, range_max=env_cfg.range_max,
                             num_beams=env_cfg.num_beams, fov_deg=env_cfg.fov_deg, dt=env_cfg.dt,
                             low=(env_cfg.v_min, -env_cfg.w_max), high=(env_cfg.v_max, env_cfg.w_max),
-                            obstacle={"robot_radius": env_cfg.robot_radius, **(obstacle or {})})
+                            obstacle={"robot_radius": env_cfg.robot_radius, **(obstacle or {})},
+                            app_max_noise_m=app_max_noise_m)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     torch.jit.save(torch.jit.script(model), str(tmp))
     tmp.replace(out)
     meta = {**sidecar(cfg, env_cfg), "format": "torchscript-pipeline", "stages": (["app"] if app else []) +
-            ["actor"] + (["sfm_delta"] if sfm else []), "obstacle": obstacle or {},
+            ["actor"] + (["sfm_delta"] if sfm else []), "obstacle": obstacle or {}, "app_max_noise_m": app_max_noise_m,
             "inputs": ["scan (B, beams) [m]", "goal (B, 2) [m, rad]", "rel_pos (B, K, 2) [m] robot frame",
                        "rel_vel (B, K, 2) [m/s] agent minus robot velocity", "mask (B, K) bool",
                        "robot_vel (B, 2) last executed (v, omega)"], "checkpoint": str(checkpoint)}
