@@ -119,4 +119,10 @@ models:
   APP+ARP (collision-gated): {strategy: [app, sfm_delta, arp], checkpoint: checkpoints/op_ddpg.pt,
                               params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
                                        arp: {compile: rollout, gated: true, gate_margin: 0.0, min_over: moving_only}}}
+  # Nav2's approach check last on the command (collision_monitor: the twist scaled so that a scan return is at
+  # least 1 s away; chosen on the static selection set, recipes/sweep_collision_monitor.yaml).
+  Hybrid + collision monitor: {strategy: [sfm_delta, collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
+                               params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  APP + collision monitor: {strategy: [app, sfm_delta, collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
+                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
 baseline: OP-DDPG

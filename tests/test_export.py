@@ -118,14 +118,16 @@ def test_pipeline_export_of_an_evaluated_model_equals_its_transforms(checkpoint,
     from trl_nav import make_env
     from trl_nav.cli import main
     from trl_nav.sim.geometry import scan_noise
-    from trl_nav.transforms import PedestrianPropagation, SocialForceDelta
+    from trl_nav.transforms import CollisionMonitor, PedestrianPropagation, SocialForceDelta
 
     ckpt, _ = checkpoint
     sfm = {"obstacle_a": 8.0, "obstacle_b": 0.4, "obstacle_d_max": 1.0}
     recipe = {"name": "pipe", "episodes": 1, "seed": 0, "trackers": ["gt"],
               "scenarios": {"e": {"scenario": "empty_ed_35"}},
-              "models": {"APP (gated)": {"strategy": "app", "checkpoint": str(ckpt),
-                                         "params": {"sfm_delta": sfm, "app": {"max_noise_m": 0.3}}},
+              "models": {"APP (gated)": {"strategy": ["app", "sfm_delta", "collision_monitor"],
+                                         "checkpoint": str(ckpt),
+                                         "params": {"sfm_delta": sfm, "app": {"max_noise_m": 0.3},
+                                                    "collision_monitor": {"time_before_collision_s": 1.5}}},
                          "APP+AT": {"strategy": "app_at", "checkpoint": str(ckpt)}}}
     rp = tmp_path / "r.yaml"
     rp.write_text(yaml.safe_dump(recipe))
@@ -136,6 +138,8 @@ def test_pipeline_export_of_an_evaluated_model_equals_its_transforms(checkpoint,
     main(["export", str(ckpt), "--pipeline", "--model-from", str(rp), "APP (gated)", "--out", str(out)])
     side = json.loads((tmp_path / "gated.ts.json").read_text())
     assert side["obstacle"] == {"a": 8.0, "b": 0.4, "d_max": 1.0} and side["app_max_noise_m"] == 0.3
+    assert side["stages"] == ["app", "actor", "sfm_delta", "collision_monitor"]
+    assert side["monitor"] == {"time_before_collision_s": 1.5}
     actor, _, _ = load_actor(ckpt)
     rows = []
     for sigma in (0.1, 0.8):  # a quiet and a noisy scan: the gate keeps APP in one and stands it down in the other
@@ -147,7 +151,10 @@ def test_pipeline_export_of_an_evaluated_model_equals_its_transforms(checkpoint,
     with torch.no_grad():
         eager = PedestrianPropagation(max_noise_m=0.3)(td.clone())
         eager = actor(eager)
-        eager = SocialForceDelta(**sfm).inv(eager)["action"]
+        eager = SocialForceDelta(**sfm).inv(eager)
+        hybrid = eager["action"].clone()
+        eager = CollisionMonitor(time_before_collision_s=1.5).inv(eager)["action"]
         pipe = torch.jit.load(str(out))(td["lidar"], td["goal"], td["agents", "rel_pos"], td["agents", "rel_vel"],
                                         td["agents", "mask"], td["robot_vel"])
     assert torch.equal(pipe, eager)
+    assert (eager[:, 0] < hybrid[:, 0]).any()  # the monitor slowed some rows

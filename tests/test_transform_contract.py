@@ -12,7 +12,13 @@ from torchrl.envs.utils import check_env_specs
 from trl_nav import make_env
 from trl_nav.envs.observation import LidarArtifacts, LidarNoise
 from trl_nav.models.networks import make_actor
-from trl_nav.transforms import AnticipativeTurn, PedestrianPropagation, RobotPedestrianPropagation, SocialForceDelta
+from trl_nav.transforms import (
+    AnticipativeTurn,
+    CollisionMonitor,
+    PedestrianPropagation,
+    RobotPedestrianPropagation,
+    SocialForceDelta,
+)
 from trl_nav.transforms.global_path import GlobalPathGoal
 from trl_nav.transforms.strategy import make_tracker
 from trl_nav.transforms.trackers import NoisyTracker
@@ -40,6 +46,7 @@ TRANSFORMS = {
     "SocialForceDelta": (lambda env: SocialForceDelta(obstacle_a=8.0, obstacle_b=0.4), "action"),
     "AT": (lambda env: AnticipativeTurn(), "action"),
     "ARP": (_arp, "action"),
+    "CollisionMonitor": (lambda env: CollisionMonitor(), "action"),
     "GlobalPath": (lambda env: GlobalPathGoal(env=env), "obs"),
 }
 

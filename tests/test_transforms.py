@@ -940,3 +940,90 @@ def test_tracker_quality_script_counts_true_and_false_reports():
     assert res["in range"] > 0.5 and res["reports"] > 0.2
     assert res["true"] + res["false"] == pytest.approx(res["reports"])
     assert res["false"] <= 0.2 * res["reports"] and res["false moving"] <= res["false"]
+
+
+def test_arc_time_to_collision_against_a_finely_stepped_unicycle():
+    """The kernel's first contact along the arc equals that of a unicycle stepped every millisecond, to within one
+    sample; a straight line and a turn in place are the closed-form cases."""
+    from trl_nav.sim.collision import arc_time_to_collision
+    from trl_nav.sim.kinematics import step_unicycle
+
+    g = torch.Generator().manual_seed(0)
+    b, n, radius, horizon, step = 256, 16, 0.35, 2.0, 0.1
+    pts = (torch.rand(b, n, 2, generator=g) * torch.tensor([4.0, 6.0]) - torch.tensor([0.5, 3.0]))
+    valid = torch.rand(b, n, generator=g) < 0.8
+    v = torch.rand(b, generator=g) * 1.2
+    w = (torch.rand(b, generator=g) * 2 - 1) * 2.0
+    got = arc_time_to_collision(pts, valid, v, w, radius, horizon, step)
+    pose = torch.zeros(b, 3)
+    ref = torch.full((b,), float("inf"))
+    fine = 0.001
+    for i in range(int(horizon / fine) + 1):
+        d = torch.linalg.vector_norm(pts - pose[:, None, :2], dim=-1)
+        touch = ((d < radius) & valid).any(-1) & torch.isinf(ref)
+        ref = torch.where(touch, torch.full_like(ref, i * fine), ref)
+        pose = step_unicycle(pose, torch.stack((v, w), -1), fine)
+    hit = torch.isfinite(ref) & (ref <= horizon - step)
+    assert hit.sum() > 50 and (~torch.isfinite(ref)).sum() > 20  # both kinds of rows occur
+    assert torch.isinf(got[~torch.isfinite(ref)]).all()
+    assert ((got[hit] - ref[hit]) >= -1e-4).all() and ((got[hit] - ref[hit]) <= step + 1e-4).all()
+    one = torch.tensor([[[1.0, 0.0]]])
+    yes = torch.tensor([[True]])
+    assert float(arc_time_to_collision(one, yes, torch.tensor([1.0]), torch.tensor([0.0]), 0.35, 1.0)) \
+        == pytest.approx(0.7)
+    assert torch.isinf(arc_time_to_collision(one, yes, torch.tensor([0.0]), torch.tensor([1.0]), 0.35, 1.0)).all()
+
+
+def test_collision_monitor_slows_the_command_to_keep_the_time_to_contact():
+    """A wall 1 m ahead, the robot commanding 1 m/s straight at it: contact after 0.65 m (0.3 m radius + 0.05 m
+    margin), the last clear sample at 0.6 s, so with 1 s kept v becomes 0.6 (and ω with it, or by no less than
+    min_turn_scale).
+    Reversing, a free scan and a command that turns away from the wall pass unchanged."""
+    from trl_nav.transforms import CollisionMonitor
+
+    wall = torch.full((1, 64), 5.0)
+    wall[0, 26:38] = 1.0
+
+    def out(action, scan=wall, **kw):
+        td = TensorDict({"lidar": scan.clone(), "action": torch.tensor([action])}, batch_size=[1])
+        return CollisionMonitor(**kw).inv(td)["action"][0].tolist()
+
+    assert out([1.0, 0.2]) == pytest.approx([0.6, 0.12])
+    assert out([1.0, 0.2], min_turn_scale=1.0) == pytest.approx([0.6, 0.2])
+    assert out([1.0, 0.2], min_turn_scale=0.8) == pytest.approx([0.6, 0.16])
+    near = torch.full((1, 64), 5.0)
+    near[0, 26:38] = 0.36  # within the margin already: the robot stops, and turns only by min_turn_scale
+    assert out([1.0, 0.5], scan=near) == pytest.approx([0.0, 0.0])
+    assert out([1.0, 0.5], scan=near, min_turn_scale=0.3) == pytest.approx([0.0, 0.15])
+    assert out([-0.2, 0.5]) == pytest.approx([-0.2, 0.5])
+    assert out([1.0, 0.0], scan=torch.full((1, 64), 5.0)) == pytest.approx([1.0, 0.0])
+    assert out([0.3, 1.0]) == pytest.approx([0.3, 1.0])  # a tight turn away reaches nothing within 1 s
+    assert out([1.0, 0.0], time_before_collision_s=0.5) == pytest.approx([1.0, 0.0])  # 0.6 s > 0.5 s kept
+    for bad in ({"min_turn_scale": 1.5}, {"time_before_collision_s": 0.0}, {"margin_m": -0.1}):
+        with pytest.raises(ValueError):
+            CollisionMonitor(**bad)
+
+
+def test_collision_monitor_stops_a_robot_driving_at_a_wall_before_contact():
+    """In the env: a constant 1 m/s command straight at the map's boundary wall collides without the monitor and
+    never with it; with it the robot comes to a stop within a few centimetres of the margin."""
+    from trl_nav.transforms.strategy import with_strategy
+
+    results = {}
+    for names in ([], ["collision_monitor"]):
+        env = with_strategy(make_env("empty", batch_size=1, seed=0, lidar_noise_std=0.0), names)
+        base = env.base_env
+        td = env.reset()
+        east = base.world.size_m[0]
+        base.pose[:] = torch.tensor([[east - 3.0, 5.0, 0.0]])  # 3 m from the east wall, facing it
+        base.goal_pos[:] = torch.tensor([[2.0, 5.0]])  # behind the robot: never reached here
+        td = env.step(td.set("action", torch.zeros(1, 2)))["next"]  # a scan from the new pose
+        collided = False
+        for _ in range(40):
+            td = env.step(td.set("action", torch.tensor([[1.0, 0.0]])))["next"]
+            collided |= bool(td["events", "collision_wall"].any())
+            if bool(td["done"].any()):
+                break
+        results[bool(names)] = (collided, float(td["lidar"][0, 31:33].min()))
+    assert results[False][0]
+    assert not results[True][0] and 0.35 <= results[True][1] < 0.5

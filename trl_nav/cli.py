@@ -241,7 +241,8 @@ def cmd_export(args) -> None:
                 raise SystemExit(f"{recipe_path}: models.{name}: {err}") from None
         out = args.out or str(Path(args.checkpoint).with_suffix(".pipeline.ts"))
         path, side = export_pipeline(args.checkpoint, out, **options)
-        stages = " + ".join(["APP"] * options.get("app", True) + ["actor"] + ["SFM delta"] * options.get("sfm", True))
+        stages = " + ".join(["APP"] * options.get("app", True) + ["actor"] + ["SFM delta"] * options.get("sfm", True)
+                            + ["collision monitor"] * (options.get("monitor") is not None))
         print(f"pipeline ({stages}, TorchScript): {path} (+ {side})")
         return
     out = args.out or str(Path(args.checkpoint).with_suffix(SUFFIX.get(args.format, "")))

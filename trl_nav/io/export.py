@@ -19,6 +19,7 @@ from trl_nav.envs.config import ENV_VERSION
 from trl_nav.io.results import atomic_write_text
 from trl_nav.models.networks import ActorNet
 from trl_nav.sim.lidar import beam_angles, cast_rays
+from trl_nav.transforms.collision_monitor import monitored_command
 from trl_nav.transforms.pedestrian_propagation import app_circles
 from trl_nav.transforms.social_force_delta import collision_prediction_force, force_to_delta, obstacle_force
 
@@ -90,7 +91,8 @@ def export_actor(checkpoint: str | Path, fmt: str, out: str | Path) -> tuple[Pat
 
 
 class PlannerPipeline(nn.Module):
-    """The evaluated inference pipeline as one plain-tensor module: APP circles → actor → SFM delta → clip.
+    """The evaluated inference pipeline as one plain-tensor module: APP circles → actor → SFM delta → clip
+    (→ the collision monitor, with ``monitor``).
 
     ``forward(scan, goal, rel_pos, rel_vel, mask, robot_vel) -> (B, 2)``: ``scan`` (B, N) [m] (already
     resampled to the policy layout, θ_n = 1), ``goal`` (B, 2) = (distance [m], bearing [rad]),
@@ -106,11 +108,17 @@ class PlannerPipeline(nn.Module):
 
     def __init__(self, actor: ActorNet, app: bool = True, sfm: bool = True, range_max: float = 5.0,
                  num_beams: int = 64, fov_deg: float = 220.0, dt: float = 0.2, low=(-0.2, -1.0),
-                 high=(1.0, 1.0), obstacle: dict | None = None, app_max_noise_m: float = 0.0) -> None:
+                 high=(1.0, 1.0), obstacle: dict | None = None, app_max_noise_m: float = 0.0,
+                 monitor: dict | None = None) -> None:
         super().__init__()
         self.actor = actor.eval()
         self.use_app, self.use_sfm = app, sfm
         self.app_max_noise_m = float(app_max_noise_m)  # APP's noise gate (PedestrianPropagation.max_noise_m)
+        # The collision monitor last on the command (CollisionMonitor's options; None: none).
+        self.use_monitor = monitor is not None
+        m = {"time_before_collision_s": 1.0, "step_s": 0.1, "margin_m": 0.05, "min_turn_scale": 0.0, **(monitor or {})}
+        self.mon_horizon, self.mon_step = float(m["time_before_collision_s"]), float(m["step_s"])
+        self.mon_margin, self.mon_min_turn = float(m["margin_m"]), float(m["min_turn_scale"])
         # The static-obstacle term of the hybrid model (SPEC §4.4; SocialForceDelta's obstacle_* values).
         o = {"a": 0.0, "b": 0.2, "d_max": 1.0, "aggregation": "beams", "nearest": 3, "theta_ref": 1.0,
              "robot_radius": 0.3, **(obstacle or {})}
@@ -144,6 +152,9 @@ class PlannerPipeline(nn.Module):
                                                self.obs_theta_ref)
             action = action + force_to_delta(force, action, self.dt)
             action = torch.maximum(torch.minimum(action, self.high), self.low)
+        if self.use_monitor:  # CollisionMonitor on the real scan, last
+            action = monitored_command(action, scan, self.angles, self.range_max, self.robot_radius + self.mon_margin,
+                                       self.mon_horizon, self.mon_step, self.mon_min_turn)
         return action
 
 
@@ -157,11 +168,11 @@ def pipeline_options(stages: list[str], params: dict) -> dict:
     """:func:`export_pipeline`'s options for an evaluated model (its strategy stages and ``params``, as in an eval
     recipe), or ``ValueError`` naming what the pipeline cannot run: it holds APP, the actor and the hybrid
     model's delta with the paper's force constants, its obstacle term and APP's noise gate."""
-    extra = [n for n in stages if n not in ("app", "sfm_delta")]
+    extra = [n for n in stages if n not in ("app", "sfm_delta", "collision_monitor")]
     if extra:
-        raise ValueError(f"the exported pipeline runs app and sfm_delta around the actor; stages {extra} are not in "
-                         "it (run them from trl_nav.transforms)")
-    stray = sorted(set(params) - {"app", "sfm_delta", "lidar_tracker", "noisy_tracker"})
+        raise ValueError(f"the exported pipeline runs app, sfm_delta and collision_monitor around the actor; stages "
+                         f"{extra} are not in it (run them from trl_nav.transforms)")
+    stray = sorted(set(params) - {"app", "sfm_delta", "collision_monitor", "lidar_tracker", "noisy_tracker"})
     if stray:
         raise ValueError(f"params {stray}: not stages of the exported pipeline")
     sfm_params, app_params = dict(params.get("sfm_delta", {})), dict(params.get("app", {}))
@@ -169,16 +180,23 @@ def pipeline_options(stages: list[str], params: dict) -> dict:
     if bad:
         raise ValueError(f"options {bad} are not in the exported pipeline (it takes sfm_delta's obstacle_* and "
                          "app.max_noise_m; the force constants are the paper's)")
+    monitor = dict(params.get("collision_monitor", {}))
+    bad = sorted(set(monitor) - {"time_before_collision_s", "step_s", "margin_m", "min_turn_scale"})
+    if bad:
+        raise ValueError(f"collision_monitor options {bad} are not in the exported pipeline")
     return {"app": "app" in stages, "sfm": "sfm_delta" in stages,
             "obstacle": {_OBSTACLE_KEYS[k]: v for k, v in sfm_params.items()} or None,
-            "app_max_noise_m": float(app_params.get("max_noise_m", 0.0))}
+            "app_max_noise_m": float(app_params.get("max_noise_m", 0.0)),
+            "monitor": monitor if "collision_monitor" in stages else None}
 
 
 def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, sfm: bool = True,
-                    obstacle: dict | None = None, app_max_noise_m: float = 0.0) -> tuple[Path, Path]:
+                    obstacle: dict | None = None, app_max_noise_m: float = 0.0,
+                    monitor: dict | None = None) -> tuple[Path, Path]:
     """Write the scripted :class:`PlannerPipeline` of ``checkpoint`` (TorchScript) plus its JSON sidecar;
     ``obstacle``: the hybrid model's static-obstacle term (keys of :func:`obstacle_force`; default off);
-    ``app_max_noise_m``: APP's noise gate (0: off). :func:`pipeline_options` turns an evaluated model into these."""
+    ``app_max_noise_m``: APP's noise gate (0: off); ``monitor``: the collision monitor's options (None: no monitor).
+    :func:`pipeline_options` turns an evaluated model into these."""
     from trl_nav.envs.scenarios import scenario_config
     from trl_nav.train.policy import load_actor
 
@@ -191,14 +209,15 @@ def export_pipeline(checkpoint: str | Path, out: str | Path, app: bool = True, s
                             num_beams=env_cfg.num_beams, fov_deg=env_cfg.fov_deg, dt=env_cfg.dt,
                             low=(env_cfg.v_min, -env_cfg.w_max), high=(env_cfg.v_max, env_cfg.w_max),
                             obstacle={"robot_radius": env_cfg.robot_radius, **(obstacle or {})},
-                            app_max_noise_m=app_max_noise_m)
+                            app_max_noise_m=app_max_noise_m, monitor=monitor)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     torch.jit.save(torch.jit.script(model), str(tmp))
     tmp.replace(out)
     meta = {**sidecar(cfg, env_cfg), "format": "torchscript-pipeline", "stages": (["app"] if app else []) +
-            ["actor"] + (["sfm_delta"] if sfm else []), "obstacle": obstacle or {}, "app_max_noise_m": app_max_noise_m,
+            ["actor"] + (["sfm_delta"] if sfm else []) + (["collision_monitor"] if monitor is not None else []),
+            "obstacle": obstacle or {}, "app_max_noise_m": app_max_noise_m, "monitor": monitor,
             "inputs": ["scan (B, beams) [m]", "goal (B, 2) [m, rad]", "rel_pos (B, K, 2) [m] robot frame",
                        "rel_vel (B, K, 2) [m/s] agent minus robot velocity", "mask (B, K) bool",
                        "robot_vel (B, 2) last executed (v, omega)"], "checkpoint": str(checkpoint)}

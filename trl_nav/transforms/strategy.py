@@ -6,7 +6,8 @@ Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid ac
 ``[app, sfm_delta, at]`` APP+AT. Beyond the paper, ``global_path`` (first: it rewrites the goal the policy
 sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the others, and ``track_memory``
 (first of all: it keeps the people the tracker stopped reporting, :mod:`trl_nav.transforms.track_memory`) with
-any stage that reads the tracks.
+any stage that reads the tracks; ``collision_monitor`` (last of all: Nav2's approach check on the command the
+robot executes, :mod:`trl_nav.transforms.collision_monitor`) with or without the others.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from torchrl.envs import CatFrames, Compose, EnvBase, Transform, TransformedEnv
 
 from trl_nav.envs.observation import derived_generator
 from trl_nav.transforms.anticipative_turn import AnticipativeTurn
+from trl_nav.transforms.collision_monitor import CollisionMonitor
 from trl_nav.transforms.global_path import GlobalPathGoal
 from trl_nav.transforms.pedestrian_propagation import PedestrianPropagation
 from trl_nav.transforms.robot_pedestrian_propagation import RobotPedestrianPropagation
@@ -22,8 +24,9 @@ from trl_nav.transforms.social_force_delta import SocialForceDelta
 from trl_nav.transforms.track_memory import TrackMemory
 
 FACTORIES = {"track_memory": TrackMemory, "global_path": GlobalPathGoal, "app": PedestrianPropagation,
-             "sfm_delta": SocialForceDelta, "arp": RobotPedestrianPropagation, "at": AnticipativeTurn}
-PIPELINE_ORDER = ("track_memory", "global_path", "app", "sfm_delta", "arp", "at")
+             "sfm_delta": SocialForceDelta, "arp": RobotPedestrianPropagation, "at": AnticipativeTurn,
+             "collision_monitor": CollisionMonitor}
+PIPELINE_ORDER = ("track_memory", "global_path", "app", "sfm_delta", "arp", "at", "collision_monitor")
 #: They rewrite what the policy (and the later stages) see; the others its action (inv).
 OBSERVATION_STAGES = ("track_memory", "global_path", "app")
 WHY = {
@@ -37,6 +40,8 @@ WHY = {
        for n in ("app", "sfm_delta", "arp", "at")},
     **{(n, "track_memory"): "track_memory completes the tracker's report that every other stage reads, so it "
        "comes first" for n in ("global_path", "app", "sfm_delta", "arp", "at")},
+    **{("collision_monitor", n): "collision_monitor is the last check on the command the robot executes, so it "
+       "comes last" for n in ("track_memory", "global_path", "app", "sfm_delta", "arp", "at")},
 }
 
 PRESETS = {"op_ddpg": [], "hybrid": ["sfm_delta"], "at": ["sfm_delta", "at"], "arp": ["sfm_delta", "arp"],
@@ -98,6 +103,8 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
                "at": dict(dt=c.dt, robot_radius=c.robot_radius, agent_radius=c.agent_radius, range_max=c.range_max,
                           num_beams=c.num_beams, fov_deg=c.fov_deg)}
         geo["arp"] = {**geo["at"], "goal_tolerance": c.goal_tolerance}
+        geo["collision_monitor"] = dict(robot_radius=c.robot_radius, range_max=c.range_max, num_beams=c.num_beams,
+                                        fov_deg=c.fov_deg)
     unknown = sorted(set(params) - set(names))
     if unknown:
         raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
