@@ -37,4 +37,10 @@ models:
   path-trained + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path_ft.pt}
   # recipes/train_ddpg_path.yaml from random weights (1,400,832 frames, the shipped recipe's budget)
   path-trained from scratch + global path (map-based): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path.pt}
+  # beyond the paper: Nav2's collision monitor last on the command (collision_monitor: the twist slowed so that a scan
+  # return stays 1 s away, standing down above 0.3 m of scan noise; chosen on recipes/sweep_collision_monitor.yaml)
+  shipped + collision monitor: {strategy: [collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
+                                params: {collision_monitor: {max_noise_m: 0.3}}}
+  path-trained from scratch + global path + collision monitor (map-based): {strategy: [global_path, collision_monitor],
+      checkpoint: checkpoints/op_ddpg_path.pt, params: {collision_monitor: {max_noise_m: 0.3}}}
 baseline: stage 4 (shipped before)

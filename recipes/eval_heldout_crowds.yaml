@@ -125,4 +125,12 @@ models:
                                params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   APP + collision monitor: {strategy: [app, sfm_delta, collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
                             params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # ... standing down where the scan's own noise estimate exceeds 0.3 m (collision_monitor.max_noise_m: the gate
+  # of AT, ARP and APP)
+  Hybrid + collision monitor (noise-gated): {strategy: [sfm_delta, collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
+                                             params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                                      collision_monitor: {max_noise_m: 0.3}}}
+  APP + collision monitor (noise-gated): {strategy: [app, sfm_delta, collision_monitor], checkpoint: checkpoints/op_ddpg.pt,
+                                          params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
+                                                   collision_monitor: {max_noise_m: 0.3}}}
 baseline: OP-DDPG

@@ -999,7 +999,13 @@ def test_collision_monitor_slows_the_command_to_keep_the_time_to_contact():
     assert out([1.0, 0.0], scan=torch.full((1, 64), 5.0)) == pytest.approx([1.0, 0.0])
     assert out([0.3, 1.0]) == pytest.approx([0.3, 1.0])  # a tight turn away reaches nothing within 1 s
     assert out([1.0, 0.0], time_before_collision_s=0.5) == pytest.approx([1.0, 0.0])  # 0.6 s > 0.5 s kept
-    for bad in ({"min_turn_scale": 1.5}, {"time_before_collision_s": 0.0}, {"margin_m": -0.1}):
+    g = torch.Generator().manual_seed(0)
+    noisy = (torch.full((1, 64), 2.0) + 0.8 * torch.randn(1, 64, generator=g)).clamp(0.0, 5.0)
+    noisy[0, 26:38] = 1.0  # the wall ahead, in a scan whose noise estimate is far above 0.3 m
+    assert out([1.0, 0.2], scan=noisy, max_noise_m=0.3) == pytest.approx([1.0, 0.2])  # the gate stands it down
+    assert out([1.0, 0.2], scan=noisy)[0] < 0.7
+    assert out([1.0, 0.2], max_noise_m=0.3) == pytest.approx([0.6, 0.12])  # a clean scan: the gate changes nothing
+    for bad in ({"min_turn_scale": 1.5}, {"time_before_collision_s": 0.0}, {"margin_m": -0.1}, {"max_noise_m": -1}):
         with pytest.raises(ValueError):
             CollisionMonitor(**bad)
 

@@ -116,9 +116,11 @@ class PlannerPipeline(nn.Module):
         self.app_max_noise_m = float(app_max_noise_m)  # APP's noise gate (PedestrianPropagation.max_noise_m)
         # The collision monitor last on the command (CollisionMonitor's options; None: none).
         self.use_monitor = monitor is not None
-        m = {"time_before_collision_s": 1.0, "step_s": 0.1, "margin_m": 0.05, "min_turn_scale": 0.0, **(monitor or {})}
+        m = {"time_before_collision_s": 1.0, "step_s": 0.1, "margin_m": 0.05, "min_turn_scale": 0.0, "max_noise_m": 0.0,
+             **(monitor or {})}
         self.mon_horizon, self.mon_step = float(m["time_before_collision_s"]), float(m["step_s"])
         self.mon_margin, self.mon_min_turn = float(m["margin_m"]), float(m["min_turn_scale"])
+        self.mon_max_noise = float(m["max_noise_m"])
         # The static-obstacle term of the hybrid model (SPEC §4.4; SocialForceDelta's obstacle_* values).
         o = {"a": 0.0, "b": 0.2, "d_max": 1.0, "aggregation": "beams", "nearest": 3, "theta_ref": 1.0,
              "robot_radius": 0.3, **(obstacle or {})}
@@ -154,7 +156,7 @@ class PlannerPipeline(nn.Module):
             action = torch.maximum(torch.minimum(action, self.high), self.low)
         if self.use_monitor:  # CollisionMonitor on the real scan, last
             action = monitored_command(action, scan, self.angles, self.range_max, self.robot_radius + self.mon_margin,
-                                       self.mon_horizon, self.mon_step, self.mon_min_turn)
+                                       self.mon_horizon, self.mon_step, self.mon_min_turn, self.mon_max_noise)
         return action
 
 
@@ -181,7 +183,7 @@ def pipeline_options(stages: list[str], params: dict) -> dict:
         raise ValueError(f"options {bad} are not in the exported pipeline (it takes sfm_delta's obstacle_* and "
                          "app.max_noise_m; the force constants are the paper's)")
     monitor = dict(params.get("collision_monitor", {}))
-    bad = sorted(set(monitor) - {"time_before_collision_s", "step_s", "margin_m", "min_turn_scale"})
+    bad = sorted(set(monitor) - {"time_before_collision_s", "step_s", "margin_m", "min_turn_scale", "max_noise_m"})
     if bad:
         raise ValueError(f"collision_monitor options {bad} are not in the exported pipeline")
     return {"app": "app" in stages, "sfm": "sfm_delta" in stages,

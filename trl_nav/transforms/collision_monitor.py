@@ -19,21 +19,26 @@ import torch
 from tensordict import TensorDictBase
 
 from trl_nav.sim.collision import arc_time_to_collision
-from trl_nav.sim.geometry import scan_points
+from trl_nav.sim.geometry import scan_noise, scan_points
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
 
 
 def monitored_command(action: torch.Tensor, scan: torch.Tensor, angles: torch.Tensor, range_max: float,
-                      radius: float, horizon_s: float, step_s: float, min_turn_scale: float) -> torch.Tensor:
+                      radius: float, horizon_s: float, step_s: float, min_turn_scale: float,
+                      max_noise_m: float = 0.0) -> torch.Tensor:
     """The command ``(B, 2)`` after the monitor: ``action`` (v, ω) ``(B, 2)`` slowed where driving it brings the
-    robot within ``radius`` of a return of ``scan`` ``(B, N)`` (beam ``angles``) in less than ``horizon_s``.
-    Plain tensors (TorchScript: the exported pipeline runs it)."""
+    robot within ``radius`` of a return of ``scan`` ``(B, N)`` (beam ``angles``) in less than ``horizon_s``; with
+    ``max_noise_m`` > 0 not on rows whose scan is noisier than that. Plain tensors (TorchScript: the exported
+    pipeline runs it)."""
     pts, valid = scan_points(scan, angles, range_max)
     v, w = action[..., 0], action[..., 1]
     t_c = arc_time_to_collision(pts, valid, v.clamp_min(0.0), w, radius, horizon_s, step_s)
     t_c = (t_c - step_s).clamp_min(0.0)  # the last sample still clear: never later than the contact
-    factor = torch.where(v > 0, (t_c / horizon_s).clamp(0.0, 1.0), torch.ones_like(v))
+    act = v > 0
+    if max_noise_m > 0:  # a scan too noisy to tell a return near the robot from noise (AT's, ARP's, APP's gate)
+        act = act & (scan_noise(scan, range_max) <= max_noise_m)
+    factor = torch.where(act, (t_c / horizon_s).clamp(0.0, 1.0), torch.ones_like(v))
     return torch.stack((v * factor, w * factor.clamp_min(min_turn_scale)), -1)
 
 
@@ -45,12 +50,15 @@ class CollisionMonitor(ActionTransform):
         step_s: sampling of the arc [s] (Nav2's ``simulation_time_step``).
         margin_m: clearance beyond the robot's radius that counts as contact [m].
         min_turn_scale: the least ω is scaled by, in [0, 1] [PROP] (0: the twist as a whole; 1: v only).
+        max_noise_m: stand down above this lidar noise [PROP] (0: never): where the scan's own noise estimate
+            exceeds it the command passes. At σ_lidar 0.8 m noisy returns fall inside the robot's path on most
+            steps, and a monitor that keeps stopping the robot among people gets it walked into.
         robot_radius [m], range_max [m], num_beams, fov_deg: the robot and its lidar layout.
     """
 
     def __init__(self, time_before_collision_s: float = 1.0, step_s: float = 0.1, margin_m: float = 0.05,
-                 min_turn_scale: float = 0.0, robot_radius: float = 0.3, range_max: float = 5.0, num_beams: int = 64,
-                 fov_deg: float = 220.0) -> None:
+                 min_turn_scale: float = 0.0, max_noise_m: float = 0.0, robot_radius: float = 0.3,
+                 range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0) -> None:
         super().__init__(in_keys=["lidar", "lidar_real"], out_keys=[], in_keys_inv=["action"],
                          out_keys_inv=["action"])
         if not 0.0 <= min_turn_scale <= 1.0:
@@ -63,13 +71,16 @@ class CollisionMonitor(ActionTransform):
             raise ValueError(f"margin_m must be a finite number >= 0 [m], got {margin_m}")
         self.horizon, self.step_s = float(time_before_collision_s), float(step_s)
         self.min_turn_scale = float(min_turn_scale)
+        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
+            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
+        self.max_noise_m = float(max_noise_m)
         self.radius, self.range_max = float(robot_radius) + float(margin_m), float(range_max)
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
 
     def limited(self, action: torch.Tensor, scan: torch.Tensor) -> torch.Tensor:
         """The monitored command ``(B, 2)`` for ``action`` (v, ω) ``(B, 2)`` and the real scan ``(B, N)``."""
         return monitored_command(action, scan[..., -self.angles.shape[0]:], self.angles, self.range_max, self.radius,
-                                 self.horizon, self.step_s, self.min_turn_scale)
+                                 self.horizon, self.step_s, self.min_turn_scale, self.max_noise_m)
 
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
         scan = td.get("lidar_real", None)
