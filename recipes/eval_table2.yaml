@@ -26,9 +26,3 @@ models:
   APP+AT: {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   # AT's noise-robustness options (min_points 3, confirm_steps 3), chosen on the training pool (docs/evaluation.md)
   APP+AT (robust): {strategy: app_at, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}, at: {min_points: 3, confirm_steps: 3}}}
-  # Beyond the paper: Nav2's collision monitor last on APP's command (collision_monitor: the twist slowed so that a
-  # scan return stays 1 s away; standing down above 0.3 m of scan noise), chosen on the static selection set
-  # (recipes/sweep_collision_monitor.yaml) and checked among people (recipes/eval_heldout_crowds.yaml) before this table.
-  APP + collision monitor: {strategy: [app, sfm_delta, collision_monitor],
-                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
-                                     collision_monitor: {max_noise_m: 0.3}}}

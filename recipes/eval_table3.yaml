@@ -19,9 +19,3 @@ models:
                                                   arp: {compile: rollout, gated: true, gate_margin: 0.0,
                                                         min_over: moving_only}}}
   APP: {strategy: app, params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
-  # Beyond the paper: Nav2's collision monitor last on APP's command (collision_monitor: the twist slowed so that a
-  # scan return stays 1 s away; standing down above 0.3 m of scan noise), chosen on the static selection set
-  # (recipes/sweep_collision_monitor.yaml) and checked among people (recipes/eval_heldout_crowds.yaml) before this table.
-  APP + collision monitor: {strategy: [app, sfm_delta, collision_monitor],
-                            params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0},
-                                     collision_monitor: {max_noise_m: 0.3}}}

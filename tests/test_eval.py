@@ -106,6 +106,20 @@ def tiny_recipe(tmp_path_factory):
     return path, tmp, recipe
 
 
+def test_a_recipe_that_drops_a_model_drops_its_stored_cells(tiny_recipe, tmp_path):
+    """Removing a model from a recipe and running it again computes nothing and leaves no cell of that model in
+    results.json (nor in table.md)."""
+    path, tmp, recipe = tiny_recipe
+    out = tmp_path / "out"
+    Harness(load_recipe(path), out).run()
+    assert any(k.endswith("/hyb/gt") for k in json.loads((out / "results.json").read_text())["cells"])
+    fewer = tmp_path / "fewer.yaml"
+    fewer.write_text(yaml.safe_dump({**recipe, "models": {"op": recipe["models"]["op"]}}))
+    Harness(load_recipe(fewer), out).run()
+    cells = json.loads((out / "results.json").read_text())["cells"]
+    assert sorted(cells) == ["empty-6/op/gt", "train/op/gt"] and "hyb" not in (out / "table.md").read_text()
+
+
 def test_tiny_recipe_end_to_end_is_deterministic_and_resumes(tiny_recipe):
     path, tmp, _ = tiny_recipe
     h1 = Harness(load_recipe(path), tmp / "out1")

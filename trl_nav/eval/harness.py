@@ -396,6 +396,8 @@ class Harness:
         else:
             for s, m, t in tqdm(todo, desc=f"{r.name} cells", unit="cell"):
                 self._store(s, m, t, self.compute_cell(s, m, t))
+        # Also when nothing was computed: a recipe that dropped a model or row drops its stored cells too.
+        atomic_write_text(self.out / "results.json", json.dumps(self.results, indent=1))
         self.write_tables()
         return self.results
 
