@@ -23,25 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def _value(text: str):
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    return text
-
-
-def _pairs(items: list[str], flag: str) -> dict:
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise SystemExit(f"{flag} takes key=value pairs, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k] = _value(v)
-    return out
-
-
 def measure(scenario: str, sigma: float, overrides: dict, options: dict, checkpoint: str | None, batch: int,
             steps: int, seed: int, match_m: float) -> dict:
     """Per-step, per-robot means of the tracker's reports against ground truth (see the module docstring)."""
@@ -62,7 +43,7 @@ def measure(scenario: str, sigma: float, overrides: dict, options: dict, checkpo
         with torch.no_grad():
             td = env.step(actor(td))
         nxt = td["next"]
-        out = tracker._update(nxt.clone(), None)  # the tracker as it runs in the env: after the step
+        out = tracker(nxt.clone())  # the tracker as it runs in the env: on the step's scan
         pos, rel_vel, rep = out["agents", "rel_pos"], out["agents", "rel_vel"], out["agents", "mask"]
         gt_pos, gt_vel, gt_in = nxt["agents", "rel_pos"], nxt["agents", "rel_vel"], nxt["agents", "mask"]
         d = torch.linalg.vector_norm(pos[:, :, None] - gt_pos[:, None], dim=-1)
@@ -98,7 +79,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
-    overrides, options = _pairs(args.set, "--set"), _pairs(args.option, "--option")
+    from trl_nav.cli import key_values
+
+    overrides, options = key_values(args.set), key_values(args.option)
     print(f"{args.scenario} {overrides or ''} tracker {options or 'defaults'}; per step and robot, "
           f"{args.batch} robots × {args.steps} steps:")
     cols = None

@@ -16,7 +16,9 @@ from trl_nav.train.checkpoint import default_checkpoint
 DEFAULT_CHECKPOINT = default_checkpoint()
 
 
-def _kv(items: list[str]) -> dict:
+def key_values(items: list[str]) -> dict:
+    """``["k=v", ...]`` → ``{k: v}``, each value read as YAML (``3`` an int, ``0.5`` a float, ``[1, 2]`` a list);
+    an item without ``=`` exits naming it."""
     out = {}
     for item in items:
         if "=" not in item:
@@ -159,7 +161,7 @@ def cmd_eval(args) -> None:
 
     require_device("--device", device)
     actor = actor.to(device)
-    overrides = _tuplify(_kv(args.overrides))
+    overrides = _tuplify(key_values(args.overrides))
     overrides.setdefault("history", cfg.env.history)
     from trl_nav.train.policy import with_policy_strategy
 
@@ -308,8 +310,9 @@ def cmd_record(args) -> None:
                 print(f"{s} / {m} -> {path}")
         return
     actor, cfg = _load_policy(args.checkpoint)
+    overrides = _tuplify(key_values(args.overrides))
     env = with_policy_strategy(make_env(args.scenario, batch_size=1, seed=args.seed, history=cfg.env.history,
-                                        **_tuplify(_kv(args.overrides))), args.strategy, actor, cfg, args.tracker)
+                                        **overrides), args.strategy, actor, cfg, args.tracker)
     path = record_episodes(env, actor, args.out, args.scenario, args.seed)
     print(f"episode of {args.scenario} [{args.strategy}] -> {path}")
 

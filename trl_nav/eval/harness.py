@@ -40,7 +40,15 @@ from trl_nav.eval.difficulty import shortest_path_m
 from trl_nav.eval.metrics import mcnemar_exact, sr_cr_tr, summarize
 from trl_nav.train.checkpoint import default_checkpoint, file_sha256
 from trl_nav.train.policy import with_policy_strategy
-from trl_nav.transforms.strategy import PLANNER_PRESETS, PRESETS, TRACKERS, validate_strategy, with_strategy
+from trl_nav.transforms.strategy import (
+    PLANNER_PRESETS,
+    PRESETS,
+    TRACKERS,
+    check_params,
+    check_tracker_options,
+    validate_strategy,
+    with_strategy,
+)
 from trl_nav.typed_config import ConfigError, load_config, require_device
 
 DEFAULT_CHECKPOINT = str(default_checkpoint())
@@ -105,21 +113,6 @@ def _is_planner(spec: ModelSpec) -> bool:
     return isinstance(spec.strategy, str) and spec.strategy in PLANNER_PRESETS
 
 
-def _validate_tracker_options(params: dict) -> None:
-    """``params.lidar_tracker`` / ``params.noisy_tracker`` of a model: that tracker's options (its cells use them;
-    a ground-truth cell has no tracker)."""
-    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
-
-    for kind, cls in (("lidar", LidarTracker), ("noisy", NoisyTracker)):
-        options = params.get(f"{kind}_tracker", {})
-        if not isinstance(options, dict):
-            raise ValueError(f"params.{kind}_tracker must be a mapping of tracker options, got {options!r}")
-        layout = sorted(set(options) & {"capacity", "dt", "range_max", "num_beams", "fov_deg", "scan_key"})
-        if layout:
-            raise ValueError(f"params.{kind}_tracker {layout}: the tracker's layout comes from the env")
-        cls(**options)  # raises TypeError / ValueError naming the bad option or value
-
-
 def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
     """Fail before any episode runs: unknown scenario, override, model strategy, tracker or checkpoint."""
     if not recipe.scenarios or not recipe.models:
@@ -145,12 +138,12 @@ def validate(recipe: EvalRecipe, path: str = "recipe") -> None:
                 if extra:
                     raise ValueError(f"params {extra}: a planner model takes params.dwa (DWAConfig fields), "
                                      "params.app and the trackers' options (params.lidar_tracker, noisy_tracker)")
-            _validate_tracker_options(m.params)
-            if not _is_planner(m):
-                stray = sorted(set(m.params) - set(_strategy_names(m)) - {"lidar_tracker", "noisy_tracker"})
-                if stray:  # the same words as build_strategy's, before any cell runs
-                    raise ValueError(f"parameters given for transform(s) {stray} that are not in the strategy "
-                                     f"{_strategy_names(m)}")
+            for kind in ("lidar", "noisy"):  # each tracker's options, as its cells will build it
+                if f"{kind}_tracker" in m.params:
+                    check_tracker_options(kind, m.params[f"{kind}_tracker"], where=f"params.{kind}_tracker")
+            if not _is_planner(m):  # build_strategy's check, before any cell runs
+                check_params(_strategy_names(m), {k: v for k, v in m.params.items()
+                                                  if k not in ("lidar_tracker", "noisy_tracker")})
         except (ValueError, TypeError) as err:
             raise ConfigError(f"{path}: models.{key}: {err}") from None
         if _is_planner(m):

@@ -19,9 +19,10 @@ from trl_nav.envs.config import ENV_VERSION
 from trl_nav.io.results import atomic_write_text
 from trl_nav.models.networks import ActorNet
 from trl_nav.sim.lidar import beam_angles, cast_rays
-from trl_nav.transforms.collision_monitor import monitored_command
+from trl_nav.transforms.collision_monitor import CollisionMonitor, monitored_command
 from trl_nav.transforms.pedestrian_propagation import app_circles
 from trl_nav.transforms.social_force_delta import collision_prediction_force, force_to_delta, obstacle_force
+from trl_nav.transforms.strategy import check_params
 
 FORMATS = ("torchscript", "export", "onnx")
 SUFFIX = {"torchscript": ".ts", "export": ".pt2", "onnx": ".onnx"}
@@ -114,13 +115,6 @@ class PlannerPipeline(nn.Module):
         self.actor = actor.eval()
         self.use_app, self.use_sfm = app, sfm
         self.app_max_noise_m = float(app_max_noise_m)  # APP's noise gate (PedestrianPropagation.max_noise_m)
-        # The collision monitor last on the command (CollisionMonitor's options; None: none).
-        self.use_monitor = monitor is not None
-        m = {"time_before_collision_s": 1.0, "step_s": 0.1, "margin_m": 0.05, "min_turn_scale": 0.0, "max_noise_m": 0.0,
-             **(monitor or {})}
-        self.mon_horizon, self.mon_step = float(m["time_before_collision_s"]), float(m["step_s"])
-        self.mon_margin, self.mon_min_turn = float(m["margin_m"]), float(m["min_turn_scale"])
-        self.mon_max_noise = float(m["max_noise_m"])
         # The static-obstacle term of the hybrid model (SPEC §4.4; SocialForceDelta's obstacle_* values).
         o = {"a": 0.0, "b": 0.2, "d_max": 1.0, "aggregation": "beams", "nearest": 3, "theta_ref": 1.0,
              "robot_radius": 0.3, **(obstacle or {})}
@@ -128,6 +122,12 @@ class PlannerPipeline(nn.Module):
         self.obs_aggregation, self.obs_nearest = str(o["aggregation"]), int(o["nearest"])
         self.obs_theta_ref, self.robot_radius = float(o["theta_ref"]), float(o["robot_radius"])
         self.range_max, self.dt = float(range_max), float(dt)
+        # The collision monitor last on the command (CollisionMonitor's options, its defaults and checks; None: none).
+        self.use_monitor = monitor is not None
+        mon = CollisionMonitor(**(monitor or {}), robot_radius=self.robot_radius, range_max=self.range_max,
+                               num_beams=num_beams, fov_deg=fov_deg)
+        self.mon_radius, self.mon_horizon, self.mon_step = mon.radius, mon.horizon, mon.step_s
+        self.mon_min_turn, self.mon_max_noise = mon.min_turn_scale, mon.max_noise_m
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("low", torch.tensor(low, dtype=torch.float32))
         self.register_buffer("high", torch.tensor(high, dtype=torch.float32))
@@ -155,8 +155,8 @@ class PlannerPipeline(nn.Module):
             action = action + force_to_delta(force, action, self.dt)
             action = torch.maximum(torch.minimum(action, self.high), self.low)
         if self.use_monitor:  # CollisionMonitor on the real scan, last
-            action = monitored_command(action, scan, self.angles, self.range_max, self.robot_radius + self.mon_margin,
-                                       self.mon_horizon, self.mon_step, self.mon_min_turn, self.mon_max_noise)
+            action = monitored_command(action, scan, self.angles, self.range_max, self.mon_radius, self.mon_horizon,
+                                       self.mon_step, self.mon_min_turn, self.mon_max_noise)
         return action
 
 
@@ -174,18 +174,20 @@ def pipeline_options(stages: list[str], params: dict) -> dict:
     if extra:
         raise ValueError(f"the exported pipeline runs app, sfm_delta and collision_monitor around the actor; stages "
                          f"{extra} are not in it (run them from trl_nav.transforms)")
-    stray = sorted(set(params) - {"app", "sfm_delta", "collision_monitor", "lidar_tracker", "noisy_tracker"})
-    if stray:
-        raise ValueError(f"params {stray}: not stages of the exported pipeline")
+    check_params(stages, {k: v for k, v in params.items() if k not in ("lidar_tracker", "noisy_tracker")})
     sfm_params, app_params = dict(params.get("sfm_delta", {})), dict(params.get("app", {}))
     bad = sorted(set(sfm_params) - set(_OBSTACLE_KEYS)) + sorted(f"app.{k}" for k in set(app_params) - {"max_noise_m"})
     if bad:
         raise ValueError(f"options {bad} are not in the exported pipeline (it takes sfm_delta's obstacle_* and "
                          "app.max_noise_m; the force constants are the paper's)")
     monitor = dict(params.get("collision_monitor", {}))
-    bad = sorted(set(monitor) - {"time_before_collision_s", "step_s", "margin_m", "min_turn_scale", "max_noise_m"})
-    if bad:
-        raise ValueError(f"collision_monitor options {bad} are not in the exported pipeline")
+    geometry = sorted(set(monitor) & {"robot_radius", "range_max", "num_beams", "fov_deg"})
+    if geometry:
+        raise ValueError(f"collision_monitor options {geometry} come from the checkpoint's env in the pipeline")
+    try:
+        CollisionMonitor(**monitor)  # its own options and checks
+    except TypeError as err:
+        raise ValueError(f"collision_monitor: {err}") from None
     return {"app": "app" in stages, "sfm": "sfm_delta" in stages,
             "obstacle": {_OBSTACLE_KEYS[k]: v for k, v in sfm_params.items()} or None,
             "app_max_noise_m": float(app_params.get("max_noise_m", 0.0)),

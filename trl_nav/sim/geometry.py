@@ -118,3 +118,17 @@ def scan_noise(ranges: torch.Tensor, range_max: float) -> torch.Tensor:
     diff = torch.where(both, (r[..., 1:] - r[..., :-1]).abs(), torch.full_like(r[..., 1:], float("nan")))
     med = torch.nanmedian(diff, dim=-1).values
     return torch.where(both.sum(-1) >= 2, med, torch.zeros_like(med)) / (math.sqrt(2.0) * 0.6745)
+
+
+def quiet_scans(ranges: torch.Tensor, range_max: float, max_noise_m: float) -> torch.Tensor:
+    """Which scans ``(B,)`` of ``ranges`` ``(B, N)`` are quiet enough for a noise-gated stage: their own noise
+    estimate (:func:`scan_noise`) is at most ``max_noise_m``. The strategies' shared gate (AT, ARP, APP, the
+    collision monitor)."""
+    return scan_noise(ranges, range_max) <= max_noise_m
+
+
+def noise_gate(max_noise_m: float) -> float:
+    """A stage's ``max_noise_m`` (0: never stand down), checked: a finite number >= 0 [m]."""
+    if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
+        raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
+    return float(max_noise_m)

@@ -20,3 +20,10 @@ class ActionTransform(Transform):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Leave a standalone TensorDict unchanged: this transform acts through :meth:`inv`."""
         return tensordict
+
+    @staticmethod
+    def real_scan(td: TensorDictBase):
+        """The sensor's scan in ``td``: ``lidar_real`` where APP left it (``lidar`` then holds its circles), else
+        ``lidar``."""
+        scan = td.get("lidar_real", None)
+        return td["lidar"] if scan is None else scan

@@ -9,14 +9,19 @@ reset on (partial) resets; the random turn rates come from a stream of its own s
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDictBase
 
 from trl_nav.envs.observation import agent_keys, env_generator, reset_rows
-from trl_nav.sim.geometry import absolute_agent_velocity, point_segment_distance, scan_noise, scan_points
+from trl_nav.sim.geometry import (
+    absolute_agent_velocity,
+    noise_gate,
+    point_segment_distance,
+    quiet_scans,
+    scan_points,
+)
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
 
@@ -69,8 +74,7 @@ class AnticipativeTurn(ActionTransform):
                  confirm_steps: int = 1, max_noise_m: float = 0.0, seed: int = 0) -> None:
         if int(min_points) < 1 or int(confirm_steps) < 1:
             raise ValueError(f"min_points and confirm_steps must be integers >= 1, got {min_points}, {confirm_steps}")
-        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
-            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
+        max_noise_m = noise_gate(max_noise_m)  # checked before the transform is built
         # Reads the scan (the real one under ``lidar_real`` where APP left it), the tracked agents and the robot's
         # velocity (to leave moving people out of the static points); writes only the action (inv).
         super().__init__(in_keys=["lidar", "lidar_real", *agent_keys(), "robot_vel"], out_keys=[],
@@ -79,7 +83,7 @@ class AnticipativeTurn(ActionTransform):
         self.turn_range, self.min_linear, self.moving_speed = tuple(turn_range), min_linear, moving_speed
         self.exclude_margin, self.margin, self.min_points = exclude_margin, margin, int(min_points)
         self.confirm_steps = int(confirm_steps)
-        self.max_noise_m = float(max_noise_m)
+        self.max_noise_m = max_noise_m
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
         self.register_buffer("phase", torch.zeros(0, dtype=torch.long))
         self.register_buffer("turn_rate", torch.zeros(0))
@@ -100,9 +104,7 @@ class AnticipativeTurn(ActionTransform):
             self.threat_run = torch.zeros(b, dtype=torch.long, device=device)
 
     def _scan(self, td: TensorDictBase) -> torch.Tensor:
-        ranges = td.get("lidar_real", None)
-        ranges = td["lidar"] if ranges is None else ranges
-        return ranges[..., -self.angles.shape[0]:]
+        return self.real_scan(td)[..., -self.angles.shape[0]:]
 
     def _static_points(self, td: TensorDictBase, ranges: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         pts, valid = scan_points(ranges, self.angles, self.range_max)
@@ -133,7 +135,7 @@ class AnticipativeTurn(ActionTransform):
         end = torch.stack((v * self.dt * torch.cos(w * self.dt / 2), v * self.dt * torch.sin(w * self.dt / 2)), -1)
         idle = self.phase == 0
         if self.max_noise_m > 0:  # too noisy a scan to predict a collision from: no new turn
-            idle = idle & (scan_noise(ranges, self.range_max) <= self.max_noise_m)
+            idle = idle & quiet_scans(ranges, self.range_max, self.max_noise_m)
         threat = idle & swept_hits(pts, valid, end, r, self.min_points)
         self.threat_run = torch.where(threat, self.threat_run + 1, 0)
         start = threat & (self.threat_run >= self.confirm_steps)

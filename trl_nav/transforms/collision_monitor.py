@@ -19,7 +19,7 @@ import torch
 from tensordict import TensorDictBase
 
 from trl_nav.sim.collision import arc_time_to_collision
-from trl_nav.sim.geometry import scan_noise, scan_points
+from trl_nav.sim.geometry import noise_gate, quiet_scans, scan_points
 from trl_nav.sim.lidar import beam_angles
 from trl_nav.transforms.action_transform import ActionTransform
 
@@ -37,7 +37,7 @@ def monitored_command(action: torch.Tensor, scan: torch.Tensor, angles: torch.Te
     t_c = (t_c - step_s).clamp_min(0.0)  # the last sample still clear: never later than the contact
     act = v > 0
     if max_noise_m > 0:  # a scan too noisy to tell a return near the robot from noise (AT's, ARP's, APP's gate)
-        act = act & (scan_noise(scan, range_max) <= max_noise_m)
+        act = act & quiet_scans(scan, range_max, max_noise_m)
     factor = torch.where(act, (t_c / horizon_s).clamp(0.0, 1.0), torch.ones_like(v))
     return torch.stack((v * factor, w * factor.clamp_min(min_turn_scale)), -1)
 
@@ -71,9 +71,7 @@ class CollisionMonitor(ActionTransform):
             raise ValueError(f"margin_m must be a finite number >= 0 [m], got {margin_m}")
         self.horizon, self.step_s = float(time_before_collision_s), float(step_s)
         self.min_turn_scale = float(min_turn_scale)
-        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
-            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
-        self.max_noise_m = float(max_noise_m)
+        self.max_noise_m = noise_gate(max_noise_m)
         self.radius, self.range_max = float(robot_radius) + float(margin_m), float(range_max)
         self.register_buffer("angles", beam_angles(num_beams, fov_deg))
 
@@ -83,7 +81,5 @@ class CollisionMonitor(ActionTransform):
                                  self.horizon, self.step_s, self.min_turn_scale, self.max_noise_m)
 
     def _inv_call(self, td: TensorDictBase) -> TensorDictBase:
-        scan = td.get("lidar_real", None)
-        scan = td["lidar"] if scan is None else scan
-        td.set("action", self.limited(td["action"], scan))
+        td.set("action", self.limited(td["action"], self.real_scan(td)))
         return td

@@ -8,7 +8,6 @@ no circle). Stateless: circles are recomputed every step (SPEC O-15/O-16).
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import torch
@@ -17,7 +16,7 @@ from torchrl.data import Unbounded
 from torchrl.envs import Transform
 
 from trl_nav.envs.observation import agent_keys
-from trl_nav.sim.geometry import absolute_agent_velocity, scan_noise
+from trl_nav.sim.geometry import absolute_agent_velocity, noise_gate, quiet_scans
 from trl_nav.sim.lidar import beam_angles, beam_directions, cast_rays, disc_hits
 
 
@@ -53,7 +52,7 @@ def app_circles(rel_pos: torch.Tensor, rel_vel: torch.Tensor, mask: torch.Tensor
     dropped = torch.cumsum(touching.int(), -1) > 0  # the first touching circle and all later ones
     keep = (moving & detected)[..., None] & ~dropped
     if max_noise_m > 0:  # too noisy a scan to trust the tracks: the policy sees the real scan (AT's, ARP's gate)
-        keep = keep & (scan_noise(lidar, range_max) <= max_noise_m)[:, None, None]
+        keep = keep & quiet_scans(lidar, range_max, max_noise_m)[:, None, None]
     r = torch.where(keep, radii, torch.zeros_like(radii))
     return torch.cat((centres, r[..., None]), -1).reshape(b, k * len(steps), 3)
 
@@ -80,9 +79,7 @@ class PedestrianPropagation(Transform):
                  robot_radius: float = 0.3, range_max: float = 5.0, num_beams: int = 64, fov_deg: float = 220.0,
                  min_speed: float = 0.1, max_noise_m: float = 0.0) -> None:
         super().__init__(in_keys=["lidar", *agent_keys(), "robot_vel"], out_keys=["lidar", "lidar_real", "app_circles"])
-        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
-            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
-        self.max_noise_m = float(max_noise_m)
+        self.max_noise_m = noise_gate(max_noise_m)
         self.steps = tuple(int(s) for s in steps)
         self.sigma, self.dt, self.agent_radius, self.robot_radius = float(sigma), float(dt), agent_radius, robot_radius
         self.range_max, self.min_speed = float(range_max), float(min_speed)

@@ -14,7 +14,6 @@ see ``ARP_VERSION``).
 
 from __future__ import annotations
 
-import math
 from contextlib import AbstractContextManager, ExitStack, nullcontext
 from typing import TYPE_CHECKING
 
@@ -28,7 +27,14 @@ from trl_nav.envs.episodes import LIVE_KEY
 from trl_nav.envs.observation import agent_keys
 from trl_nav.sim.collision import point_wall_distance
 from trl_nav.sim.device import host_reads_ok, live_rows
-from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, rotate_to_frame, scan_noise, scan_points
+from trl_nav.sim.geometry import (
+    absolute_agent_velocity,
+    forward_velocity,
+    noise_gate,
+    quiet_scans,
+    rotate_to_frame,
+    scan_points,
+)
 from trl_nav.sim.kinematics import step_unicycle
 from trl_nav.sim.lidar import beam_angles, cast_rays, cast_rays_windowed
 from trl_nav.transforms.action_transform import ActionTransform
@@ -143,9 +149,7 @@ class RobotPedestrianPropagation(ActionTransform):
         self.sfm = sfm or SocialForceDelta(dt=dt)
         if gate_margin < 0:
             raise ValueError(f"gate_margin must be >= 0 [m], got {gate_margin}")
-        if not (math.isfinite(max_noise_m) and max_noise_m >= 0):
-            raise ValueError(f"max_noise_m must be a finite number >= 0 [m] (0: never stand down), got {max_noise_m}")
-        self.max_noise_m = float(max_noise_m)
+        self.max_noise_m = noise_gate(max_noise_m)
         self.horizon, self.min_over, self.gated, self.gate_margin = int(horizon), min_over, gated, float(gate_margin)
         self.dt, self.robot_radius, self.agent_radius, self.range_max = dt, robot_radius, agent_radius, range_max
         self.goal_tolerance, self.moving_speed = goal_tolerance, moving_speed
@@ -235,9 +239,7 @@ class RobotPedestrianPropagation(ActionTransform):
             live = people if live is None else live.reshape(-1) & people
         quiet = None
         if self.max_noise_m > 0:  # too noisy a scan to predict from: the hybrid action (and, on CPU, no roll-out)
-            scan = td.get("lidar_real", None)
-            scan = (td["lidar"] if scan is None else scan)[..., -self.angles.shape[0]:]
-            quiet = scan_noise(scan, self.range_max) <= self.max_noise_m
+            quiet = quiet_scans(self.real_scan(td)[..., -self.angles.shape[0]:], self.range_max, self.max_noise_m)
             live = quiet if live is None else live.reshape(-1) & quiet
         rows = live_rows(live)
         if rows is not None:
@@ -258,8 +260,7 @@ class RobotPedestrianPropagation(ActionTransform):
     def _choose(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         """The action ARP executes now ``(R, 2)`` and the roll-out step it was taken from ``(R,)``, for the rows
         of ``td``."""
-        scan = td.get("lidar_real", None)
-        scan = td["lidar"] if scan is None else scan
+        scan = self.real_scan(td)
         n = self.angles.shape[0]
         if scan.shape[-1] != n:
             raise ValueError(f"ARP rolls the policy on single scans: needs θ_n = 1 ({n} beams), got {scan.shape[-1]}")

@@ -209,8 +209,7 @@ class SocialForceDelta(ActionTransform):
         ag = td.get(self.agents_key)
         scan = None
         if self.obstacle["a"] > 0:  # the scan is read (and required) only with the obstacle term
-            scan = td.get("lidar_real", None)
-            scan = td["lidar"] if scan is None else scan
+            scan = self.real_scan(td)
         return ag["rel_pos"], ag["rel_vel"], ag["mask"], td["robot_vel"], scan
 
     def delta(self, td: TensorDictBase, action: torch.Tensor) -> torch.Tensor:

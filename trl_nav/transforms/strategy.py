@@ -84,6 +84,13 @@ def validate_strategy(names: list[str], planner: bool = False) -> list[str]:
     return list(names)
 
 
+def check_params(names: list[str], params: dict) -> None:
+    """``params`` (``{stage: {kwarg: value}}``) name only stages of ``names``: else ``ValueError`` naming them."""
+    unknown = sorted(set(params) - set(names))
+    if unknown:
+        raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
+
+
 def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, planner: bool = False,
                    **params) -> Compose:
     """The transforms of ``names`` as one ``Compose`` in TorchRL order (observations first; actions so
@@ -105,9 +112,7 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
         geo["arp"] = {**geo["at"], "goal_tolerance": c.goal_tolerance}
         geo["collision_monitor"] = dict(robot_radius=c.robot_radius, range_max=c.range_max, num_beams=c.num_beams,
                                         fov_deg=c.fov_deg)
-    unknown = sorted(set(params) - set(names))
-    if unknown:
-        raise ValueError(f"parameters given for transform(s) {unknown} that are not in the strategy {names}")
+    check_params(names, params)
     if "arp" in names and policy is None:
         raise ValueError("arp rolls the policy forward: pass policy=<actor> to build_strategy / with_strategy")
     made: dict[str, Transform] = {}
@@ -122,6 +127,24 @@ def build_strategy(names: list[str], env: EnvBase | None = None, policy=None, pl
 
 
 TRACKERS = ("gt", "noisy", "lidar")
+
+
+#: The lidar tracker's arguments that come from the env (its lidar layout and step).
+TRACKER_LAYOUT = ("capacity", "dt", "range_max", "num_beams", "fov_deg")
+
+
+def check_tracker_options(kind: str, options, where: str = "tracker options") -> None:
+    """Raise ``ValueError`` / ``TypeError`` naming what is wrong with a recipe's ``options`` for a ``kind`` tracker
+    (``lidar`` or ``noisy``): not a mapping, the layout (the env's) or the scan it reads, an unknown option or a
+    bad value. ``where`` names them in the message."""
+    from trl_nav.transforms.trackers import LidarTracker, NoisyTracker
+
+    if not isinstance(options, dict):
+        raise ValueError(f"{where} must be a mapping of tracker options, got {options!r}")
+    layout = sorted(set(options) & {*TRACKER_LAYOUT, "scan_key"})
+    if layout:
+        raise ValueError(f"{where} {layout}: the tracker's layout comes from the env")
+    (LidarTracker if kind == "lidar" else NoisyTracker)(**options)  # an unknown option or a bad value raises
 
 
 def make_tracker(kind: str, env: EnvBase | None = None, **options):
@@ -140,13 +163,13 @@ def make_tracker(kind: str, env: EnvBase | None = None, **options):
         raise ValueError("the lidar tracker is sized from the env (beams, FOV, range): pass env=<the env>")
     base = env.base_env if hasattr(env, "base_env") else env
     c = base.cfg
-    layout = dict(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams, fov_deg=c.fov_deg)
-    given = sorted(set(layout) & set(options))
+    given = sorted(set(TRACKER_LAYOUT) & set(options))
     if given:
         raise ValueError(f"tracker options {given} come from the env (its lidar layout and step); give only the "
                          "tracker's own options (gate_m, max_misses, confirm_hits, meas_std, accel_std, "
                          "scan_noise_weight)")
-    return LidarTracker(**layout, **options)
+    return LidarTracker(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams,
+                        fov_deg=c.fov_deg, **options)
 
 
 def with_strategy(env: EnvBase, names: list[str] | str, policy=None, tracker: str = "gt", planner: bool = False,
