@@ -99,3 +99,42 @@ def test_missing_and_malformed_files(tmp_path):
         load_map(gj)
     with pytest.raises(MapFormatError, match="unknown map"):
         load_map("building9")
+
+
+def test_passage_clearance_finds_the_door_and_the_wall():
+    """The widest route between two rooms is limited by their door (1 m wide: 0.5 m of clearance at its middle,
+    within a raster cell); inside one room by the end points' own clearance; a closed wall gives NaN."""
+    from shapely.geometry import box
+
+    from trl_nav.maps.polygon import world_map_from_polygons
+
+    door = world_map_from_polygons("door", (0, 0, 10, 4), [box(4.8, 0, 5.2, 1.5), box(4.8, 2.5, 5.2, 4)])
+    res = door.raster_res_m
+    got = door.passage_clearance_m(np.array([[2, 2], [2, 1], [7, 2]]), np.array([[8, 2], [2, 3], [8, 2.5]]), 0.35)
+    assert abs(got[0] - 0.5) <= res  # through the door
+    assert abs(got[1] - 1.0) <= res  # the points 1 m from the floor and ceiling walls
+    assert abs(got[2] - 1.5) <= res  # (8, 2.5): 1.5 m below the top wall
+    narrow = world_map_from_polygons("narrow", (0, 0, 10, 4), [box(4.8, 0, 5.2, 1.8), box(4.8, 2.2, 5.2, 4)])
+    assert np.isnan(narrow.passage_clearance_m(np.array([[2, 2]]), np.array([[8, 2]]), 0.35)).all()  # 0.4 m door
+    closed = world_map_from_polygons("closed", (0, 0, 10, 4), [box(4.8, 0, 5.2, 4)])
+    assert np.isnan(closed.passage_clearance_m(np.array([[2, 2]]), np.array([[8, 2]]), 0.0)).all()
+    with pytest.raises(ValueError, match="same number of points"):
+        door.passage_clearance_m(np.zeros((2, 2)), np.zeros((3, 2)), 0.35)
+    with pytest.raises(ValueError, match="step_m"):
+        door.passage_clearance_m(np.zeros((1, 2)), np.zeros((1, 2)), 0.35, step_m=0.0)
+
+
+def test_map_check_reports_the_tight_tb3_world(capsys):
+    """``trl-nav map check``: tb3_world's pillars leave a 0.3 m robot only the ring around them, with well under
+    10 cm to spare each side; building2's doors leave more."""
+    from trl_nav.cli import main
+
+    main(["map", "check", "tb3_world", "--goal-dist", "3", "6", "--pairs", "20"])
+    tb3 = capsys.readouterr().out
+    assert "100 % of the pairs under 0.1 m" in tb3, tb3
+    main(["map", "check", "building2", "--pairs", "20"])
+    b2 = capsys.readouterr().out
+    spare = float(b2.split("median ")[1].split(" m")[0])
+    assert spare >= 0.15, b2
+    with pytest.raises(SystemExit, match="robot-radius"):
+        main(["map", "check", "building2", "--robot-radius", "0"])

@@ -58,6 +58,46 @@ def cmd_map_show(args) -> None:
           f"free {100 * world.free.mean():.1f} % -> {out}")
 
 
+def cmd_map_check(args) -> None:
+    """``trl-nav map check``: can a robot of this radius drive the map's episodes? Its free components at the
+    robot's clearance, and over ED start/goal pairs drawn as the env draws them, the space to spare each side at
+    the narrowest passage of the widest route between them (``WorldMap.passage_clearance_m``)."""
+    import numpy as np
+    import torch
+
+    from trl_nav.envs.config import NavEnvConfig
+    from trl_nav.maps import load_map
+    from trl_nav.sim.sampling import FreeSpaceSampler, SamplingError, sample_start_goal_ed
+
+    cfg = NavEnvConfig()
+    radius = cfg.robot_radius if args.robot_radius is None else args.robot_radius
+    lo, hi = cfg.goal_dist_range if args.goal_dist is None else args.goal_dist
+    if not (radius > 0 and 0 <= lo <= hi and args.pairs > 0 and args.tight >= 0):
+        raise SystemExit(f"error: map check needs --robot-radius > 0, 0 <= LO <= HI for --goal-dist, --pairs > 0 and "
+                         f"--tight >= 0; got {radius}, {(lo, hi)}, {args.pairs}, {args.tight}")
+    world = load_map(args.map)
+    # The env's sampler: start and goal cells with the start clearance, connected at the robot's radius + 5 cm.
+    connect = radius + 0.05
+    sampler = FreeSpaceSampler(world, cfg.start_clearance, connect)
+    labels = world.components(connect)
+    areas = np.sort(np.bincount(labels.ravel())[1:])[::-1] * world.raster_res_m ** 2
+    free_m2 = world.free.sum() * world.raster_res_m ** 2
+    print(f"{world.name}: {world.size_m[0]:.1f} x {world.size_m[1]:.1f} m, free {free_m2:.1f} m²; "
+          f"robot radius {radius:.2f} m: {len(areas)} free component(s) at clearance >= {connect:.2f} m "
+          f"(largest {', '.join(f'{a:.1f}' for a in areas[:3])} m²)")
+    gen = torch.Generator().manual_seed(args.seed)
+    try:
+        s, g = sample_start_goal_ed(sampler, args.pairs, gen, (lo, hi))
+    except SamplingError as e:
+        raise SystemExit(f"error: {world.name}: no ED pairs {lo}-{hi} m for a robot of radius {radius} m: "
+                         f"{e}") from None
+    spare = world.passage_clearance_m(s.double().numpy(), g.double().numpy(), connect) - radius
+    q10, q50, q90 = np.nanpercentile(spare, [10, 50, 90])
+    print(f"{args.pairs} ED pairs {lo:g}-{hi:g} m (seed {args.seed}): space to spare each side at the narrowest "
+          f"passage of the widest route: median {q50:.2f} m (10 % {q10:.2f}, 90 % {q90:.2f}); "
+          f"{100 * np.mean(spare < args.tight):.0f} % of the pairs under {args.tight:g} m")
+
+
 def _with_device(args) -> list[str]:
     """The dotted recipe overrides of a command, with ``--device`` as the recipe's ``device`` when given."""
     return [*args.overrides, *([f"device={args.device}"] if args.device else [])]
@@ -340,6 +380,16 @@ def build_parser() -> argparse.ArgumentParser:
     ms.add_argument("--seed", type=int, default=0)
     ms.add_argument("--px", type=int, default=900)
     ms.set_defaults(func=cmd_map_show)
+    mc = msub.add_parser("check", help="can a robot of this radius pass? free components and the narrowest "
+                                       "passage of ED start/goal pairs")
+    mc.add_argument("map", help="built-in name or a .yaml / .geojson path")
+    mc.add_argument("--robot-radius", type=float, default=None, help="[m] (default: the env's)")
+    mc.add_argument("--goal-dist", type=float, nargs=2, metavar=("LO", "HI"), default=None,
+                    help="ED goal distance range [m] (default: the env's)")
+    mc.add_argument("--pairs", type=int, default=200)
+    mc.add_argument("--seed", type=int, default=0)
+    mc.add_argument("--tight", type=float, default=0.1, help="report the share of pairs with less to spare [m]")
+    mc.set_defaults(func=cmd_map_check)
 
     t = sub.add_parser("train", help="train OP-DDPG from a recipe")
     t.add_argument("recipe")

@@ -225,12 +225,40 @@ class WorldMap:
         return self._cache["clearance"]
 
     def components(self, min_clearance_m: float) -> np.ndarray:
-        """Connected components (8-connected) of the cells with clearance ≥ ``min_clearance_m``; 0 = none."""
+        """Connected components (8-connected) of the free cells with clearance ≥ ``min_clearance_m``; 0 = none."""
         key = ("components", round(min_clearance_m, 4))
         if key not in self._cache:
-            labels, _ = ndimage.label(self.clearance_m >= min_clearance_m, structure=np.ones((3, 3)))
+            labels, _ = ndimage.label(self.free & (self.clearance_m >= min_clearance_m), structure=np.ones((3, 3)))
             self._cache[key] = labels
         return self._cache[key]
+
+    def passage_clearance_m(self, a_xy: np.ndarray, b_xy: np.ndarray, min_clearance_m: float,
+                            step_m: float | None = None) -> np.ndarray:
+        """The narrowest passage between each pair of points ``(N, 2)``: the clearance of the narrowest cell on
+        the widest route from ``a`` to ``b`` (the largest ``t`` such that both lie in one 8-connected component
+        of the cells with clearance ≥ ``t``, ``t`` on a grid from ``min_clearance_m`` up in ``step_m``, default
+        half a raster cell), so a disc of radius ``r`` has ``t − r`` to spare each side there. It includes the
+        two end points' own clearance. NaN where the pair is not connected at ``min_clearance_m``."""
+        a, b = (torch.as_tensor(np.asarray(p, dtype=np.float64).reshape(-1, 2)) for p in (a_xy, b_xy))
+        if a.shape != b.shape:
+            raise ValueError(f"passage_clearance_m: a_xy {tuple(a.shape)} and b_xy {tuple(b.shape)} must be the "
+                             "same number of points")
+        step = 0.5 * self.raster_res_m if step_m is None else float(step_m)
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"passage_clearance_m: step_m must be a finite number > 0 [m], got {step_m}")
+        ia, ja, ib, jb = (v.numpy() for v in (*self.world_to_cell(a), *self.world_to_cell(b)))
+        clearance = self.clearance_m
+        best = np.full(len(ia), np.nan)
+        top = float(clearance.max())
+        for t in float(min_clearance_m) + step * np.arange(max(int((top - min_clearance_m) / step) + 1, 0)):
+            # One labelling per threshold (a loop over thresholds, not cells).
+            labels, _ = ndimage.label(self.free & (clearance >= t - 1e-9), structure=np.ones((3, 3)))
+            la, lb = labels[ia, ja], labels[ib, jb]
+            joined = (la == lb) & (la > 0)
+            if not joined.any():
+                break
+            best[joined] = t  # connected at t implies connected at every lower threshold
+        return best
 
     def obstacle_area_m2(self, xy: np.ndarray, search_cells: int = 2) -> np.ndarray:
         """Area [m²] of the blocked region (8-connected blocked cells) at each world point ``(N, 2)``: the
