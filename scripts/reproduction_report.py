@@ -61,6 +61,8 @@ SECTIONS = {
                          "Table 1's orderings at 400 episodes per cell, and pooled over its six rows"),
     "noise_precision": ("recipes/eval_noise_precision.yaml",
                         "The noise study's bar at 400 episodes per cell (σ_lidar 0.1 against 0.8, Building 2)"),
+    "real_crowds": ("recipes/eval_real_crowds.yaml",
+                    "Among real people: UCY zara01 / zara02 replayed (no policy or parameter saw them)"),
 }
 #: The sections that are experiments of the paper (the others, like the extra columns, go beyond it).
 PAPER_SECTIONS = ["encounters"]
@@ -114,6 +116,21 @@ def _section(name: str, res: dict) -> list[str]:
             n = s.split("-")[1].split()[0] if "-" in s else ""
             vals = [sr_cr_tr(cells[f"{s}/{m}/{t}"]) if f"{s}/{m}/{t}" in cells else "—" for m in models]
             lines.append(f"| {s} | " + " | ".join(vals) + f" | {paper.get(n, '—')} |")
+        return lines
+    if name == "real_crowds":
+        lines = ["Per cell: SR-CR-TR · SPL · driven / shortest path on successes · closest approach to a person "
+                 "(centre to centre, mean over episodes) [m]. The replayed people walk their recorded paths and do "
+                 "not see the robot.", "",
+                 "| row (tracker) | " + " | ".join(models) + " |", "|---|" + "---|" * len(models)]
+        for s in scen:
+            for tr in trackers:
+                vals = []
+                for m in models:
+                    c = cells.get(f"{s}/{m}/{tr}")
+                    vals.append("—" if c is None else " · ".join(
+                        [sr_cr_tr(c)] + [f"{c[k]:.2f}" if c.get(k) is not None else "—"
+                                         for k in ("SPL", "path_ratio", "min_agent_dist_m")]))
+                lines.append(f"| {s} ({tr}) | " + " | ".join(vals) + " |")
         return lines
     if name == "table1_precision":
         lines = ["Each claim of Table 1 per row and pooled over the rows (every row's episodes side by side: "

@@ -268,7 +268,13 @@ def test_reproduction_report_from_results(tmp_path):
                       "scenarios": {"sigma 0.1": {"x": None}, "sigma 0.8": {"x": None}}},
            "cells": {"sigma 0.1/APP/gt": paired("sigma 0.1", "APP", "gt", set(range(18))),
                      "sigma 0.8/APP/gt": paired("sigma 0.8", "APP", "gt", set(range(14)))}}
-    for name, res in (("table3", t3), ("speed_sweep", sw), ("table1_precision", t1p), ("noise_precision", npc)):
+    # Among real people: SR-CR-TR · SPL · path ratio · closest approach, per row and tracker.
+    rc_cell = {**cell("zara01", "APP", "gt", 17), "SPL": 0.81, "path_ratio": 1.12, "min_agent_dist_m": 0.93}
+    rc = {"recipe": {"episodes": 20, "seed": 1, "trackers": ["gt"], "models": {"APP": {}, "Hybrid": {}},
+                     "scenarios": {"zara01": {"x": None}}},
+          "cells": {"zara01/APP/gt": rc_cell}}
+    for name, res in (("table3", t3), ("speed_sweep", sw), ("table1_precision", t1p), ("noise_precision", npc),
+                      ("real_crowds", rc)):
         (tmp_path / name).mkdir()
         (tmp_path / name / "results.json").write_text(json.dumps(res))
     out = tmp_path / "R.md"
@@ -284,6 +290,7 @@ def test_reproduction_report_from_results(tmp_path):
     assert "| Hybrid > OP-DDPG | B1 | 60.0 vs 50.0 | +10.0 (-3.1, +23.1) | 0.5 | not significant |" in text
     assert "| Hybrid > OP-DDPG | **pooled** | 60.0 vs 50.0 | +10.0 (+0.7, +19.3) | 0.125 | not significant |" in text
     assert "| APP (gt) | 90.0 | 70.0 | -20.0 (-37.5, -2.5) | 0.125 | missed |" in text
+    assert "| zara01 (gt) | 85-15-0 · 0.81 · 1.12 · 0.93 | — |" in text
     assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
     # Weights that are not the shipped checkpoints/op_ddpg.pt (nor any file there) are flagged as such.
     assert "**Not the shipped policy:** weights sha256 abc123 (no file in `checkpoints/`)" in text

@@ -217,6 +217,29 @@ def test_replay_crowd_in_env(tmp_path):
     assert torch.isfinite(td["truth", "agent_pos"]).all()
 
 
+def test_replay_episodes_start_with_a_whole_episode_of_recording_left(tmp_path, caplog):
+    """A replayed crowd does not vanish before the time limit: every start time leaves ``max_steps`` of the
+    recording (zara01, 360 s); a recording shorter than one episode is warned about and starts anywhere in it."""
+    import logging
+    from pathlib import Path
+
+    zara = str(Path(__file__).parent / "data" / "trajectories" / "zara1.txt")
+    env = NavEnv(NavEnvConfig(map="empty", num_agents=24, agent_model="replay", replay_file=zara,
+                              replay_offset=(2.2, 3.8), max_steps=1500), batch_size=64, seed=0)
+    env.reset()
+    c = env.crowd
+    assert c.tracks.num_steps == 1803  # 360.4 s (frames 0-9010 at 2.5 Hz) at 0.2 s
+    assert int(c.t0.max()) <= c.tracks.num_steps - 1500 and int(c.t0.min()) >= 0
+    short = tmp_path / "tracks.txt"
+    _write_tracks(short)
+    with caplog.at_level(logging.WARNING, logger="trl_nav.envs.crowds"):
+        env = NavEnv(NavEnvConfig(map="empty", num_agents=2, agent_model="replay", replay_file=str(short),
+                                  replay_offset=(5.0, 5.0)), batch_size=8, seed=0)
+    assert "fewer than one episode" in caplog.text
+    env.reset()
+    assert int(env.crowd.t0.max()) < env.crowd.tracks.num_steps
+
+
 def test_replay_file_errors(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("0 1 2.0\n")

@@ -16,6 +16,7 @@ Two contracts the env relies on for honest collisions:
 from __future__ import annotations
 
 import functools
+import logging
 import math
 
 import torch
@@ -29,6 +30,8 @@ from trl_nav.sim.replay import ReplayTracks, load_tracks
 from trl_nav.sim.sampling import FreeSpaceSampler
 from trl_nav.sim.streams import stream_keys, stream_uniform
 from trl_nav.sim.world_map import WorldMap
+
+log = logging.getLogger(__name__)
 
 
 def _crowds(pos: torch.Tensor, active: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
@@ -376,7 +379,9 @@ class ReplayCrowd(Crowd):
 
     Each episode starts at a random time of the recording, drawn among ``replay_start_candidates``
     times so that no pedestrian present then is within ``agent_start_clearance`` of the robot's start
-    or goal (rows where none qualifies are reported to the env, which draws another start/goal).
+    or goal (rows where none qualifies are reported to the env, which draws another start/goal). The start
+    times leave a whole episode (``max_steps``) of recording after them, so a crowd does not vanish before the
+    episode's time limit; a recording shorter than one episode is warned about (its start times cover all of it).
     """
 
     STATE = ("t0", "t")
@@ -387,11 +392,17 @@ class ReplayCrowd(Crowd):
                                                 max_agents=self.num_agents, device=device)
         self.t = torch.zeros(batch, dtype=torch.long, device=device)
         self.t0 = torch.zeros(batch, dtype=torch.long, device=device)
+        # Start times with a whole episode of recording after them (all of it when it is shorter than one).
+        steps = self.tracks.num_steps
+        self.start_span = steps - cfg.max_steps if steps > cfg.max_steps else max(1, steps)
+        if steps < cfg.max_steps:
+            log.warning("replay_file %s covers %d steps, fewer than one episode (max_steps = %d): its crowd ends "
+                        "before the time limit", cfg.replay_file, self.tracks.num_steps, cfg.max_steps)
 
     def reset(self, rows, start, goal, gen):
         """See :meth:`Crowd.reset`."""
         n, c = rows.numel(), self.cfg.replay_start_candidates
-        span = max(1, self.tracks.num_steps)
+        span = self.start_span
         cand = torch.randint(0, span, (n, c), generator=gen, device=self.device)
         pos, _, on = self.tracks.at(cand.reshape(-1))
         pos, on = pos.reshape(n, c, -1, 2), on.reshape(n, c, -1)
