@@ -32,7 +32,7 @@ PAPER_EVALS := table1 table2 table3 noise speed encounters
 EXTRA_EVALS := table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd table3_path \
 	table2_monitor table3_monitor driving robot_awareness table1_precision noise_precision real_crowds
 
-reproduce: $(STAMP)  ## the paper's experiments (both trackers), then REPRODUCTION.md (23.7 min on 2 cores, 12-24; 34.1 min on a slower machine later)
+reproduce: $(STAMP)  ## the paper's experiments (both trackers), then REPRODUCTION.md (25.3 min on 2 cores from cold caches, 12-25)
 	for r in $(PAPER_EVALS); do $(VENV)/bin/trl-nav eval recipes/eval_$$r.yaml --workers 2 || exit 1; done
 	$(PY) scripts/reproduction_report.py --collect outputs/eval
 
