@@ -121,7 +121,7 @@ def _section(name: str, res: dict) -> list[str]:
         lines = ["Per cell: SR-CR-TR · SPL · driven / shortest path on successes · closest approach to a person "
                  "(centre to centre, mean over episodes) [m]. The replayed people walk their recorded paths and do "
                  "not see the robot.", "",
-                 "| row (tracker) | " + " | ".join(models) + " |", "|---|" + "---|" * len(models)]
+                 "| row, tracker | " + " | ".join(models) + " |", "|---|" + "---|" * len(models)]
         for s in scen:
             for tr in trackers:
                 vals = []
@@ -130,7 +130,7 @@ def _section(name: str, res: dict) -> list[str]:
                     vals.append("—" if c is None else " · ".join(
                         [sr_cr_tr(c)] + [f"{c[k]:.2f}" if c.get(k) is not None else "—"
                                          for k in ("SPL", "path_ratio", "min_agent_dist_m")]))
-                lines.append(f"| {s} ({tr}) | " + " | ".join(vals) + " |")
+                lines.append(f"| {s}, {tr} | " + " | ".join(vals) + " |")
         return lines
     if name == "table1_precision":
         lines = ["Each claim of Table 1 per row and pooled over the rows (every row's episodes side by side: "

@@ -290,7 +290,7 @@ def test_reproduction_report_from_results(tmp_path):
     assert "| Hybrid > OP-DDPG | B1 | 60.0 vs 50.0 | +10.0 (-3.1, +23.1) | 0.5 | not significant |" in text
     assert "| Hybrid > OP-DDPG | **pooled** | 60.0 vs 50.0 | +10.0 (+0.7, +19.3) | 0.125 | not significant |" in text
     assert "| APP (gt) | 90.0 | 70.0 | -20.0 (-37.5, -2.5) | 0.125 | missed |" in text
-    assert "| zara01 (gt) | 85-15-0 · 0.81 · 1.12 · 0.93 | — |" in text
+    assert "| zara01, gt | 85-15-0 · 0.81 · 1.12 · 0.93 | — |" in text
     assert "`op_ddpg.pt` (sha256 abc123, 7 frames)" in text and "| table3 | 3 | 60 | 0.3 |" in text
     # Weights that are not the shipped checkpoints/op_ddpg.pt (nor any file there) are flagged as such.
     assert "**Not the shipped policy:** weights sha256 abc123 (no file in `checkpoints/`)" in text

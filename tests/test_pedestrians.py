@@ -240,6 +240,24 @@ def test_replay_episodes_start_with_a_whole_episode_of_recording_left(tmp_path, 
     assert int(env.crowd.t0.max()) < env.crowd.tracks.num_steps
 
 
+def test_standing_robot_hits_script_among_replayed_people():
+    """scripts/standing_robot_hits.py: the robot really stands (no path), and real people (zara01, replayed) walk
+    into it in some episodes, each before the time limit."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("standing_robot_hits", root / "scripts" / "standing_robot_hits.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    zara = str(root / "tests" / "data" / "trajectories" / "zara1.txt")
+    t_hit, path, limit = mod.hit_times("empty", {"agent_model": "replay", "num_agents": 24, "replay_file": zara,
+                                                 "replay_offset": [2.2, 3.8]}, 40, 0)
+    assert float(path.abs().max()) == 0.0
+    hits = t_hit[t_hit.isfinite()]
+    assert 0 < hits.numel() < 40 and float(hits.max()) <= limit
+
+
 def test_replay_file_errors(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("0 1 2.0\n")
