@@ -492,6 +492,37 @@ def test_a_new_arp_version_recomputes_only_arp_cells(tmp_path, monkeypatch):
         f"arp-test+{arp_mod.ROLLOUT_VERSION}"
 
 
+def test_a_new_lidar_tracker_version_recomputes_only_the_lidar_cells(tmp_path, monkeypatch):
+    """A lidar-tracker cell stores the tracker's version: a changed tracker (new defaults) recomputes those cells
+    and keeps the ground-truth ones; a lidar cell stored before trackers had versions counts as another version."""
+    import json
+
+    import yaml
+
+    import trl_nav.sim.people_tracking as tracking
+    from trl_nav.eval.harness import Harness, load_recipe
+
+    path, recipe = write_tiny_eval_recipe(tmp_path)
+    recipe["scenarios"] = {"empty-6": recipe["scenarios"]["empty-6"]}
+    recipe["trackers"] = ["gt", "lidar"]
+    path.write_text(yaml.safe_dump(recipe))
+    first = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert first["empty-6/hyb/lidar"]["tracker_version"] == tracking.TRACKER_VERSION
+    assert "tracker_version" not in first["empty-6/hyb/gt"]
+    monkeypatch.setattr(tracking, "TRACKER_VERSION", -1)
+    again = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert again["empty-6/hyb/lidar"]["tracker_version"] == -1
+    assert again["empty-6/hyb/gt"]["wall_s"] == first["empty-6/hyb/gt"]["wall_s"]  # kept, not recomputed
+    store = tmp_path / "out" / "results.json"
+    data = json.loads(store.read_text())
+    for cell in data["cells"].values():
+        cell.pop("tracker_version", None)  # as stored by an older harness
+        cell["wall_s"] = -1.0
+    store.write_text(json.dumps(data))
+    old = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    assert old["empty-6/op/lidar"]["wall_s"] >= 0 and old["empty-6/op/gt"]["wall_s"] == -1.0
+
+
 def test_a_new_crowd_version_recomputes_only_the_cells_with_that_crowd(tmp_path, monkeypatch):
     """A cell stores the version of its crowd (``world``): a changed crowd recomputes the cells of scenarios with
     that crowd and keeps the static ones; cells stored before crowds had versions count as another version."""

@@ -341,6 +341,40 @@ def test_lidar_tracker_weighs_detections_by_the_scan_noise_under_heavy_noise():
     assert speeds[1.0] < 0.6 * speeds[0.0]
 
 
+def test_foreground_clusters_keep_a_person_before_a_wall_and_drop_a_slanted_wall():
+    """cluster_scan(foreground_m): a person 2 m ahead of a wall 4 m away stands out and is kept; the pieces a wall
+    seen at a slant breaks into (pairs of returns, each nearer than the next) are person-sized clusters without the
+    test and dropped with it; the slant's nearest end, with nothing before it, stays (as a wall end does)."""
+    from trl_nav.sim.people_tracking import TrackerCore, cluster_scan
+
+    angles = beam_angles(64, 220.0)
+    r = torch.full((1, 64), 4.0)
+    r[0, 30:33] = 2.0  # the person
+    r[0, :10] = 5.0  # no return (range_max 5) before the slanted wall
+    for k in range(5):  # the slanted wall: pairs 0.05 m apart, 0.4 m between pairs
+        r[0, 10 + 2 * k: 12 + 2 * k] = torch.tensor([2.0, 2.05]) + 0.4 * k
+    person = 2.0 * torch.stack((torch.cos(angles[31]), torch.sin(angles[31])))
+
+    plain = cluster_scan(r, angles, 5.0)
+    fg = cluster_scan(r, angles, 5.0, foreground_m=0.3)
+    assert torch.equal(plain[0], fg[0])  # the same clusters in the same slots; only which are valid differs
+
+    def slot(xy):  # the valid cluster of the plain scan nearest to a point
+        d = torch.linalg.vector_norm(plain[0][0] - xy, dim=-1)
+        return int(torch.where(plain[1][0], d, torch.inf).argmin())
+
+    def beam_xy(j, rng):
+        return rng * torch.stack((torch.cos(angles[j]), torch.sin(angles[j])))
+
+    assert fg[1][0, slot(person)]
+    for k in (1, 2, 3):  # the middle pairs
+        assert not fg[1][0, slot(beam_xy(10 + 2 * k, 2.0 + 0.4 * k))]
+    assert fg[1][0, slot(beam_xy(10, 2.0))]  # the slant's nearest end
+    assert int(fg[1].sum()) < int(plain[1].sum())
+    with pytest.raises(ValueError, match="foreground_m"):
+        TrackerCore(foreground_m=-0.1)
+
+
 def test_tracker_options_reach_the_lidar_tracker_and_the_layout_stays_the_envs():
     from trl_nav.transforms.strategy import make_tracker, with_strategy
     from trl_nav.transforms.trackers import LidarTracker

@@ -245,6 +245,16 @@ class Harness:
                                                           arp.get("min_over", "any"))}
         return pid
 
+    @staticmethod
+    def _tracker_id(tracker: str) -> dict:
+        """What of the tracker's own version a cell depends on: the lidar tracker's
+        :data:`~trl_nav.sim.people_tracking.TRACKER_VERSION` (``{}`` for ground truth and the noisy tracker)."""
+        if tracker != "lidar":
+            return {}
+        from trl_nav.sim.people_tracking import TRACKER_VERSION
+
+        return {"tracker_version": TRACKER_VERSION}
+
     def _world_id(self, scenario: str) -> dict:
         """What of the simulator's own version a cell depends on beyond its spec: the crowd's version when it has one
         (:func:`~trl_nav.envs.crowds.crowd_version`; ``{}`` for a world unchanged since the first tables)."""
@@ -293,7 +303,7 @@ class Harness:
         return {
             "scenario": s, "model": m, "tracker": t, "wall_s": round(time.perf_counter() - t0, 2),
             "seed": r.seed, "batch": r.episodes, "policy": self._model_id(r.models[m]), "world": self._world_id(s),
-            "spec": self._cell_spec(s, m, t),
+            "spec": self._cell_spec(s, m, t), **self._tracker_id(t),
             **summarize(res.outcome.tolist(), res.collision_agent.tolist(), res.steps.tolist(),
                         res.path_length.tolist(), res.min_agent_dist.tolist(),
                         {k: v.tolist() for k, v in res.intrusions.items()}, dt, shortest.tolist(),
@@ -366,19 +376,21 @@ class Harness:
         r = self.recipe
         cells = [(s, m, t) for s in r.scenarios for t in r.trackers for m in r.models]
         done = self.results["cells"]
-        # A stored cell counts only if the same weights (and strategy version) produced it in the same world: a
-        # retrained policy, a changed ARP or a changed crowd recomputes it.
+        # A stored cell counts only if the same weights (and strategy version) produced it in the same world with the
+        # same tracker version: a retrained policy, a changed ARP, crowd or lidar tracker recomputes it.
         def outdated(c):
             cell = done["/".join(c)]
             have, want = cell.get("policy", {}), self._model_id(r.models[c[1]])
             return have.get("sha256") != want["sha256"] or \
                 have.get("strategy_version") != want.get("strategy_version") or \
-                cell.get("world", {}) != self._world_id(c[0])
+                cell.get("world", {}) != self._world_id(c[0]) or \
+                cell.get("tracker_version") != self._tracker_id(c[2]).get("tracker_version")
 
         todo = [c for c in cells if "/".join(c) not in done or outdated(c)]
         stale = sum("/".join(c) in done for c in todo)
         if stale:
-            log.info("%s: %d stored cells came from other weights, strategy or crowd versions; recomputing them",
+            log.info("%s: %d stored cells came from other weights, strategy, crowd or tracker versions; recomputing "
+                     "them",
                      r.name, stale)
         if workers > 1 or ray:  # longest first, so that no worker is left with a long cell at the end
             todo = self._longest_first(todo)

@@ -14,10 +14,21 @@ from torch import nn
 from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, scan_noise, scan_points
 from trl_nav.sim.lidar import beam_angles
 
+#: The lidar tracker's version: stored with every lidar-tracker cell of an evaluation, so that a change of the
+#: tracker's defaults recomputes them (2: foreground clusters by default, twenty-sixth session).
+TRACKER_VERSION = 2
+
 
 def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, gap_m: float = 0.3,
-                 min_size_m: float = 0.05, max_size_m: float = 0.8, body_radius: float = 0.3):
+                 min_size_m: float = 0.05, max_size_m: float = 0.8, body_radius: float = 0.3,
+                 foreground_m: float = 0.0):
     """Person-sized clusters of consecutive scan returns.
+
+    ``foreground_m`` > 0 [PROP]: keep only clusters that stand out in front of what is beside them: the beam just
+    before the cluster's first and just after its last holds no return, or one at least ``foreground_m`` farther
+    than the cluster's nearest return (a person before a wall or open space; the scan's edge counts as free). A
+    piece of a wall seen at a slant, cut off by the gap rule, has the wall's next return nearer on one side, so it
+    is no longer a "person" sliding along the wall as the robot moves. 0: every person-sized cluster (the paper's).
 
     Returns:
         ``(centres (B, N, 2), valid (B, N))``: one slot per possible cluster (robot frame [m]); the
@@ -43,9 +54,23 @@ def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, g
     size = torch.sqrt(ext[0] ** 2 + ext[1] ** 2)
     mean = torch.stack((sx, sy), -1) / cnt.clamp_min(1)[..., None]
     valid = (cnt >= 1) & (size >= min_size_m) & (size <= max_size_m)
+    if foreground_m > 0:
+        beam = torch.arange(n, device=ranges.device).expand(b, n)
+        first = torch.full((b, n), n, dtype=torch.long, device=ranges.device).scatter_reduce(1, cid, beam, "amin")
+        last = torch.full((b, n), -1, dtype=torch.long, device=ranges.device).scatter_reduce(1, cid, beam, "amax")
+        nearest = big.clone().scatter_reduce(1, cid, torch.where(ret, ranges, big), "amin")
+        valid = valid & _behind_free(ranges, ret, (first - 1).clamp(0, n - 1), first == 0, nearest, foreground_m) \
+            & _behind_free(ranges, ret, (last + 1).clamp(0, n - 1), last == n - 1, nearest, foreground_m)
     dist = torch.linalg.vector_norm(mean, dim=-1, keepdim=True).clamp_min(1e-6)
     centres = mean + 0.6 * body_radius * mean / dist
     return centres, valid
+
+
+def _behind_free(ranges: torch.Tensor, ret: torch.Tensor, beam: torch.Tensor, edge: torch.Tensor,
+                 nearest: torch.Tensor, margin_m: float) -> torch.Tensor:
+    """Per cluster slot ``(B, N)``: its neighbouring ``beam`` holds no return or one ``margin_m`` beyond the
+    cluster's ``nearest`` return, or the cluster touches the scan's ``edge``."""
+    return edge | ~ret.gather(1, beam) | (ranges.gather(1, beam) > nearest + margin_m)
 
 
 class BatchState(nn.Module):
@@ -76,6 +101,10 @@ class TrackerCore(BatchState):
             keeps R fixed. Under heavy lidar noise the cluster centres jitter by ~σ̂; a fixed R turns that jitter
             into velocity, and walls into "people" walking about; w = 1 weighs each detection by the noise the
             scan shows.
+        foreground_m: [PROP] detections only from clusters that stand out in front of their neighbouring beams by
+            this much (:func:`cluster_scan`); 0: every person-sized cluster (the paper's tracker). Default 0.3 m,
+            chosen on the training pool (``recipes/sweep_tracker_foreground.yaml``): at σ_lidar 0.1 it keeps 91 %
+            of the true reports and drops half of the false ones, 71 % of the false moving ones.
     """
 
     STATE = ("x", "P", "hits", "misses")
@@ -91,10 +120,15 @@ class TrackerCore(BatchState):
 
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
-                 meas_std: float = 0.1, accel_std: float = 1.0, scan_noise_weight: float = 0.0) -> None:
+                 meas_std: float = 0.1, accel_std: float = 1.0, scan_noise_weight: float = 0.0,
+                 foreground_m: float = 0.3) -> None:
         super().__init__()
         if not (math.isfinite(scan_noise_weight) and scan_noise_weight >= 0):
             raise ValueError(f"scan_noise_weight must be a finite number >= 0 (0: fixed R), got {scan_noise_weight}")
+        if not (math.isfinite(foreground_m) and foreground_m >= 0):
+            raise ValueError(f"foreground_m must be a finite number >= 0 [m] (0: every person-sized cluster), got "
+                             f"{foreground_m}")
+        self.foreground_m = float(foreground_m)
         self.k, self.dt, self.range_max, self.gate = capacity, dt, range_max, gate_m
         self.scan_noise_weight = float(scan_noise_weight)
         self.max_misses, self.confirm_hits = max_misses, confirm_hits
@@ -135,7 +169,7 @@ class TrackerCore(BatchState):
         self.x = self.x @ self.F.T
         self.P = self.F @ self.P @ self.F.T + self.Q
         alive = self.misses <= self.max_misses
-        det, dvalid = cluster_scan(scan, self.angles, self.range_max)
+        det, dvalid = cluster_scan(scan, self.angles, self.range_max, foreground_m=self.foreground_m)
         cost = torch.linalg.vector_norm(self.x[:, :, None, :2] - det[:, None, :, :], dim=-1)  # (B, K, N)
         cost = torch.where(alive[:, :, None] & dvalid[:, None, :], cost, torch.full_like(cost, float("inf")))
         best_det = cost.argmin(-1)

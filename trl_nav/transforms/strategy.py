@@ -167,7 +167,7 @@ def make_tracker(kind: str, env: EnvBase | None = None, **options):
     if given:
         raise ValueError(f"tracker options {given} come from the env (its lidar layout and step); give only the "
                          "tracker's own options (gate_m, max_misses, confirm_hits, meas_std, accel_std, "
-                         "scan_noise_weight)")
+                         "scan_noise_weight, foreground_m)")
     return LidarTracker(capacity=c.max_tracked, dt=c.dt, range_max=c.range_max, num_beams=c.num_beams,
                         fov_deg=c.fov_deg, **options)
 
