@@ -494,7 +494,7 @@ def test_a_new_arp_version_recomputes_only_arp_cells(tmp_path, monkeypatch):
 
 def test_a_new_lidar_tracker_version_recomputes_only_the_lidar_cells(tmp_path, monkeypatch):
     """A lidar-tracker cell stores the tracker's version: a changed tracker (new defaults) recomputes those cells
-    and keeps the ground-truth ones; a lidar cell stored before trackers had versions counts as another version."""
+    and keeps the ground-truth ones; a lidar cell stored before trackers had versions is version 1."""
     import json
 
     import yaml
@@ -519,8 +519,14 @@ def test_a_new_lidar_tracker_version_recomputes_only_the_lidar_cells(tmp_path, m
         cell.pop("tracker_version", None)  # as stored by an older harness
         cell["wall_s"] = -1.0
     store.write_text(json.dumps(data))
-    old = Harness(load_recipe(path), tmp_path / "out").run()["cells"]
+    old = Harness(load_recipe(path), tmp_path / "out").run()["cells"]  # version 1 is not -1: recomputed
     assert old["empty-6/op/lidar"]["wall_s"] >= 0 and old["empty-6/op/gt"]["wall_s"] == -1.0
+    monkeypatch.setattr(tracking, "TRACKER_VERSION", 1)
+    for cell in data["cells"].values():
+        cell.pop("tracker_version", None)
+    store.write_text(json.dumps(data))
+    kept = Harness(load_recipe(path), tmp_path / "out").run()["cells"]  # version 1: kept
+    assert kept["empty-6/op/lidar"]["wall_s"] == -1.0
 
 
 def test_a_new_crowd_version_recomputes_only_the_cells_with_that_crowd(tmp_path, monkeypatch):

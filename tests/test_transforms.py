@@ -344,7 +344,8 @@ def test_lidar_tracker_weighs_detections_by_the_scan_noise_under_heavy_noise():
 def test_foreground_clusters_keep_a_person_before_a_wall_and_drop_a_slanted_wall():
     """cluster_scan(foreground_m): a person 2 m ahead of a wall 4 m away stands out and is kept; the pieces a wall
     seen at a slant breaks into (pairs of returns, each nearer than the next) are person-sized clusters without the
-    test and dropped with it; the slant's nearest end, with nothing before it, stays (as a wall end does)."""
+    test and dropped with it; the slant's nearest end, with nothing before it, stays (as a wall end does); two people
+    side by side, one nearer, both stay."""
     from trl_nav.sim.people_tracking import TrackerCore, cluster_scan
 
     angles = beam_angles(64, 220.0)
@@ -356,7 +357,7 @@ def test_foreground_clusters_keep_a_person_before_a_wall_and_drop_a_slanted_wall
     person = 2.0 * torch.stack((torch.cos(angles[31]), torch.sin(angles[31])))
 
     plain = cluster_scan(r, angles, 5.0)
-    fg = cluster_scan(r, angles, 5.0, foreground_m=0.3)
+    fg = cluster_scan(r, angles, 5.0, foreground_m=0.15)
     assert torch.equal(plain[0], fg[0])  # the same clusters in the same slots; only which are valid differs
 
     def slot(xy):  # the valid cluster of the plain scan nearest to a point
@@ -371,6 +372,12 @@ def test_foreground_clusters_keep_a_person_before_a_wall_and_drop_a_slanted_wall
         assert not fg[1][0, slot(beam_xy(10 + 2 * k, 2.0 + 0.4 * k))]
     assert fg[1][0, slot(beam_xy(10, 2.0))]  # the slant's nearest end
     assert int(fg[1].sum()) < int(plain[1].sum())
+    # Two people side by side in the open, one nearer (beams 40-42 at 2.0 m, 43-45 at 1.6 m; nothing within range
+    # before them, the wall at 4 m after): both stay (the farther one has open space beside it, the nearer one stands
+    # off the line from the farther one to the wall).
+    r[0, 36:40], r[0, 40:43], r[0, 43:46] = 5.0, 2.0, 1.6
+    plain, fg = cluster_scan(r, angles, 5.0), cluster_scan(r, angles, 5.0, foreground_m=0.15)
+    assert fg[1][0, slot(beam_xy(41, 2.0))] and fg[1][0, slot(beam_xy(44, 1.6))]
     with pytest.raises(ValueError, match="foreground_m"):
         TrackerCore(foreground_m=-0.1)
 

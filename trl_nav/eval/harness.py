@@ -248,7 +248,8 @@ class Harness:
     @staticmethod
     def _tracker_id(tracker: str) -> dict:
         """What of the tracker's own version a cell depends on: the lidar tracker's
-        :data:`~trl_nav.sim.people_tracking.TRACKER_VERSION` (``{}`` for ground truth and the noisy tracker)."""
+        :data:`~trl_nav.sim.people_tracking.TRACKER_VERSION` (``{}`` for ground truth and the noisy tracker; a
+        lidar cell stored without it is version 1)."""
         if tracker != "lidar":
             return {}
         from trl_nav.sim.people_tracking import TRACKER_VERSION
@@ -384,7 +385,8 @@ class Harness:
             return have.get("sha256") != want["sha256"] or \
                 have.get("strategy_version") != want.get("strategy_version") or \
                 cell.get("world", {}) != self._world_id(c[0]) or \
-                cell.get("tracker_version") != self._tracker_id(c[2]).get("tracker_version")
+                cell.get("tracker_version", 1 if c[2] == "lidar" else None) != \
+                self._tracker_id(c[2]).get("tracker_version")
 
         todo = [c for c in cells if "/".join(c) not in done or outdated(c)]
         stale = sum("/".join(c) in done for c in todo)

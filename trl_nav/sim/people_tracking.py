@@ -15,8 +15,8 @@ from trl_nav.sim.geometry import absolute_agent_velocity, forward_velocity, scan
 from trl_nav.sim.lidar import beam_angles
 
 #: The lidar tracker's version: stored with every lidar-tracker cell of an evaluation, so that a change of the
-#: tracker's defaults recomputes them (2: foreground clusters by default, twenty-sixth session).
-TRACKER_VERSION = 2
+#: tracker's defaults recomputes them (a cell stored before versions were stored is version 1, the paper's tracker).
+TRACKER_VERSION = 1
 
 
 def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, gap_m: float = 0.3,
@@ -24,11 +24,13 @@ def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, g
                  foreground_m: float = 0.0):
     """Person-sized clusters of consecutive scan returns.
 
-    ``foreground_m`` > 0 [PROP]: keep only clusters that stand out in front of what is beside them: the beam just
-    before the cluster's first and just after its last holds no return, or one at least ``foreground_m`` farther
-    than the cluster's nearest return (a person before a wall or open space; the scan's edge counts as free). A
-    piece of a wall seen at a slant, cut off by the gap rule, has the wall's next return nearer on one side, so it
-    is no longer a "person" sliding along the wall as the robot moves. 0: every person-sized cluster (the paper's).
+    ``foreground_m`` > 0 [PROP]: drop clusters that lie on the surface beside them: where the beams just before the
+    cluster's first and just after its last return both hold returns, the cluster's mean must lie at least
+    ``foreground_m`` off the line through those two neighbouring returns. A piece of a wall seen at a slant, cut
+    off by the gap rule, lies on that line (the wall goes on at both ends), so it is no longer a "person" sliding
+    along the wall as the robot moves; a person stands in front of the wall or open space behind, or beside
+    another person off the line from that one to the background. A cluster with no return beside it on one side
+    (open space, the scan's edge) is kept. 0: every person-sized cluster (the paper's).
 
     Returns:
         ``(centres (B, N, 2), valid (B, N))``: one slot per possible cluster (robot frame [m]); the
@@ -55,22 +57,29 @@ def cluster_scan(ranges: torch.Tensor, angles: torch.Tensor, range_max: float, g
     mean = torch.stack((sx, sy), -1) / cnt.clamp_min(1)[..., None]
     valid = (cnt >= 1) & (size >= min_size_m) & (size <= max_size_m)
     if foreground_m > 0:
-        beam = torch.arange(n, device=ranges.device).expand(b, n)
-        first = torch.full((b, n), n, dtype=torch.long, device=ranges.device).scatter_reduce(1, cid, beam, "amin")
-        last = torch.full((b, n), -1, dtype=torch.long, device=ranges.device).scatter_reduce(1, cid, beam, "amax")
-        nearest = big.clone().scatter_reduce(1, cid, torch.where(ret, ranges, big), "amin")
-        valid = valid & _behind_free(ranges, ret, (first - 1).clamp(0, n - 1), first == 0, nearest, foreground_m) \
-            & _behind_free(ranges, ret, (last + 1).clamp(0, n - 1), last == n - 1, nearest, foreground_m)
+        valid = valid & _stands_out(pts, ret, cid, mean, foreground_m)
     dist = torch.linalg.vector_norm(mean, dim=-1, keepdim=True).clamp_min(1e-6)
     centres = mean + 0.6 * body_radius * mean / dist
     return centres, valid
 
 
-def _behind_free(ranges: torch.Tensor, ret: torch.Tensor, beam: torch.Tensor, edge: torch.Tensor,
-                 nearest: torch.Tensor, margin_m: float) -> torch.Tensor:
-    """Per cluster slot ``(B, N)``: its neighbouring ``beam`` holds no return or one ``margin_m`` beyond the
-    cluster's ``nearest`` return, or the cluster touches the scan's ``edge``."""
-    return edge | ~ret.gather(1, beam) | (ranges.gather(1, beam) > nearest + margin_m)
+def _stands_out(pts: torch.Tensor, ret: torch.Tensor, cid: torch.Tensor, mean: torch.Tensor,
+                margin_m: float) -> torch.Tensor:
+    """Per cluster slot ``(B, N)`` of :func:`cluster_scan`: not lying on the surface beside it (see there). ``pts``
+    ``(B, N, 2)`` the scan's points, ``ret`` which hold a return, ``cid`` each beam's cluster slot, ``mean`` each
+    slot's centroid."""
+    b, n = ret.shape
+    beam = torch.arange(n, device=ret.device).expand(b, n)
+    first = torch.full((b, n), n, dtype=torch.long, device=ret.device).scatter_reduce(1, cid, beam, "amin")
+    last = torch.full((b, n), -1, dtype=torch.long, device=ret.device).scatter_reduce(1, cid, beam, "amax")
+    before, after = (first - 1).clamp(0, n - 1), (last + 1).clamp(0, n - 1)
+    both = (first > 0) & (last < n - 1) & ret.gather(1, before) & ret.gather(1, after)
+    p, q = pts.gather(1, before[..., None].expand(-1, -1, 2)), pts.gather(1, after[..., None].expand(-1, -1, 2))
+    d = q - p
+    length = torch.linalg.vector_norm(d, dim=-1)
+    normal = torch.stack((-d[..., 1], d[..., 0]), -1) / length.clamp_min(1e-6)[..., None]
+    off_line = ((mean - p) * normal).sum(-1).abs()  # distance of the centroid from the neighbours' line
+    return ~both | (length < 1e-6) | (off_line >= margin_m)
 
 
 class BatchState(nn.Module):
@@ -101,10 +110,10 @@ class TrackerCore(BatchState):
             keeps R fixed. Under heavy lidar noise the cluster centres jitter by ~σ̂; a fixed R turns that jitter
             into velocity, and walls into "people" walking about; w = 1 weighs each detection by the noise the
             scan shows.
-        foreground_m: [PROP] detections only from clusters that stand out in front of their neighbouring beams by
-            this much (:func:`cluster_scan`); 0: every person-sized cluster (the paper's tracker). Default 0.3 m,
-            chosen on the training pool (``recipes/sweep_tracker_foreground.yaml``): at σ_lidar 0.1 it keeps 91 %
-            of the true reports and drops half of the false ones, 71 % of the false moving ones.
+        foreground_m: [PROP] no detections from clusters lying on the surface beside them (:func:`cluster_scan`:
+            a slanted wall's pieces); 0 (default): every person-sized cluster (the paper's tracker). At 0.15 m on
+            the training pool it drops 38 % of the false moving reports and none of the true ones, but changes no SR
+            there (``recipes/sweep_tracker_foreground.yaml``), so it stays off.
     """
 
     STATE = ("x", "P", "hits", "misses")
@@ -121,7 +130,7 @@ class TrackerCore(BatchState):
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
                  meas_std: float = 0.1, accel_std: float = 1.0, scan_noise_weight: float = 0.0,
-                 foreground_m: float = 0.3) -> None:
+                 foreground_m: float = 0.0) -> None:
         super().__init__()
         if not (math.isfinite(scan_noise_weight) and scan_noise_weight >= 0):
             raise ValueError(f"scan_noise_weight must be a finite number >= 0 (0: fixed R), got {scan_noise_weight}")

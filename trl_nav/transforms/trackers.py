@@ -111,7 +111,7 @@ class LidarTracker(TrackStateTransform):
     def __init__(self, capacity: int = 10, dt: float = 0.2, range_max: float = 5.0, num_beams: int = 64,
                  fov_deg: float = 220.0, gate_m: float = 0.8, max_misses: int = 3, confirm_hits: int = 2,
                  meas_std: float = 0.1, accel_std: float = 1.0, scan_noise_weight: float = 0.0,
-                 foreground_m: float = 0.3, scan_key: str = "lidar") -> None:
+                 foreground_m: float = 0.0, scan_key: str = "lidar") -> None:
         super().__init__(in_keys=[scan_key, "robot_vel"], out_keys=agent_keys())
         self.core = TrackerCore(capacity, dt, range_max, num_beams, fov_deg, gate_m, max_misses, confirm_hits,
                                 meas_std, accel_std, scan_noise_weight, foreground_m)
