@@ -1,5 +1,6 @@
-"""How often replayed people walk into a robot that does not move: the baseline of an evaluation among crowds
-who do not see the robot (recipes/eval_real_crowds.yaml: UCY zara01 / zara02 replayed).
+"""How often people walk into a robot that does not move: the floor a crowd sets under any model's collision rate
+(recipes/eval_real_crowds.yaml by default: UCY zara01 / zara02 replayed, who do not see the robot; any eval recipe,
+e.g. recipes/eval_table3.yaml's SFM crowds, who do).
 
 Usage: python scripts/standing_robot_hits.py [RECIPE] [--within 5 10 20]
 
