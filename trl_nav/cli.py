@@ -36,10 +36,12 @@ def cmd_map_show(args) -> None:
     """``trl-nav map show``: render a map (built-in, ROS .yaml, GeoJSON or procedural) to a PNG."""
     import torch
 
+    from trl_nav.envs.config import NavEnvConfig
     from trl_nav.envs.render import atomic_save, draw_disc, draw_map, map_view
     from trl_nav.maps import load_map
     from trl_nav.sim.sampling import FreeSpaceSampler, sample_start_goal_ed
 
+    cfg = NavEnvConfig()
     world = load_map(args.map)
     view = map_view(world, args.px)
     img = draw_map(world, view)
@@ -47,11 +49,13 @@ def cmd_map_show(args) -> None:
 
     draw = ImageDraw.Draw(img)
     gen = torch.Generator().manual_seed(args.seed)
-    s, g = sample_start_goal_ed(FreeSpaceSampler(world, 0.5, 0.35), args.pairs, gen, (5.0, 10.0))
+    # The env's sampler (its start clearance, connected at the robot's radius + 5 cm) and ED goal range.
+    sampler = FreeSpaceSampler(world, cfg.start_clearance, cfg.robot_radius + 0.05)
+    s, g = sample_start_goal_ed(sampler, args.pairs, gen, cfg.goal_dist_range)
     for (sx, sy), (gx, gy) in zip(s.tolist(), g.tolist()):
         draw.line([view.px(sx, sy), view.px(gx, gy)], fill=(200, 0, 200), width=1)
-        draw_disc(draw, view, sx, sy, 0.3, fill=(30, 80, 200))
-        draw_disc(draw, view, gx, gy, 0.3, outline=(230, 0, 200), width=2)
+        draw_disc(draw, view, sx, sy, cfg.robot_radius, fill=(30, 80, 200))
+        draw_disc(draw, view, gx, gy, cfg.robot_radius, outline=(230, 0, 200), width=2)
     out = Path(args.out or f"outputs/map_{Path(str(args.map)).stem}.png")
     atomic_save(img, out)
     print(f"{world.name}: {world.size_m[0]:.1f} x {world.size_m[1]:.1f} m, {len(world.segments)} wall segments, "
