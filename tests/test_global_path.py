@@ -127,3 +127,41 @@ def test_the_harness_gives_a_path_trained_policy_its_options_and_warns_without_t
     with caplog.at_level(logging.WARNING, logger="trl_nav.train.policy"):
         h.env_for(h.recipe.scenarios["b2"], h.recipe.models["plain"], "gt")
     assert "trained with env.global_path" in caplog.text
+
+
+def test_on_its_own_scans_it_points_along_what_it_has_seen_and_reads_no_map(monkeypatch):
+    # source="scan": no prior map. Behind a wall the scan shows, the lookahead direction is free; in open space
+    # (nothing seen) the goal is straight ahead; the planner never reads the env's map.
+    straight, along, env = _pair("building2_ed", source="scan")
+    nav = env.base_env
+    (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+    assert t.field is None and t.grid is not None  # no map field was planned
+    xy, yaw = along["truth", "robot_pose"][:, :2], along["truth", "robot_pose"][:, 2]
+    d0, b0 = straight["goal"].unbind(-1)
+    segs = nav.far_index.candidates(xy)
+    seen = cast_rays(xy, yaw + b0, torch.zeros(1), 5.0, segs)[:, 0]
+    hidden = seen < torch.clamp(d0, max=5.0) - 0.3  # the scan shows a wall between robot and goal
+    assert int(hidden.sum()) >= 5
+    d1, b1 = along["goal"].unbind(-1)
+    assert float((d1[hidden] > d0[hidden] + 0.1).float().mean()) >= 0.8  # what it saw of the wall is in the way
+    ahead = cast_rays(xy, yaw + b1, torch.zeros(1), 5.0, segs)[:, 0]
+    assert float((ahead[hidden] >= 1.5 - 1e-4).float().mean()) >= 0.9
+    _, open_space, _ = _pair("empty", source="scan")  # no people either
+    plain = make_env("empty", batch_size=32, seed=3, goal_noise_std=(0.0, 0.0)).reset()
+    db = torch.remainder(open_space["goal"][:, 1] - plain["goal"][:, 1] + math.pi, 2 * math.pi) - math.pi
+    # nothing in the way: straight at the goal (but where its line passes within the inflation of a wall it saw)
+    assert int((db.abs() < 1e-4).sum()) >= 28
+    # stepping on replans from the scans only: the map is not touched
+    monkeypatch.setattr(type(nav.world), "clearance_m", property(lambda self: (_ for _ in ()).throw(
+        AssertionError("read the map"))))
+    td = along
+    for _ in range(6):
+        td = env.step(td.set("action", torch.tensor([[0.3, 0.0]]).expand(32, 2).clone()))["next"]
+    assert bool(torch.isfinite(td["goal"]).all())
+
+
+def test_a_scan_path_refuses_a_goal_beyond_its_window():
+    with pytest.raises(ValueError, match="raise window_m"):
+        _pair("building2_ed", source="scan", window_m=6.0)
+    with pytest.raises(ValueError, match="source must be 'map'"):
+        GlobalPathGoal(source="slam")

@@ -346,3 +346,81 @@ def _tile_worlds(atlas) -> list[WorldMap]:
             views.append(WorldMap(t.name, np.zeros((0, 4)), t.bounds, atlas.free[i0:i0 + nx, j0:j0 + ny], origin, res))
         atlas._cache[key] = views
     return atlas._cache[key]
+
+
+_GRID_STRUCTURE: dict[int, tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _grid_structure(n: int, rows: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``rows`` disjoint ``n × n`` 8-connected grids as one block-diagonal CSR (``indptr``, ``indices``, int32; each
+    edge in both directions, so that a directed search needs no symmetrised copy) and, per entry of one block, its
+    two cells (row-major) and its length in cells (1 or √2). Cached per ``n`` for the most rows asked so far (fewer
+    rows: a prefix of it)."""
+    want = rows
+    if n not in _GRID_STRUCTURE or _GRID_STRUCTURE[n][0] < want:
+        rows = max(want, 2 * _GRID_STRUCTURE[n][0] if n in _GRID_STRUCTURE else want)
+        src, dst, length = [], [], []
+        cell = np.arange(n * n).reshape(n, n)
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            i0, i1 = 0, n - di
+            j0, j1 = max(0, -dj), n - max(0, dj)
+            a = cell[i0:i1, j0:j1].reshape(-1)
+            src.append(a)
+            dst.append(cell[i0 + di:i1 + di, j0 + dj:j1 + dj].reshape(-1))
+            length.append(np.full(a.size, float(np.hypot(di, dj)), np.float32))
+        s, d, ln = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+        s, d, ln = np.concatenate((s, d)), np.concatenate((d, s)), np.concatenate((ln, ln))
+        order = np.lexsort((d, s))  # CSR order: by row, then column
+        s, d, ln = s[order], d[order], ln[order]
+        indptr = np.searchsorted(s, np.arange(n * n + 1))
+        nnz, cells = d.size, n * n
+        if rows * max(nnz, cells) >= 2**31:
+            raise ValueError(f"grid_fields: {rows} grids of {n} x {n} cells are too many for one search")
+        big_indptr = np.concatenate([indptr[:-1] + k * nnz for k in range(rows)] + [np.array([rows * nnz])])
+        big_indices = (d[None, :] + cells * np.arange(rows)[:, None]).reshape(-1)
+        _GRID_STRUCTURE[n] = (rows, big_indptr.astype(np.int32), big_indices.astype(np.int32), s, d, ln)
+    _, indptr, indices, s, d, ln = _GRID_STRUCTURE[n]
+    nnz = d.size
+    return indptr[: want * n * n + 1], indices[: want * nnz], s, d, ln
+
+
+def grid_fields(occupied: np.ndarray, goals: np.ndarray, res_m: float, radius_m: float, inflation_m: float = 0.0,
+                inflation_cost: float = 0.0) -> np.ndarray:
+    """Path-distance fields ``(R, n, n)`` float32 [m] to one goal cell per row on occupancy rasters ``occupied``
+    ``(R, n, n)`` bool (the robot's own scan grids, :class:`~trl_nav.sim.occupancy.ScanGrid`; unknown counts as free).
+
+    A cell is blocked when it lies within ``radius_m`` of an occupied cell (centre to centre), except within
+    ``radius_m + res_m`` of its row's goal cell ``goals`` ``(R, 2)`` (i, j), so that a noisy return beside the goal
+    does not make it unreachable. An edge costs its length times ``1 + inflation_cost · (p_a + p_b) / 2``, with
+    ``p = 1 − min(c, inflation_m) / inflation_m`` of each of its cells (c: the cell's clearance), the shape of
+    :func:`grid_graph`'s inflation. ∞ where blocked or unreachable. All rows in one multi-source Dijkstra over their
+    block-diagonal graph (no loop over rows): the blocks share no edge, so each cell's nearest source is its own
+    row's goal.
+    """
+    r, n, n2 = occupied.shape
+    if n != n2 or goals.shape != (r, 2):
+        raise ValueError(f"grid_fields: occupied must be (R, n, n) and goals (R, 2), got {occupied.shape}, "
+                         f"{goals.shape}")
+    if r == 0:
+        return np.zeros((0, n, n), np.float32)
+    if occupied.any():
+        # one EDT for all rows: a huge spacing along the row axis keeps each row's nearest occupied cell its own
+        clear = ndimage.distance_transform_edt(~occupied, sampling=(1e9, res_m, res_m)).astype(np.float32)
+    else:
+        clear = np.full(occupied.shape, np.inf, np.float32)
+    gi, gj = np.clip(goals[:, 0], 0, n - 1), np.clip(goals[:, 1], 0, n - 1)
+    ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    near_goal = np.hypot(ii[None] - gi[:, None, None], jj[None] - gj[:, None, None]) * res_m <= radius_m + res_m
+    blocked = (clear < radius_m) & ~near_goal
+    if inflation_m > 0 and inflation_cost > 0:
+        p = (0.5 * inflation_cost) * (1.0 - np.minimum(clear, inflation_m) / inflation_m)
+    else:
+        p = np.zeros_like(clear)
+    p = np.where(blocked, np.float32(np.inf), p).reshape(r, -1)  # an edge touching a blocked cell: no edge
+    indptr, indices, s, d, ln = _grid_structure(n, r)
+    w = (ln * np.float32(res_m))[None, :] * (1.0 + p[:, s] + p[:, d])
+    graph = csr_matrix((w.reshape(-1), indices, indptr), shape=(r * n * n, r * n * n))
+    src = np.arange(r) * (n * n) + gi * n + gj
+    dist = dijkstra(graph, directed=True, indices=src, min_only=True).reshape(r, n, n)
+    dist[blocked] = np.inf
+    return dist.astype(np.float32)

@@ -58,7 +58,8 @@ def load_actor(path: str | Path, device: str = "cpu"):
 
 def with_policy_strategy(env, names: list[str] | str, policy, cfg: TrainConfig, tracker: str = "gt", **params):
     """:func:`~trl_nav.transforms.strategy.with_strategy` for the policy of recipe ``cfg``: a policy trained with
-    ``env.global_path`` gets the path options it was trained with (unless ``params`` gives its own), and a
+    ``env.global_path`` gets the path options it was trained with, updated by those ``params`` gives (e.g. another
+    ``source``), and a
     warning when the strategy has no ``global_path`` stage (it would see straight-line goals)."""
     from trl_nav.transforms.strategy import PRESETS, with_strategy
 
@@ -69,5 +70,5 @@ def with_policy_strategy(env, names: list[str] | str, policy, cfg: TrainConfig, 
             log.warning("its policy was trained with env.global_path (path goals) but the strategy %s has no "
                         "global_path stage: it sees straight-line goals", names)
         else:
-            params = {**params, "global_path": params.get("global_path", dict(trained))}
+            params = {**params, "global_path": {**dict(trained), **params.get("global_path", {})}}
     return with_strategy(env, names, policy=policy, tracker=tracker, **params)
