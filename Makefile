@@ -29,7 +29,7 @@ bench: $(STAMP)
 # this project adds beyond the paper (NS-DWA, the crowd-trained and path-following policies, the driving table,
 # robot awareness). Both write outputs/eval/<name>, and the report copies them into experiments/ first.
 PAPER_EVALS := table1 table2 table3 noise speed encounters
-EXTRA_EVALS := table1_dwa table1_path table2_dwa table3_dwa table2_crowd table2_path table3_crowd table3_path \
+EXTRA_EVALS := table1_dwa table1_path table1_scan table2_dwa table3_dwa table2_crowd table2_path table2_scan table3_crowd table3_path \
 	table2_monitor table3_monitor driving robot_awareness table1_precision noise_precision real_crowds
 
 reproduce: $(STAMP)  ## the paper's experiments (both trackers), then REPRODUCTION.md (25.3 min on 2 cores from cold caches, 12-25)

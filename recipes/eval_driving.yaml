@@ -43,4 +43,10 @@ models:
                                 params: {collision_monitor: {max_noise_m: 0.3}}}
   path-trained from scratch + global path + collision monitor (map-based): {strategy: [global_path, collision_monitor],
       checkpoint: checkpoints/op_ddpg_path.pt, params: {collision_monitor: {max_noise_m: 0.3}}}
+  # beyond the paper, map-less: the same policies following a path planned on the occupancy grid their own scans build
+  # during the episode (global_path source: scan, its defaults, checked on recipes/eval_scan_path_selection.yaml)
+  shipped + scan path (no map): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt,
+                                 params: {global_path: {source: scan}}}
+  path-trained from scratch + scan path (no map): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_path.pt,
+                                                   params: {global_path: {source: scan}}}
 baseline: stage 4 (shipped before)

@@ -38,13 +38,18 @@ _PATH_NOTE = ("map-based: the path-following policies `checkpoints/op_ddpg_path_
               "`checkpoints/op_ddpg_path.pt` (from scratch) following a global path, alone "
               "(Tables 1, 2), as the hybrid model (Tables 1, 3) and with APP (Tables 2, 3); ground-truth tracks only, "
               "— under lidar")
+_SCAN_NOTE = ("map-less, beyond the paper: the path-following policy `checkpoints/op_ddpg_path.pt` (and in Table 1 the "
+              "shipped one) following a path planned on the occupancy grid its own scans build during the episode, no "
+              "prior map; ground-truth tracks only, — under lidar")
 _MONITOR_NOTE = ("beyond the paper: Nav2's collision monitor last on APP's command, standing down above 0.3 m of "
                  "scan noise")
 EXTRA_COLUMNS = {"table1": [("table1_dwa", "recipes/eval_table1_dwa.yaml", "NS-DWA", _DWA_NOTE),
-                            ("table1_path", "recipes/eval_table1_path.yaml", "path-trained", _PATH_NOTE)],
+                            ("table1_path", "recipes/eval_table1_path.yaml", "path-trained", _PATH_NOTE),
+                            ("table1_scan", "recipes/eval_table1_scan.yaml", "scan path", _SCAN_NOTE)],
                  "table2": [("table2_dwa", "recipes/eval_table2_dwa.yaml", "NS-DWA", _DWA_NOTE),
                             ("table2_crowd", "recipes/eval_table2_crowd.yaml", "crowd-trained", _CROWD_NOTE),
                             ("table2_path", "recipes/eval_table2_path.yaml", "path-trained", _PATH_NOTE),
+                            ("table2_scan", "recipes/eval_table2_scan.yaml", "scan path", _SCAN_NOTE),
                             ("table2_monitor", "recipes/eval_table2_monitor.yaml", "collision monitor", _MONITOR_NOTE)],
                  "table3": [("table3_dwa", "recipes/eval_table3_dwa.yaml", "NS-DWA", _DWA_NOTE),
                             ("table3_crowd", "recipes/eval_table3_crowd.yaml", "crowd-trained", _CROWD_NOTE),

@@ -165,3 +165,31 @@ def test_a_scan_path_refuses_a_goal_beyond_its_window():
         _pair("building2_ed", source="scan", window_m=6.0)
     with pytest.raises(ValueError, match="source must be 'map'"):
         GlobalPathGoal(source="slam")
+
+
+def test_a_model_s_path_options_update_the_trained_ones():
+    from trl_nav.train.config import TrainConfig
+    from trl_nav.train.policy import with_policy_strategy
+    from trl_nav.typed_config import from_dict
+
+    cfg = from_dict(TrainConfig, {"env": {"scenario": "train", "global_path": {"lookahead_m": 2.0}}})
+    env = with_policy_strategy(make_env("building2_ed", batch_size=2, seed=0), "op_ddpg_path", None, cfg,
+                               global_path={"source": "scan"})
+    (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+    assert (t.lookahead_m, t.source) == (2.0, "scan")  # trained lookahead kept, source from the model's params
+
+
+def test_a_scan_path_replans_only_the_rows_an_evaluation_still_runs():
+    from trl_nav.envs.episodes import LIVE_KEY
+
+    ages = []
+    for live in (True, False):
+        env = TransformedEnv(make_env("building2_ed", batch_size=16, seed=3), Compose(GlobalPathGoal(source="scan")))
+        (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+        td = env.reset()
+        for _ in range(12):  # driving on: new walls come into view
+            td.set(LIVE_KEY, torch.full((16,), live))
+            td = env.step(td.set("action", torch.tensor([[0.8, 0.3]]).expand(16, 2).clone()))["next"]
+        ages.append(t._age.clone())
+    assert bool((ages[0] < 12).any())  # running rows replanned
+    assert bool((ages[1] == 12).all())  # finished rows never did (their goal still points somewhere finite)
