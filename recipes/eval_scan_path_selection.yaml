@@ -18,4 +18,7 @@ models:
                                         params: {global_path: {source: scan}}}
   shipped + scan path: {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg.pt,
                               params: {global_path: {source: scan}}}
+  # with Nav2's collision monitor last on the command (its options as chosen on recipes/sweep_collision_monitor.yaml)
+  path from scratch + scan path + collision monitor: {strategy: [global_path, collision_monitor],
+      checkpoint: checkpoints/op_ddpg_path.pt, params: {global_path: {source: scan}, collision_monitor: {max_noise_m: 0.3}}}
 baseline: shipped (map-less)

@@ -128,6 +128,11 @@ def test_recipe_validation_names_the_key(tmp_path):
         load_config(TrainConfig, recipe, ["optim.updates_per_batch=fast"])
     with pytest.raises(ConfigError, match="exploration"):
         load_config(TrainConfig, recipe, ["exploration.kind=boltzmann"])
+    (tmp_path / "empty.yaml").write_text("\n")
+    with pytest.raises(ConfigError, match="empty.yaml: the recipe is empty"):
+        load_config(TrainConfig, tmp_path / "empty.yaml")
+    (tmp_path / "defaults.yaml").write_text("{}\n")
+    assert load_config(TrainConfig, tmp_path / "defaults.yaml") == TrainConfig()
 
 
 def _children(pid: int) -> list[int]:

@@ -149,11 +149,13 @@ def load_config(cls: type[T], path: str | Path, overrides: list[str] | None = No
     """Read a YAML recipe (safe loader) with dotted overrides into dataclass ``cls``."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"recipe not found: {path}") from None
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: invalid YAML ({err})") from None
+    if data is None:  # an empty file is a mistake (a failed write, the wrong path), not "all defaults"
+        raise ConfigError(f"{path}: the recipe is empty; write `{{}}` for every default")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: a recipe must be a mapping of sections")
     try:
