@@ -21,4 +21,7 @@ models:
   # with Nav2's collision monitor last on the command (its options as chosen on recipes/sweep_collision_monitor.yaml)
   path from scratch + scan path + collision monitor: {strategy: [global_path, collision_monitor],
       checkpoint: checkpoints/op_ddpg_path.pt, params: {global_path: {source: scan}, collision_monitor: {max_noise_m: 0.3}}}
+  # recipes/finetune_ddpg_scan_path.yaml: the path-trained policy fine-tuned 300k frames on scan paths (not shipped)
+  scan-path fine-tune + scan path (not shipped): {strategy: op_ddpg_path, checkpoint: checkpoints/op_ddpg_scan_ft.pt,
+                                                   params: {global_path: {source: scan}}}
 baseline: shipped (map-less)
