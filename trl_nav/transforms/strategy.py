@@ -4,7 +4,8 @@ Names, in their pipeline order (SPEC §5.4: APP modifies the lidar → hybrid ac
 ``app`` (observation) → ``sfm_delta`` (hybrid action) → ``at`` (override). ``[]`` is OP-DDPG,
 ``[sfm_delta]`` the hybrid model, ``[sfm_delta, at]`` AT, ``[app, sfm_delta]`` APP,
 ``[app, sfm_delta, at]`` APP+AT. Beyond the paper, ``global_path`` (first: it rewrites the goal the policy
-sees; map-based, :mod:`trl_nav.transforms.global_path`) runs with or without the others, and ``track_memory``
+sees; planned on the map, or map-less with ``source="scan"`` on the robot's own scans,
+:mod:`trl_nav.transforms.global_path`) runs with or without the others, and ``track_memory``
 (first of all: it keeps the people the tracker stopped reporting, :mod:`trl_nav.transforms.track_memory`) with
 any stage that reads the tracks; ``collision_monitor`` (last of all: Nav2's approach check on the command the
 robot executes, :mod:`trl_nav.transforms.collision_monitor`) with or without the others.
