@@ -193,3 +193,16 @@ def test_a_scan_path_replans_only_the_rows_an_evaluation_still_runs():
         ages.append(t._age.clone())
     assert bool((ages[0] < 12).any())  # running rows replanned
     assert bool((ages[1] == 12).all())  # finished rows never did (their goal still points somewhere finite)
+
+
+def test_a_scan_path_is_the_same_on_the_same_seed():
+    runs = []
+    for _ in range(2):
+        env = TransformedEnv(make_env("building2_ed", batch_size=8, seed=11), Compose(GlobalPathGoal(source="scan")))
+        gen = torch.Generator().manual_seed(0)
+        td, goals = env.reset(), []
+        for _ in range(12):
+            td = env.step_and_maybe_reset(td.set("action", torch.rand(8, 2, generator=gen) * 2 - 1))[1]
+            goals.append(td["goal"].clone())
+        runs.append(torch.stack(goals))
+    assert torch.equal(runs[0], runs[1])
