@@ -26,3 +26,6 @@ models:
   # with Nav2's collision monitor last on the command (as chosen on recipes/sweep_collision_monitor.yaml)
   OP-DDPG + scan path + collision monitor (path-trained): {strategy: [global_path, collision_monitor],
       checkpoint: checkpoints/op_ddpg_path.pt, params: {global_path: {source: scan}, collision_monitor: {max_noise_m: 0.3}}}
+  Hybrid + scan path + collision monitor (path-trained): {strategy: [global_path, sfm_delta, collision_monitor],
+      checkpoint: checkpoints/op_ddpg_path.pt, params: {global_path: {source: scan}, collision_monitor: {max_noise_m: 0.3},
+                                                        sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
