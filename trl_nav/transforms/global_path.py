@@ -135,8 +135,8 @@ class GlobalPathGoal(Transform):
         return nav, self.field
 
     def _scan_plan(self, nav, td: TensorDictBase, target: torch.Tensor, force: torch.Tensor) -> None:
-        """source="scan": add this step's scan to each row's grid; replan the rows where ``force`` ``(B,)`` or whose
-        grid gained an occupied cell, at most every ``replan_steps``."""
+        """source="scan": add this step's scan to each row's grid; replan the rows where ``force`` ``(B,)``, and those
+        whose grid gained an occupied cell on their way, at most every ``replan_steps``."""
         grid = self.grid
         assert grid is not None and self._fields is not None and self._planned is not None and self._age is not None
         assert self._angles is not None
@@ -144,8 +144,8 @@ class GlobalPathGoal(Transform):
         grid.update(pose[:, :2], pose[:, 2], ActionTransform.real_scan(td), self._angles, nav.cfg.range_max)
         occ = grid.occupied()
         self._age = self._age + 1
-        # A row replans where a cell it planned through became occupied on its way: no closer to the goal's side of
-        # the field than the robot is, plus a lookahead (a wall seen behind the robot changes nothing ahead of it).
+        # A row replans where a cell became occupied on its way: no farther from the goal along its field than the
+        # robot plus a lookahead (a wall seen behind the robot changes nothing ahead of it).
         here = lookup(self._fields, pose[:, None, :2], grid.origins, grid.res_m)[:, 0]
         ahead = self._fields <= (here + self.lookahead_m)[:, None, None]
         gained = (occ & ~self._planned & (ahead | ~torch.isfinite(here)[:, None, None])).flatten(1).any(-1)
@@ -179,8 +179,8 @@ class GlobalPathGoal(Transform):
                segs: torch.Tensor | None) -> torch.Tensor:
         """``(B, K)`` whether a fat ray from ``xy`` ``(B, 2)`` along each heading ``(B, K)`` runs ``reach`` (a float or
         ``(B, K)``) clear: three parallel rays ``half`` apart against the map's walls (``segs``, source="map"), or the
-        swept disc of radius ``half`` against the scan grid's occupied cells (its centre line, sampled every half
-        cell, through the cells no occupied cell is within ``half`` of)."""
+        swept disc of radius ``half`` against the scan grid's occupied cells (its centre line from ``half`` out,
+        sampled every half cell, through the cells no occupied cell is within ``half`` of)."""
         b, k = heading.shape
         if self.source == "map":
             assert segs is not None
@@ -193,9 +193,13 @@ class GlobalPathGoal(Transform):
             self._near = (half, grid.near_occupied(half))
         reach_t = torch.as_tensor(reach, dtype=xy.dtype, device=xy.device).expand(b, k)
         m = int(math.ceil(self.lookahead_m / (0.5 * grid.res_m))) + 1
-        s = torch.linspace(0.0, 1.0, m, device=xy.device)  # (M,) fractions of the reach
+        s = torch.linspace(0.0, 1.0, m, device=xy.device)  # (M,) fractions of the way
+        # The sweep starts one half-width out: the disc where the robot stands is its own (it did not collide), and a
+        # wall within a half-width of it would otherwise block every direction, the way away from the wall too.
+        start = torch.clamp(reach_t, max=half)
+        dist = start[:, :, None] + s[None, None, :] * (reach_t - start)[:, :, None]  # (B, K, M)
         u = torch.stack((torch.cos(heading), torch.sin(heading)), -1)  # (B, K, 2)
-        pts = xy[:, None, None, :] + (s[None, None, :] * reach_t[:, :, None])[..., None] * u[:, :, None, :]
+        pts = xy[:, None, None, :] + dist[..., None] * u[:, :, None, :]
         return ~grid.occupied_at(pts, self._near[1]).any(-1)
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
