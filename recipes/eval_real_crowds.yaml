@@ -32,6 +32,11 @@ models:
   # the straight line to the goal
   APP + path (from scratch): {strategy: app_path, checkpoint: checkpoints/op_ddpg_path.pt,
                               params: {sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
+  # no map: its path planned on the occupancy grid its own scans build (global_path source: scan), where the people
+  # it sees are obstacles until its beams cross their cells again
+  APP + scan path (from scratch): {strategy: app_path, checkpoint: checkpoints/op_ddpg_path.pt,
+                                   params: {global_path: {source: scan},
+                                            sfm_delta: {obstacle_a: 8.0, obstacle_b: 0.4, obstacle_d_max: 1.0}}}
   # the classical baseline (trl_nav.planners: a global path on the static map + ROS dwa_local_planner; here the
   # map is empty), alone and with APP's circles
   NS-DWA: {strategy: dwa}
