@@ -22,9 +22,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
-from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from trl_nav.atomic import atomic_write_bytes
+from trl_nav.envs.episodes import run_first_episodes
 from trl_nav.envs.scenarios import make_env
 from trl_nav.sim.geodesic import GeodesicDistance
 from trl_nav.train.policy import load_actor, with_policy_strategy
@@ -46,33 +46,25 @@ def main() -> None:
                                cfg, global_path={"source": "scan"})
     (path,) = [t for t in env.transform if isinstance(t, GlobalPathGoal)]
     nav = env.base_env
-    dt, limit = nav.cfg.dt, nav.cfg.max_steps
+    dt = nav.cfg.dt
     early_step = max(1, int(round(args.early / dt)))
-    td = env.reset()
-    start, goal = td["truth", "robot_pose"][:, :2].clone(), td["truth", "goal_pos"].clone()
-    poses, grids_early, outcome = [start.numpy()], None, torch.full((args.batch,), -1)
-    grids_end = torch.zeros_like(path.grid.logodds)
-    end_step = torch.zeros(args.batch, dtype=torch.long)
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        for step in range(1, limit + 1):
-            td = env.step(actor(td))
-            nxt = td["next"]
-            live = outcome < 0
-            ev = nxt["events"]
-            this = torch.where(ev["success"], 0, torch.where(ev["collision_wall"] | ev["collision_agent"], 1, 2))
-            finish = live & nxt["done"].reshape(-1)
-            grids_end[finish] = path.grid.logodds[finish]
-            end_step[finish] = step
-            outcome = torch.where(finish, this, outcome)
-            poses.append(torch.where(live[:, None], nxt["truth", "robot_pose"][:, :2], torch.from_numpy(poses[-1]))
-                         .numpy())
-            if step == early_step:
-                grids_early = path.grid.logodds.clone()
-            if bool((outcome >= 0).all()):
-                break
-            td = step_mdp(td)
+    poses: list[np.ndarray] = []
+    grids: dict[str, torch.Tensor] = {}
+
+    def record(td, finished: torch.Tensor) -> None:  # run_first_episodes' per-step hook
+        live = ~finished
+        pose = td["next", "truth", "robot_pose"][:, :2]
+        poses.append(torch.where(live[:, None], pose, torch.from_numpy(poses[-1]) if poses else pose).numpy())
+        end = grids.setdefault("end", torch.zeros_like(path.grid.logodds))
+        end[live] = path.grid.logodds[live]  # a row's grid as it stood at its last step
+        if len(poses) == early_step:
+            grids["early"] = path.grid.logodds.clone()
+
+    episodes = run_first_episodes(env, actor, on_step=record)
+    start, goal, outcome, end_step = episodes.start, episodes.goal, episodes.outcome, episodes.steps
+    grids_early, grids_end = grids.get("early"), grids["end"]
     origins = path.grid.origins.clone()
-    traj = np.stack(poses, 1)  # (B, T, 2)
+    traj = np.concatenate((start.numpy()[:, None], np.stack(poses, 1)), 1)  # (B, T + 1, 2)
     # the map's shortest path, for choosing the episode only (the robot never read it)
     field = GeodesicDistance(nav.world, args.batch, max(nav.cfg.robot_radius - 1.5 * nav.world.raster_res_m, 0.0))
     field.set_goals(torch.arange(args.batch), goal)

@@ -131,10 +131,22 @@ def test_the_harness_gives_a_path_trained_policy_its_options_and_warns_without_t
 
 def test_on_its_own_scans_it_points_along_what_it_has_seen_and_reads_no_map(monkeypatch):
     # source="scan": no prior map. Behind a wall the scan shows, the lookahead direction is free; in open space
-    # (nothing seen) the goal is straight ahead; the planner never reads the env's map.
-    straight, along, env = _pair("building2_ed", source="scan")
+    # (nothing seen) the goal is straight ahead; neither planning nor visibility touches the map's tools.
+    import trl_nav.transforms.global_path as gp
+
+    def no_map(*a, **k):
+        raise AssertionError("the scan path used the map")
+
+    with monkeypatch.context() as m:
+        for name in ("GeodesicDistance", "fat_ray_clear"):  # the map's planner and its wall visibility
+            m.setattr(gp, name, no_map)
+        straight, along, env = _pair("building2_ed", source="scan")
+        (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
+        td = along
+        for _ in range(6):  # stepping on replans from the scans only
+            td = env.step(td.clone().set("action", torch.tensor([[0.3, 0.0]]).expand(32, 2).clone()))["next"]
+        assert bool(torch.isfinite(td["goal"]).all())
     nav = env.base_env
-    (t,) = [x for x in env.transform if isinstance(x, GlobalPathGoal)]
     assert t.field is None and t.grid is not None  # no map field was planned
     xy, yaw = along["truth", "robot_pose"][:, :2], along["truth", "robot_pose"][:, 2]
     d0, b0 = straight["goal"].unbind(-1)
@@ -151,13 +163,6 @@ def test_on_its_own_scans_it_points_along_what_it_has_seen_and_reads_no_map(monk
     db = torch.remainder(open_space["goal"][:, 1] - plain["goal"][:, 1] + math.pi, 2 * math.pi) - math.pi
     # nothing in the way: straight at the goal (but where its line passes within the inflation of a wall it saw)
     assert int((db.abs() < 1e-4).sum()) >= 28
-    # stepping on replans from the scans only: the map is not touched
-    monkeypatch.setattr(type(nav.world), "clearance_m", property(lambda self: (_ for _ in ()).throw(
-        AssertionError("read the map"))))
-    td = along
-    for _ in range(6):
-        td = env.step(td.set("action", torch.tensor([[0.3, 0.0]]).expand(32, 2).clone()))["next"]
-    assert bool(torch.isfinite(td["goal"]).all())
 
 
 def test_a_scan_path_refuses_a_goal_beyond_its_window():

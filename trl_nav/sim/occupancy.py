@@ -54,16 +54,22 @@ class ScanGrid:
         inside = (i >= 0) & (i < self.n) & (j >= 0) & (j < self.n)
         return i.clamp(0, self.n - 1), j.clamp(0, self.n - 1), inside
 
-    def _mark(self, pts: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
-        """``(B, n, n)`` bool: the cells holding any of the points ``(B, ..., 2)`` where ``keep``."""
+    def _flat(self, pts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Index of each point ``(B, ..., 2)``'s cell in the flattened ``(B · n · n)`` grids, and whether it is inside
+        its row's window."""
         b = pts.shape[0]
         i, j, inside = self.cells(pts)
         rows = torch.arange(b, device=pts.device).reshape(b, *(1,) * (pts.dim() - 2))
-        flat = (rows * self.n + i) * self.n + j
-        ok = (keep & inside).reshape(-1)
-        mask = torch.zeros(b * self.n * self.n, dtype=torch.bool, device=pts.device)
-        mask[flat.reshape(-1)[ok]] = True
-        return mask.reshape(b, self.n, self.n)
+        return (rows * self.n + i) * self.n + j, inside
+
+    def _mark(self, pts: torch.Tensor, keep: torch.Tensor) -> torch.Tensor:
+        """``(B, n, n)`` bool: the cells holding any of the points ``(B, ..., 2)`` where ``keep`` (a scatter into one
+        spare slot for the others: no host sync)."""
+        b, cells = pts.shape[0], self.n * self.n
+        flat, inside = self._flat(pts)
+        idx = torch.where(keep & inside, flat, b * cells).reshape(-1)
+        mask = torch.zeros(b * cells + 1, dtype=torch.bool, device=pts.device).scatter_(0, idx, True)
+        return mask[:-1].reshape(b, self.n, self.n)
 
     def update(self, xy: torch.Tensor, heading: torch.Tensor, ranges: torch.Tensor, angles: torch.Tensor,
                range_max: float) -> None:
@@ -104,8 +110,6 @@ class ScanGrid:
     def occupied_at(self, pts: torch.Tensor, raster: torch.Tensor | None = None) -> torch.Tensor:
         """``(B, ...)`` bool: whether the points ``(B, ..., 2)`` lie in occupied cells (outside the window: no), or in
         the cells set in ``raster`` ``(B, n, n)`` bool (e.g. :meth:`near_occupied`) where given."""
-        b = pts.shape[0]
-        i, j, inside = self.cells(pts)
-        rows = torch.arange(b, device=pts.device).reshape(b, *(1,) * (pts.dim() - 2))
+        flat, inside = self._flat(pts)
         cells = self.occupied() if raster is None else raster
-        return inside & cells[rows.expand_as(i), i, j]
+        return inside & cells.reshape(-1)[flat]

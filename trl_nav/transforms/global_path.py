@@ -93,7 +93,7 @@ class GlobalPathGoal(Transform):
         self._angles: torch.Tensor | None = None
         self._force: torch.Tensor | None = None  # (B,) rows that plan at the next call (just reset)
         self._live: torch.Tensor | None = None  # (B,) the rows an evaluation still runs (its LIVE_KEY), if it says
-        self._near: tuple[float, torch.Tensor] | None = None  # this step's cells within the fat ray's half-width
+        self._near: torch.Tensor | None = None  # (B, n, n) this step's cells within the fat ray's half-width
         self.lookahead_m, self.candidates = float(lookahead_m), int(candidates)
         self.inflation = (float(inflation_m), float(inflation_cost))
         self.clearance_m = None if clearance_m is None else float(clearance_m)
@@ -189,8 +189,8 @@ class GlobalPathGoal(Transform):
                                  segs.repeat_interleave(k, 0)).reshape(b, k)
         grid = self.grid
         assert grid is not None
-        if self._near is None or self._near[0] != half:  # this step's cells a disc of the half-width cannot be in
-            self._near = (half, grid.near_occupied(half))
+        if self._near is None:  # this step's cells a disc of the half-width cannot be in (the half-width is fixed)
+            self._near = grid.near_occupied(half)
         reach_t = torch.as_tensor(reach, dtype=xy.dtype, device=xy.device).expand(b, k)
         m = int(math.ceil(self.lookahead_m / (0.5 * grid.res_m))) + 1
         s = torch.linspace(0.0, 1.0, m, device=xy.device)  # (M,) fractions of the way
@@ -200,7 +200,7 @@ class GlobalPathGoal(Transform):
         dist = start[:, :, None] + s[None, None, :] * (reach_t - start)[:, :, None]  # (B, K, M)
         u = torch.stack((torch.cos(heading), torch.sin(heading)), -1)  # (B, K, 2)
         pts = xy[:, None, None, :] + dist[..., None] * u[:, :, None, :]
-        return ~grid.occupied_at(pts, self._near[1]).any(-1)
+        return ~grid.occupied_at(pts, self._near).any(-1)
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
         goal = td["goal"]
